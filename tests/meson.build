@@ -7,6 +7,7 @@ c_tests = {
   'opencl_rhs': 'c/test_opencl_rhs.c',
   'geometry': 'c/test_geometry.c',
   'golden': 'c/test_golden.c',
+  'gop': 'c/test_gop.c',
   'input_checks': 'c/test_input_checks.c',
   'fuzz_decode_replay': '../fuzz/replay_decode.c',
   'fuzz_roundtrip_replay': '../fuzz/replay_roundtrip.c',

@@ -194,15 +194,21 @@ typedef struct sac_encode_options {
     int entropy_coding;       /* 1: adaptive arithmetic coding (default); 0: fixed-width (Fig 9) */
     sac_progress_fn progress; /* optional */
     void *progress_user;
-    /* Predictive mode. The grid step, in units of frame 0's mean edge length (default 0.02; the
-     * error is at most 0.75 step along each axis of a vertex's local frame in P-frames, half a
-     * step per coordinate in I-frames);
+    /* Predictive mode. The grid step, in units of frame 0's mean edge length (default 0.02).
+     * Every decoded vertex lies within 5 steps of its input in P-frames and 6.7 in B-frames
+     * (3 steps the encoder may follow its neighbours' shared error, which STED does not see,
+     * plus the dead zone: 0.75 step along each tangent and 1.5 along the normal, twice that
+     * in B-frames), and within half a step per coordinate in I-frames; errors never accumulate;
      * or a rate target: at most one of target_kg (percent), target_sted, target_bpvf may be
      * non-zero, and the encoder then searches the step that meets it (within 10 %). */
     double step;
     double target_kg;
     double target_sted;
     double target_bpvf;
+    /* Predictive mode: frames per group (1..64; 0 = the default, 8). Every gop-th frame is a
+     * P-frame (or an I-frame); the frames between are B-frames, predicted from both sides.
+     * 1 gives the P-only structure of format 1.0. */
+    unsigned gop;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);
@@ -222,7 +228,7 @@ typedef struct sac_encode_stats {
     size_t bytes_header;   /* preamble + header */
     size_t bytes_mesh;     /* frame 0 (MESH section) */
     size_t bytes_basis;    /* BASIS section */
-    size_t bytes_pframes;  /* all PFRAME sections */
+    size_t bytes_pframes;  /* all PFRAME (and predictive mode's BFRAME) sections */
     size_t bytes_iframes;  /* IFRAME sections after frame 0 */
     size_t bases;          /* l actually used */
     size_t flipped;        /* triangles with det J < 0, over all frames */
@@ -251,6 +257,7 @@ typedef struct sac_stream_info {
     int polar, entropy_coding;
     size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
     double grid_step;         /* predictive mode: the grid step (absolute units) */
+    unsigned gop;             /* predictive mode: frames per group (1: P-frames only) */
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

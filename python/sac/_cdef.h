@@ -93,6 +93,7 @@ typedef struct sac_encode_options {
     double target_kg;
     double target_sted;
     double target_bpvf;
+    unsigned gop;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);
@@ -134,6 +135,7 @@ typedef struct sac_stream_info {
     int polar, entropy_coding;
     size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
     double grid_step;
+    unsigned gop;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -40,13 +40,15 @@ def _encode_args(p):
     p.add_argument("--bits", type=int, default=18, help="descriptor quantization bits (default 18)")
     p.add_argument("--frame0-bits", type=int, default=16, help="I-frame position bits (default 16)")
     p.add_argument("--iframe-period", type=int, default=0, help="an I-frame every K frames (default 0: none)")
+    p.add_argument("--gop", type=int, default=8,
+                   help="predictive mode: frames per group; those between are B-frames (default 8; 1: P-frames only)")
     p.add_argument("--no-polar", action="store_true", help="code J directly (the paper's Fig 5 ablation)")
     p.add_argument("--no-entropy", action="store_true", help="fixed-width descriptors (Fig 9 ablation)")
     p.add_argument("--mode", default="predictive", choices=["predictive", "paper"],
                    help="predictive (default: every frame on one grid, predicted from its decoded neighbourhood) "
                         "or paper (the method of the paper, faithfully)")
     p.add_argument("--step", type=float, default=0.0,
-                   help="predictive: grid step in mean edge lengths (default 0.02; the error is at most 0.75 step per local axis)")
+                   help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 5 steps, 6.7 in B-frames)")
     p.add_argument("--target-kg", type=float, default=None, help="predictive: search the step that meets this KG error (%%)")
     p.add_argument("--target-sted", type=float, default=None, help="predictive: search the step that meets this STED")
     p.add_argument("--target-bpvf", type=float, default=None, help="predictive: search the step that meets this rate")
@@ -54,7 +56,7 @@ def _encode_args(p):
 
 
 def _encode_kwargs(a):
-    return dict(bases=a.bases, bits=a.bits, frame0_bits=a.frame0_bits, iframe_period=a.iframe_period,
+    return dict(bases=a.bases, bits=a.bits, frame0_bits=a.frame0_bits, iframe_period=a.iframe_period, gop=a.gop,
                 polar=not a.no_polar, entropy_coding=not a.no_entropy, mode=a.mode, backend=a.backend, step=a.step,
                 target_kg=a.target_kg, target_sted=a.target_sted, target_bpvf=a.target_bpvf)
 
@@ -96,7 +98,7 @@ def cmd_info(a):
     data = pathlib.Path(a.input).read_bytes()
     info = sac.info(data)
     for k in ("version_major", "version_minor", "mode", "nverts", "ntris", "nframes", "ncomponents", "bases",
-              "bases_requested", "bits", "frame0_bits", "iframe_period", "polar", "entropy_coding"):
+              "bases_requested", "bits", "frame0_bits", "iframe_period", "gop", "polar", "entropy_coding"):
         print("%-16s %s" % (k, info[k]))
     for k in ("bytes_header", "bytes_mesh", "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total"):
         print("%-16s %d" % (k, info[k]))

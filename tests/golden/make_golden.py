@@ -11,6 +11,10 @@ frame-major). Damaged streams are derived from the first one, each with the erro
 give and the number of frames that decode before it (-1: sac_decoder_create refuses it).
 Everything goes to MANIFEST.txt next to this file; test_golden.c reads only that and the
 streams.
+
+Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only) and are
+frozen: this script keeps them and their manifest lines as they are, so that every later
+decoder is checked against what that version decoded.
 """
 import hashlib
 import os
@@ -101,6 +105,24 @@ def valid_streams():
     if "predictive" in getattr(sac.codec, "_MODES", {}):
         yield "predictive-sheet", f, p, dict(mode="predictive")
         yield "predictive-two-components-iframes", f2, p2, dict(mode="predictive", iframe_period=3)
+        f3, p3 = sheet(5, 11)
+        yield "predictive-gop4-iframes", f3, p3, dict(mode="predictive", gop=4, iframe_period=6)
+
+
+def frozen_lines():
+    """The manifest lines of the frozen (*-v1.0-*) streams, from the manifest as it is."""
+    path = os.path.join(HERE, "MANIFEST.txt")
+    if not os.path.exists(path):
+        return []
+    with open(path) as fh:
+        return [ln.rstrip("\n") for ln in fh if "-v1.0-" in ln.split(" ")[0]]
+
+
+def damaged_predictive(base):
+    """A grouped predictive stream cut inside its first B-frame: the frames before it decode."""
+    secs = sections(base)
+    bframes = [s for s in secs if s[1] == 6]
+    yield "truncated-in-bframe", base[:bframes[0][2] + bframes[0][3] // 2]
 
 
 def damaged(base):
@@ -174,6 +196,8 @@ def main():
              "# before it (-1: sac_decoder_create refuses the stream; = nframes: the damage is after",
              "# the last frame); sha256 of the decoded float32 frames (little-endian, frame-major)."]
     base = None
+    lines += frozen_lines()
+    grouped = None
     for name, faces, frames, opts in valid_streams():
         res = sac.encode_with_details(faces, frames, backend="cpu", **opts)
         _, dec = sac.decode(res.data, backend="cpu")
@@ -187,7 +211,9 @@ def main():
         print("%-40s %5d bytes  ok, %d frames" % (fn, len(res.data), got[1]))
         if base is None:
             base = res.data
-    for name, data in damaged(base):
+        if name == "predictive-gop4-iframes":
+            grouped = res.data
+    for name, data in list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else []):
         code, nok, _ = outcome(data)
         assert code != "ok", name
         fn = "bad-" + name + ".sac"

@@ -13,6 +13,7 @@
 #include "backend/context.h"
 #include "codec/session.h"
 #include "codec/predictive.h"
+#include "codec/gop.h"
 #include "coding/meshcoder.h"
 #include "mesh/topology.h"
 #include "common/alloc.h"
@@ -37,6 +38,18 @@ struct sac_decoder {
     sac_session *s;        /* paper mode */
     sac_pred *pred;        /* predictive mode */
     double grid_origin[3], grid_step;
+    /* predictive mode: the coding plan (codec/gop.h) and the decoded frames of the segment
+     * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
+     * residual sizes; a2 holds the anchor before seg_a (a P-frame's second reference). */
+    unsigned gop;
+    sac_gop_entry *plan;
+    uint32_t *plan_pos;
+    double *slot, *a2;
+    uint32_t *slot_rabs;
+    uint8_t *slot_done;
+    size_t seg_a, seg_b;
+    int seg_valid, a2_valid;
+    size_t intact;
 };
 
 /* What the framing scan finds. */
@@ -48,6 +61,8 @@ typedef struct scan_result {
     sac_message damage_msg;
     size_t bytes[6];    /* header, mesh, basis, pframes, iframes, total */
     double grid_step;   /* predictive mode */
+    unsigned gop;       /* predictive mode: frames per group (1: format 1.0) */
+    size_t intact;      /* sections (in coding order, frame 0's included) that read correctly */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -76,7 +91,10 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
         res->basis_at = (size_t)(payload.data - data);
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
-        if (payload.size == 32) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
+        if (payload.size == 32 || payload.size == 33) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
+        res->gop = payload.size == 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
+        if (res->gop < 1 || res->gop > SAC_GOP_MAX)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section declares %u frames per group (1..%d)", res->gop, SAC_GOP_MAX);
         at = r.pos;
     }
     if ((err = sac__section_read(&r, msg, &type, &payload)) != SAC_OK) return err;
@@ -100,14 +118,32 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
         res->bytes[2] = r.pos - at;
     }
 
+    /* Sections come in coding order (codec/gop.h: in the paper mode and in format 1.0 that is
+     * frame order); frames 0 .. available-1 are those whose sections, and all they depend on,
+     * come before the first damage. */
     res->available = 1;
-    for (size_t f = 1; f <= h->nframes; f++) {
+    sac_gop_entry *plan = NULL;
+    uint32_t *pos = NULL;
+    if (predictive && h->nframes > 1) {
+        plan = malloc(h->nframes * sizeof *plan);
+        pos = malloc(h->nframes * sizeof *pos);
+        if (!plan || !pos) {
+            free(plan);
+            free(pos);
+            return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the plan of %u frames", (unsigned)h->nframes);
+        }
+        sac__gop_plan(h->nframes, res->gop, h->iframe_period, plan, pos);
+    }
+    size_t intact = 1; /* sections in coding order that read correctly */
+    for (size_t i = 1; i <= h->nframes; i++) {
         at = r.pos;
+        const size_t f = i == h->nframes ? i : plan ? plan[i].frame : i;
         err = sac__section_read(&r, &res->damage_msg, &type, &payload);
         if (err == SAC_OK) {
-            int want_end = f == h->nframes;
+            int want_end = i == h->nframes;
             int iframe = h->iframe_period && f % h->iframe_period == 0;
-            uint8_t want = want_end ? SAC_SECTION_END : iframe ? SAC_SECTION_IFRAME : SAC_SECTION_PFRAME;
+            uint8_t want = want_end ? SAC_SECTION_END : iframe ? SAC_SECTION_IFRAME
+                           : plan && plan[i].kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME;
             if (type != want)
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: expected section type %u, found %u", f,
                                 want, type);
@@ -118,11 +154,20 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
             res->damage = err;
             break;
         }
-        if (f == h->nframes) break;
+        if (i == h->nframes) break;
         if (offset && f < offset_count) offset[f] = at;
         res->bytes[type == SAC_SECTION_IFRAME ? 4 : 3] += r.pos - at;
-        res->available = f + 1;
+        intact = i + 1;
     }
+    res->available = res->intact = intact;
+    if (pos) /* the first frame, in frame order, whose section is not intact */
+        for (size_t f = 0; f < h->nframes; f++)
+            if (pos[f] >= intact) {
+                res->available = f;
+                break;
+            }
+    free(plan);
+    free(pos);
     if (res->damage == SAC_OK && sac__reader_left(&r) != 0) {
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu trailing bytes after the END section", sac__reader_left(&r));
     }
@@ -157,6 +202,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.bytes_iframes = res->bytes[4];
     i.bytes_total = res->bytes[5];
     i.grid_step = res->grid_step;
+    i.gop = res->h.mode == SAC_MODE_PREDICTIVE ? res->gop : 0;
     memcpy(info, &i, keep);
 }
 
@@ -196,6 +242,12 @@ void sac_decoder_destroy(sac_decoder *d)
     sac__free(a, d->prev);
     sac__free(a, d->cur);
     sac__free(a, d->offset);
+    sac__free(a, d->plan);
+    sac__free(a, d->plan_pos);
+    sac__free(a, d->slot);
+    sac__free(a, d->a2);
+    sac__free(a, d->slot_rabs);
+    sac__free(a, d->slot_done);
     sac__free(a, d);
 }
 
@@ -242,6 +294,8 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     sac__reader_init(&gr, d->data + res->basis_at, res->basis_len);
     for (int k = 0; k < 3; k++) d->grid_origin[k] = sac__get_f64(&gr);
     d->grid_step = sac__get_f64(&gr);
+    d->gop = res->gop;
+    if (res->basis_len == 33) (void)sac__get_u8(&gr); /* gop, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -258,6 +312,16 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu unexpected bytes at the end of the MESH section", sac__reader_left(&mr));
     if ((err = sac__mesh_check_faces(msg, d->h.nverts, d->h.ntris, d->faces)) != SAC_OK)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "decoded connectivity is invalid: %.400s", msg->text);
+    const size_t n = d->h.nverts, t = d->h.nframes, slots = (size_t)d->gop + 1;
+    d->plan = sac__alloc(d->a, t, sizeof *d->plan);
+    d->plan_pos = sac__alloc(d->a, t, sizeof *d->plan_pos);
+    d->slot = sac__alloc(d->a, slots * 3 * n, sizeof(double));
+    d->a2 = sac__alloc(d->a, 3 * n, sizeof(double));
+    d->slot_rabs = sac__alloc(d->a, slots * n, sizeof *d->slot_rabs);
+    d->slot_done = sac__calloc(d->a, slots, 1);
+    if (!d->plan || !d->plan_pos || !d->slot || !d->a2 || !d->slot_rabs || !d->slot_done)
+        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for %zu decoded frames of %zu vertices", slots + 1, n);
+    sac__gop_plan(t, d->gop, d->h.iframe_period, d->plan, d->plan_pos);
     return sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step, &d->pred);
 }
 
@@ -297,6 +361,7 @@ sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size, sa
     d->info.struct_size = sizeof d->info;
     fill_info(res, &d->info);
     d->available = res->available;
+    d->intact = res->intact;
     d->damage = res->damage;
     snprintf(d->damage_text, sizeof d->damage_text, "%s", res->damage_msg.text);
 
@@ -330,6 +395,113 @@ sac_error sac_decoder_faces(sac_decoder *d, uint32_t *faces, size_t capacity)
     return SAC_OK;
 }
 
+/* Predictive mode: reads frame f's section and decodes it from refs (NULL: intra) into dst. */
+static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs *refs, double *dst, uint32_t *rabs)
+{
+    if (d->plan_pos[f] >= d->intact)
+        return sac__fail(&d->msg, d->damage, "decoding stopped at frame %zu: %s", f, d->damage_text);
+    sac_reader r, payload;
+    uint8_t type;
+    sac__reader_init(&r, d->data + d->offset[f], d->size - d->offset[f]);
+    sac_error err = sac__section_read(&r, &d->msg, &type, &payload);
+    if (err != SAC_OK) return err;
+    uint32_t stored = sac__get_u32(&payload);
+    if (sac__reader_failed(&payload) || stored != f)
+        return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "expected frame %zu, the stream holds frame %u", f, stored);
+    if (!refs) {
+        err = sac__pred_intra_decode(d->a, &d->msg, &payload, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
+                                     d->grid_step, 0, dst);
+        memset(rabs, 0, d->h.nverts * sizeof *rabs);
+    } else {
+        err = sac__pred_inter_decode(d->pred, &d->msg, refs, &payload, dst, rabs);
+    }
+    if (err == SAC_OK && sac__reader_left(&payload) != 0)
+        err = sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: %zu unexpected trailing bytes", f, sac__reader_left(&payload));
+    return err;
+}
+
+static double *slot_pos(sac_decoder *d, size_t i) { return d->slot + i * 3 * (size_t)d->h.nverts; }
+static uint32_t *slot_rabs(sac_decoder *d, size_t i) { return d->slot_rabs + i * (size_t)d->h.nverts; }
+
+/* Predictive mode: decodes plan entry e into slot sl of the current segment. */
+static sac_error pred_decode_entry(sac_decoder *d, const sac_gop_entry *e, size_t sl)
+{
+    if (e->kind == SAC_GOP_INTRA) return pred_decode_frame(d, e->frame, NULL, slot_pos(d, sl), slot_rabs(d, sl));
+    const size_t a = d->seg_a, ia = e->ref_a - a;
+    if (e->ref_a2 != SAC_GOP_NONE && !d->a2_valid)
+        return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its second reference is not decoded", (unsigned)e->frame);
+    sac_pred_refs r = {slot_pos(d, ia), sac__gop_is_intra(d->h.iframe_period, e->ref_a) ? NULL : slot_rabs(d, ia),
+                       e->ref_a2 != SAC_GOP_NONE ? d->a2 : NULL, NULL, 0.0};
+    if (e->kind == SAC_GOP_B) {
+        r.b = slot_pos(d, e->ref_b - a);
+        r.alpha = (double)(e->frame - e->ref_a) / (double)(e->ref_b - e->ref_a);
+    }
+    return pred_decode_frame(d, e->frame, &r, slot_pos(d, sl), slot_rabs(d, sl));
+}
+
+/* Predictive mode: makes anchor a slot 0, with the anchor before it in a2: from the segment
+ * held when it ends at a (playback), else from the I-frame at or before a, anchor by anchor. */
+static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
+{
+    const size_t n3 = 3 * (size_t)d->h.nverts, n = d->h.nverts;
+    sac_error err = SAC_OK;
+    if (!(d->seg_valid && d->seg_a == a)) {
+        if (d->seg_valid && d->seg_b == a && d->slot_done[a - d->seg_a]) {
+            memcpy(d->a2, slot_pos(d, 0), n3 * sizeof(double));
+            d->a2_valid = 1;
+            memmove(slot_pos(d, 0), slot_pos(d, a - d->seg_a), n3 * sizeof(double));
+            memmove(slot_rabs(d, 0), slot_rabs(d, a - d->seg_a), n * sizeof(uint32_t));
+        } else {
+            const unsigned K = d->h.iframe_period;
+            size_t s = K ? a / K * K : 0;
+            d->seg_valid = 0;
+            d->a2_valid = 0;
+            if (s == 0) {
+                memcpy(slot_pos(d, 0), d->pos0, n3 * sizeof(double));
+                memset(slot_rabs(d, 0), 0, n * sizeof(uint32_t));
+            } else if ((err = pred_decode_frame(d, s, NULL, slot_pos(d, 0), slot_rabs(d, 0))) != SAC_OK) {
+                return err;
+            }
+            d->seg_a = s;
+            while (d->seg_a < a) { /* the next anchor, into slot 1, then shift */
+                const sac_gop_entry *e = &d->plan[d->plan_pos[d->seg_a + 1]];
+                const size_t next = e->seg_b;
+                if ((err = pred_decode_entry(d, &d->plan[d->plan_pos[next]], 1)) != SAC_OK) return err;
+                memcpy(d->a2, slot_pos(d, 0), n3 * sizeof(double));
+                d->a2_valid = 1;
+                memcpy(slot_pos(d, 0), slot_pos(d, 1), n3 * sizeof(double));
+                memcpy(slot_rabs(d, 0), slot_rabs(d, 1), n * sizeof(uint32_t));
+                d->seg_a = next;
+            }
+        }
+        memset(d->slot_done, 0, (size_t)d->gop + 1);
+        d->slot_done[0] = 1;
+    }
+    d->seg_a = a;
+    d->seg_b = b;
+    d->seg_valid = 1;
+    return SAC_OK;
+}
+
+/* Predictive mode: decodes frame f (f >= 1) and returns where it lies. */
+static sac_error pred_frame(sac_decoder *d, size_t f, const double **out)
+{
+    const sac_gop_entry *e = &d->plan[d->plan_pos[f]];
+    sac_error err = pred_enter_segment(d, e->seg_a, e->seg_b);
+    if (err != SAC_OK) {
+        d->seg_valid = 0;
+        return err;
+    }
+    /* the segment's entries are contiguous in coding order, its anchor first */
+    for (size_t i = d->plan_pos[e->seg_b]; i <= d->plan_pos[f] && err == SAC_OK; i++) {
+        const size_t sl = d->plan[i].frame - d->seg_a;
+        if (!d->slot_done[sl] && (err = pred_decode_entry(d, &d->plan[i], sl)) == SAC_OK) d->slot_done[sl] = 1;
+    }
+    if (err != SAC_OK) return err;
+    *out = slot_pos(d, f - d->seg_a);
+    return SAC_OK;
+}
+
 /* Decodes frame d->next into d->prev. */
 static sac_error decode_one(sac_decoder *d)
 {
@@ -346,7 +518,15 @@ static sac_error decode_one(sac_decoder *d)
     if (f == 0) {
         memcpy(d->cur, d->pos0, n3 * sizeof(double));
         if (d->s) sac__session_reset_anchors(d->s, d->pos0);
-        else sac__pred_set_reference(d->pred, d->pos0);
+    } else if (!d->s) {
+        const double *src = NULL;
+        err = pred_frame(d, f, &src);
+        if (err == SAC_OK) memcpy(d->cur, src, n3 * sizeof(double));
+        if (err != SAC_OK) { /* keep the frame number in the message */
+            char tmp[600];
+            snprintf(tmp, sizeof tmp, "%.590s", d->msg.text);
+            if (!strstr(tmp, "frame")) sac__fail(&d->msg, err, "frame %zu: %s", f, tmp);
+        }
     } else {
         sac_reader r, payload;
         uint8_t type;
@@ -357,25 +537,6 @@ static sac_error decode_one(sac_decoder *d)
         if (err == SAC_OK && d->s) {
             if (type == SAC_SECTION_IFRAME) err = sac__iframe_decode(d->s, &d->msg, (uint32_t)f, &payload, d->cur);
             else err = sac__pframe_decode(d->s, &d->msg, (uint32_t)f, d->prev, &payload, d->cur);
-        } else if (err == SAC_OK) {
-            uint32_t stored = sac__get_u32(&payload);
-            if (sac__reader_failed(&payload) || stored != f)
-                err = sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "expected frame %zu, the stream holds frame %u", f, stored);
-            else if (type == SAC_SECTION_IFRAME) {
-                err = sac__pred_intra_decode(d->a, &d->msg, &payload, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                             d->grid_step, 0, d->cur);
-                if (err == SAC_OK) sac__pred_set_reference(d->pred, d->cur);
-            } else {
-                err = sac__pred_inter_decode(d->pred, &d->msg, &payload, d->cur);
-            }
-            if (err == SAC_OK && sac__reader_left(&payload) != 0)
-                err = sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: %zu unexpected trailing bytes", f,
-                                sac__reader_left(&payload));
-            if (err != SAC_OK) { /* keep the frame number in the message */
-                char tmp[600];
-                snprintf(tmp, sizeof tmp, "%.590s", d->msg.text);
-                if (!strstr(tmp, "frame")) sac__fail(&d->msg, err, "frame %zu: %s", f, tmp);
-            }
         }
     }
     if (err == SAC_ERROR_BAD_MESH) { /* e.g. a non-finite frame from damaged data: the stream is at fault */
@@ -417,6 +578,12 @@ sac_error sac_decoder_seek(sac_decoder *d, size_t frame)
     if (frame >= d->h.nframes)
         return sac__fail(&d->msg, SAC_ERROR_INVALID_ARGUMENT, "frame %zu is past the last frame (%u)", frame, (unsigned)d->h.nframes - 1);
     if (frame == d->next) return SAC_OK;
+    if (!d->s) { /* predictive mode: the next call decodes what the frame needs */
+        if (frame >= d->available)
+            return sac__fail(&d->msg, d->damage, "decoding stopped at frame %zu: %s", d->available, d->damage_text);
+        d->next = frame;
+        return SAC_OK;
+    }
     size_t start = d->h.iframe_period ? frame / d->h.iframe_period * d->h.iframe_period : 0;
     /* continue from where we are when that is on the way */
     if (!(d->next <= frame && d->next > start)) d->next = start;

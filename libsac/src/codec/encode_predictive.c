@@ -6,16 +6,23 @@
  * log(step) finds one that meets the target from below within 10 % in a dozen passes. */
 #include <math.h>
 #include <string.h>
+#include <stdlib.h>
 
 #include "backend/context.h"
 #include "codec/encode_predictive.h"
 #include "codec/format.h"
+#include "codec/gop.h"
 #include "codec/predictive.h"
 #include "codec/session.h"
 #include "common/alloc.h"
 #include "mesh/topology.h"
 
 #define DEFAULT_STEP 0.02 /* in mean edge lengths: STED about 0.01 on the shared animations */
+/* B-frames are predicted from both sides and few frames refer to them, so their error feeds
+ * back little: a wider dead zone there costs less error per bit saved. */
+/* Measured at STED 0.02 (gop 8): pdance 2.15 bpvf with 1.5, 2.00 with 2, 2.01 with 2.5, 2.05
+ * with 3; horse_collapse 2.69, 2.61, 2.58, 2.58; KG grows with it. */
+#define SAC_PRED_B_DEADZONE_SCALE 2.0
 #define MAX_PASSES 24
 
 typedef struct pass_result {
@@ -50,6 +57,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     size_t sec = sac__section_begin(&w, SAC_SECTION_GRID);
     for (int k = 0; k < 3; k++) sac__put_f64(&w, origin[k]);
     sac__put_f64(&w, step);
+    const unsigned gop = o->gop ? o->gop : SAC_DEFAULT_GOP;
+    sac__put_u8(&w, (uint8_t)gop);
     sac__section_end(&w, sec);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
@@ -59,25 +68,37 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
     if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, &p);
-    if (err == SAC_OK) sac__pred_set_reference(p, recon);
+    sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
+    uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
+    if (err == SAC_OK && (!plan || !rabs)) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, NULL);
     st->bytes_pframes = st->bytes_iframes = 0;
     t0 = sac__now();
-    for (size_t f = 1; f < t && err == SAC_OK; f++) {
-        int iframe = o->iframe_period && f % o->iframe_period == 0;
-        sec = sac__section_begin(&w, iframe ? SAC_SECTION_IFRAME : SAC_SECTION_PFRAME);
+    for (size_t i = 1; i < t && err == SAC_OK; i++) {
+        const sac_gop_entry *e = &plan[i];
+        const size_t f = e->frame;
+        const int intra = e->kind == SAC_GOP_INTRA;
+        sec = sac__section_begin(&w, intra ? SAC_SECTION_IFRAME : e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
         sac__put_u32(&w, (uint32_t)f);
         double *out = recon + f * 3 * n;
-        if (iframe) {
+        if (intra) {
             err = sac__pred_intra_encode(a, msg, n, m, faces, origin, step, frames + f * 3 * n, 0, &w, out);
-            if (err == SAC_OK) sac__pred_set_reference(p, out);
+            memset(rabs + f * n, 0, n * sizeof *rabs);
         } else {
-            err = sac__pred_inter_encode(p, msg, frames + f * 3 * n, &w, out);
+            sac_pred_refs r = {recon + (size_t)e->ref_a * 3 * n, sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
+                               e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
+                               e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
+                               e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0};
+            err = sac__pred_inter_encode(p, msg, &r, frames + f * 3 * n, e->kind == SAC_GOP_B ? SAC_PRED_B_DEADZONE_SCALE : 1.0, &w,
+                                         out, rabs + f * n);
         }
         sac__section_end(&w, sec);
-        if (iframe) st->bytes_iframes += w.size - sec;
+        if (intra) st->bytes_iframes += w.size - sec;
         else st->bytes_pframes += w.size - sec;
-        if (o->progress) o->progress(o->progress_user, f + 1, t);
+        if (o->progress) o->progress(o->progress_user, i + 1, t);
     }
+    sac__free(a, plan);
+    sac__free(a, rabs);
     st->t_code = sac__now() - t0;
     sec = sac__section_begin(&w, SAC_SECTION_END);
     sac__put_u32(&w, (uint32_t)t);
@@ -119,6 +140,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         !isfinite(o->target_sted) || !isfinite(o->target_bpvf))
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate targets must be finite and non-negative");
     if (o->step < 0 || !isfinite(o->step)) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "step must be finite and >= 0");
+    if (o->gop > SAC_GOP_MAX) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "gop %u is above %d", o->gop, SAC_GOP_MAX);
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));
     double *best_recon = targets ? sac__alloc(a, t * 3 * n, sizeof(double)) : NULL;
     sac_topology *topo = NULL;

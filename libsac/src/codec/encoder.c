@@ -24,6 +24,7 @@ void sac_encode_options_init(sac_encode_options *o)
     o->iframe_period = 0;
     o->polar = 1;
     o->entropy_coding = 1;
+    o->gop = 8;
 }
 
 static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size_t nverts, size_t ntris,

@@ -1,22 +1,24 @@
-/* predictive.c - the predictive mode (see predictive.h).
+/* predictive.c - the predictive mode (see predictive.h and codec/gop.h).
  *
  * Traversal: vertices in breadth-first order from the lowest vertex of each component, so
  * every vertex but a component's first has decoded neighbours when it is coded.
- * Prediction of vertex v in frame i: for each decoded triangle g next to v (g shares an
- * edge with a face of v, or else touches a decoded neighbour of v), the deformation
- * gradient J_g of g from frame i-1 to frame i (Sumner's fourth vertex, geometry/gradient.c)
- * carries v along: p_g = a_i + J_g (v_{i-1} - a_{i-1}); the prediction is the mean of the p_g.
- * This is exact for any locally affine motion (rigid, scaling, shear) and, with the frames
- * on one grid, costs nothing to transmit. A vertex with no such triangle moves with its
- * decoded neighbours; a component's first vertex with constant velocity.
+ * Prediction of vertex v in an inter-coded frame: the rigid motion (Kabsch) that best maps
+ * v's decoded 2-ring in the reference frame onto the same vertices already decoded in this
+ * frame, applied to v's reference position. A P-frame has one reference (the anchor before);
+ * a B-frame has one on each side and takes the mean of the two predictions weighted by
+ * distance, which interpolates the local shape between them. Where no fit exists, the
+ * deformation gradient of a decoded neighbouring triangle carries v (Sumner's fourth vertex,
+ * geometry/gradient.c); failing that v moves with its decoded neighbours (P) or is
+ * interpolated (B); a component's first vertex moves with constant velocity (P).
  * Coding: DPCM. The residual x - prediction, expressed in the vertex's local frame (two
- * tangents and the normal of the previous frame: prediction errors differ along the normal
- * and across it, measured 1-3 % fewer bits), is quantized to a multiple of the step with a
- * dead zone (so the error stays within 0.75 step per local axis, frame after frame: the loop
- * is closed), and
- * coded per axis by adaptive Exp-Golomb, the context chosen by the size of the decoded
- * neighbours' residuals in this frame and of v's own in the last frame. Frame 0 and I-frames
- * are snapped to the grid and coded spatially. */
+ * tangents and the normal of the reference frame), is quantized to a multiple of the step
+ * with a dead zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size
+ * of the decoded neighbours' residuals in this frame and of v's own in the reference frame.
+ * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
+ * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
+ * Error bound: |decoded - input| <= SAC_PRED_DRIFT_MAX + |dead zone| steps, where the dead
+ * zone is (0.75, 0.75, 1.5) steps per local axis in references and twice that in B-frames
+ * (sac.h states the bound). Frame 0 and I-frames are snapped to the grid and coded spatially. */
 #include "codec/predictive.h"
 
 #include <math.h>
@@ -47,6 +49,15 @@
  * worse again (4.45 at 0.0157, where 0.75 gives about 4.3). An encoder choice only: the
  * decoder never sees it. */
 #define SAC_PRED_DEADZONE 0.75
+/* Along the normal (measured on pdance at STED 0.02 with DRIFT_FOLLOW: 1.5 gives 2.49 bpvf
+ * against 2.61 with 0.75; 2.0 gives 2.52, 3.0 2.69). */
+#define SAC_PRED_DEADZONE_NORMAL 1.5
+/* How much of the decoded neighbours' shared error the encoder follows (see aim(); on pdance
+ * at STED 0.02: 0.5 -> 2.75 bpvf, 0.7 -> 2.65, 0.85 -> 2.61, 1.0 lets KG grow to 0.4 %). */
+#define SAC_PRED_DRIFT_FOLLOW 0.85
+/* The most it follows, in steps (on pdance at STED 0.02 a cap of 3 costs 4 % more bits than
+ * none and cuts KG from 0.35 % to 0.22 %; 2 costs 6 %): with it the error has a hard bound. */
+#define SAC_PRED_DRIFT_MAX 3.0
 #define SAC_PRED_MOVED_WEIGHT 3.0
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
 #define SAC_MESH_MAX_GRID_BITS 30
@@ -60,10 +71,10 @@ struct sac_pred {
     uint32_t *cand_start, *cand; /* CSR by order position: predictor faces */
     uint32_t *nb_start, *nb;     /* CSR by order position: decoded neighbours */
     uint32_t *ring_start, *ring; /* CSR by order position: decoded 2-ring vertices */
-    double *prev, *prev2, *cur;  /* n x 3 */
-    double *normal;              /* n x 3: area-weighted vertex normals of prev (unnormalized) */
-    int have_prev2;
-    uint32_t *rabs, *rabs_prev;  /* n: |residual| summed over axes, this frame and the last */
+    double *cur;                 /* n x 3: the frame being decoded */
+    double *normal;              /* n x 3: area-weighted vertex normals of refs->a (unnormalized) */
+    uint32_t *rabs;              /* n: |residual| summed over axes, this frame */
+    const sac_pred_refs *refs;   /* what the frame being coded is predicted from */
     sac_eg_model model[NCTX][3];
 };
 
@@ -83,7 +94,7 @@ void sac__pred_destroy(sac_pred *p)
     if (!p) return;
     const sac_allocator *a = p->a;
     void *arrays[] = {p->faces, p->order, p->cand_start, p->cand, p->nb_start, p->nb, p->ring_start, p->ring,
-                      p->prev, p->prev2, p->cur, p->rabs, p->rabs_prev, p->normal};
+                      p->cur, p->rabs, p->normal};
     for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; i++) sac__free(a, arrays[i]);
     sac__free(a, p);
 }
@@ -230,14 +241,11 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     memcpy(p->origin, origin, sizeof p->origin);
     p->step = step;
     p->faces = sac__alloc(a, 3 * ntris, sizeof *p->faces);
-    p->prev = sac__alloc(a, 3 * nverts, sizeof(double));
-    p->prev2 = sac__alloc(a, 3 * nverts, sizeof(double));
     p->cur = sac__alloc(a, 3 * nverts, sizeof(double));
     p->normal = sac__alloc(a, 3 * nverts, sizeof(double));
     p->rabs = sac__calloc(a, nverts, sizeof *p->rabs);
-    p->rabs_prev = sac__calloc(a, nverts, sizeof *p->rabs_prev);
     sac_error err = SAC_OK;
-    if (!p->faces || !p->prev || !p->prev2 || !p->cur || !p->rabs || !p->rabs_prev || !p->normal)
+    if (!p->faces || !p->cur || !p->rabs || !p->normal)
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) {
         memcpy(p->faces, faces, 3 * ntris * sizeof *faces);
@@ -249,13 +257,6 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     }
     *out = p;
     return SAC_OK;
-}
-
-void sac__pred_set_reference(sac_pred *p, const double *pos)
-{
-    memcpy(p->prev, pos, 3 * p->n * sizeof(double));
-    p->have_prev2 = 0;
-    memset(p->rabs_prev, 0, p->n * sizeof *p->rabs_prev);
 }
 
 static unsigned bucket_nb(uint32_t sum, uint32_t count)
@@ -272,11 +273,11 @@ static unsigned bucket_prev(uint32_t r) { return r == 0 ? 0 : r <= 2 ? 1 : 2; }
  * the rotation factor of the polar decomposition of the cross-covariance), applied to v.
  * Fitting over up to 16 decoded vertices averages out their quantization noise, which a
  * single triangle's deformation gradient amplifies. Returns 0 with fewer than 3 points. */
-static int predict_rigid(const sac_pred *p, size_t k, double pred[3])
+static int predict_rigid(const sac_pred *p, size_t k, const double *ref, double pred[3])
 {
     const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
     if (r1 - r0 < 3) return 0;
-    const double *pv = p->prev + 3 * (size_t)p->order[k];
+    const double *pv = ref + 3 * (size_t)p->order[k];
     /* neighbours corrected in this frame (a non-zero residual) carry this frame's measured
      * motion, the others only echo their prediction: the corrected ones weigh 3 times more
      * (measured: 2.5 % fewer bits at equal STED on pdance and horse_collapse; 1/4 costs 10 %
@@ -286,7 +287,7 @@ static int predict_rigid(const sac_pred *p, size_t k, double pred[3])
         double w = p->rabs[p->ring[i]] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
         wsum += w;
         for (int r = 0; r < 3; r++) {
-            pc[r] += w * p->prev[3 * (size_t)p->ring[i] + (size_t)r];
+            pc[r] += w * ref[3 * (size_t)p->ring[i] + (size_t)r];
             qc[r] += w * p->cur[3 * (size_t)p->ring[i] + (size_t)r];
         }
     }
@@ -297,7 +298,7 @@ static int predict_rigid(const sac_pred *p, size_t k, double pred[3])
     }
     double Ht[9] = {0}; /* sum w (q - qc)(p - pc)^T: its rotation factor maps p-offsets to q-offsets */
     for (uint32_t i = r0; i < r1; i++) {
-        const double *a = p->prev + 3 * (size_t)p->ring[i], *b = p->cur + 3 * (size_t)p->ring[i];
+        const double *a = ref + 3 * (size_t)p->ring[i], *b = p->cur + 3 * (size_t)p->ring[i];
         double w = p->rabs[p->ring[i]] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++) Ht[3 * r + c] += w * (b[r] - qc[r]) * (a[c] - pc[c]);
@@ -310,16 +311,38 @@ static int predict_rigid(const sac_pred *p, size_t k, double pred[3])
     return 1;
 }
 
+static void predict_from(const sac_pred *p, size_t k, const double *ref, const double *ref2, double pred[3]);
+
+/* A B-frame: the local shape interpolated between the two references, each carried rigidly
+ * onto this frame's decoded 2-ring; where no fit exists, positions interpolated linearly. */
 static void predict(const sac_pred *p, size_t k, double pred[3])
 {
+    const sac_pred_refs *rf = p->refs;
+    if (!rf->b) {
+        predict_from(p, k, rf->a, rf->a2, pred);
+        return;
+    }
     const uint32_t v = p->order[k];
-    const double *pv = p->prev + 3 * (size_t)v;
-    if (predict_rigid(p, k, pred)) return;
+    double pa[3], pb[3];
+    if (predict_rigid(p, k, rf->a, pa) && predict_rigid(p, k, rf->b, pb)) {
+        for (int r = 0; r < 3; r++) pred[r] = (1 - rf->alpha) * pa[r] + rf->alpha * pb[r];
+        return;
+    }
+    for (int r = 0; r < 3; r++)
+        pred[r] = (1 - rf->alpha) * rf->a[3 * (size_t)v + (size_t)r] + rf->alpha * rf->b[3 * (size_t)v + (size_t)r];
+}
+
+/* A P-frame: from the one reference (ref2: the frame before it, or NULL). */
+static void predict_from(const sac_pred *p, size_t k, const double *ref, const double *ref2, double pred[3])
+{
+    const uint32_t v = p->order[k];
+    const double *pv = ref + 3 * (size_t)v;
+    if (predict_rigid(p, k, ref, pred)) return;
     double acc[3] = {0, 0, 0};
     int cnt = 0;
     for (uint32_t i = p->cand_start[k]; i < p->cand_start[k + 1]; i++) {
         const uint32_t *g = p->faces + 3 * (size_t)p->cand[i];
-        const double *a0 = p->prev + 3 * (size_t)g[0], *a1 = p->prev + 3 * (size_t)g[1], *a2 = p->prev + 3 * (size_t)g[2];
+        const double *a0 = ref + 3 * (size_t)g[0], *a1 = ref + 3 * (size_t)g[1], *a2 = ref + 3 * (size_t)g[2];
         const double *b0 = p->cur + 3 * (size_t)g[0], *b1 = p->cur + 3 * (size_t)g[1], *b2 = p->cur + 3 * (size_t)g[2];
         double J[9];
         if (!sac__gradient_one(a0, a1, a2, b0, b1, b2, J)) continue;
@@ -334,12 +357,12 @@ static void predict(const sac_pred *p, size_t k, double pred[3])
     uint32_t nb0 = p->nb_start[k], nb1 = p->nb_start[k + 1];
     if (nb1 > nb0) { /* move with the decoded neighbours */
         for (uint32_t i = nb0; i < nb1; i++)
-            for (int r = 0; r < 3; r++) acc[r] += p->cur[3 * (size_t)p->nb[i] + (size_t)r] - p->prev[3 * (size_t)p->nb[i] + (size_t)r];
+            for (int r = 0; r < 3; r++) acc[r] += p->cur[3 * (size_t)p->nb[i] + (size_t)r] - ref[3 * (size_t)p->nb[i] + (size_t)r];
         for (int r = 0; r < 3; r++) pred[r] = pv[r] + acc[r] / (nb1 - nb0);
         return;
     }
     for (int r = 0; r < 3; r++) /* a component's first vertex: constant velocity */
-        pred[r] = pv[r] + (p->have_prev2 ? pv[r] - p->prev2[3 * (size_t)v + (size_t)r] : 0.0);
+        pred[r] = pv[r] + (ref2 ? pv[r] - ref2[3 * (size_t)v + (size_t)r] : 0.0);
 }
 
 /* One P-frame, both directions: enc != NULL encodes target, else decodes from dec. */
@@ -370,21 +393,46 @@ static void local_frame(const sac_pred *p, uint32_t v, double B[9])
     }
 }
 
-/* One P-frame, both directions: enc != NULL encodes target, else decodes from dec. */
-static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const double *target, sac_rc_decoder *dec,
-                       double *out)
+/* The encoder's aim for vertex v: its input position moved by part of the error its decoded
+ * neighbours already carry (DRIFT_FOLLOW of their mean offset). STED measures the shape of
+ * each neighbourhood, not where it lies, so an error the neighbours share costs little, and
+ * following it leaves far fewer residuals to code (measured on pdance, at STED 0.02: 2.6
+ * against 3.1 bpvf); the part not followed keeps the drift bounded (KG). Encoder only. */
+static void aim(const sac_pred *p, size_t k, const double *target, double out[3])
 {
+    const uint32_t v = p->order[k];
+    const uint32_t n0 = p->nb_start[k], n1 = p->nb_start[k + 1];
+    double off[3] = {0, 0, 0};
+    for (uint32_t i = n0; i < n1; i++)
+        for (int r = 0; r < 3; r++) off[r] += p->cur[3 * (size_t)p->nb[i] + (size_t)r] - target[3 * (size_t)p->nb[i] + (size_t)r];
+    double f = n1 > n0 ? SAC_PRED_DRIFT_FOLLOW / (double)(n1 - n0) : 0.0;
+    /* never aim further than SAC_PRED_DRIFT_MAX steps from the input: a hard error bound */
+    const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]), cap = SAC_PRED_DRIFT_MAX * p->step;
+    if (len > cap) f *= cap / len;
+    for (int r = 0; r < 3; r++) out[r] = target[3 * (size_t)v + (size_t)r] + f * off[r];
+}
+
+/* One inter-coded frame (P or B, from p->refs), both directions: enc != NULL encodes target
+ * with the dead zone scaled by dz_scale, else decodes from dec. */
+static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const double *target, double dz_scale,
+                       sac_rc_decoder *dec, double *out, uint32_t *rabs_out)
+{
+    const double *ref = p->refs->a;
+    const uint32_t *rabs_ref = p->refs->rabs_a;
     for (int c = 0; c < NCTX; c++)
         for (int r = 0; r < 3; r++) sac__eg_model_init(&p->model[c][r]);
     memset(p->normal, 0, 3 * p->n * sizeof(double));
     for (size_t j = 0; j < p->m; j++) {
         const uint32_t *f = p->faces + 3 * j;
-        const double *a = p->prev + 3 * (size_t)f[0], *b = p->prev + 3 * (size_t)f[1], *c = p->prev + 3 * (size_t)f[2];
+        const double *a = ref + 3 * (size_t)f[0], *b = ref + 3 * (size_t)f[1], *c = ref + 3 * (size_t)f[2];
         double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
         double x[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
         for (int k = 0; k < 3; k++)
             for (int r = 0; r < 3; r++) p->normal[3 * (size_t)f[k] + (size_t)r] += x[r];
     }
+    /* the dead zone per local axis (tangent, tangent, normal): STED barely sees an error
+     * along the normal (edge lengths change to second order), so it is wider there */
+    const double dz[3] = {SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE_NORMAL * dz_scale};
     for (size_t k = 0; k < p->n; k++) {
         const uint32_t v = p->order[k];
         double pred[3], B[9];
@@ -392,16 +440,17 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         local_frame(p, v, B);
         uint32_t sum = 0, cnt = 0;
         for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++, cnt++) sum += p->rabs[p->nb[i]];
-        unsigned ctx = bucket_nb(sum, cnt) * PREV_BUCKETS + bucket_prev(p->rabs_prev[v]);
+        unsigned ctx = bucket_nb(sum, cnt) * PREV_BUCKETS + bucket_prev(rabs_ref ? rabs_ref[v] : 0);
         uint32_t rsum = 0;
         int64_t q[3];
         if (enc) {
-            double d[3];
-            for (int r = 0; r < 3; r++) d[r] = (target[3 * (size_t)v + (size_t)r] - pred[r]) / p->step;
+            double goal[3], d[3];
+            aim(p, k, target, goal);
+            for (int r = 0; r < 3; r++) d[r] = (goal[r] - pred[r]) / p->step;
             for (int c = 0; c < 3; c++) {
-                /* DPCM in the local frame (tangents, normal): |error| <= SAC_PRED_DEADZONE step per local axis */
+                /* DPCM in the local frame: |error| <= dz[c] steps per local axis */
                 double dd = B[c] * d[0] + B[3 + c] * d[1] + B[6 + c] * d[2];
-                double rq = fabs(dd) < SAC_PRED_DEADZONE ? 0.0 : floor(dd + 0.5);
+                double rq = fabs(dd) < dz[c] ? 0.0 : floor(dd + 0.5);
                 if (!(rq > -(double)Q_LIMIT && rq < (double)Q_LIMIT))
                     return sac__fail(msg, SAC_ERROR_NUMERICAL, "vertex %u: prediction left the position grid", (unsigned)v);
                 q[c] = (int64_t)rq;
@@ -424,33 +473,31 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         p->rabs[v] = rsum;
     }
     memcpy(out, p->cur, 3 * p->n * sizeof(double));
-    /* this frame becomes the reference */
-    double *t = p->prev2;
-    p->prev2 = p->prev;
-    p->prev = t;
-    memcpy(p->prev, p->cur, 3 * p->n * sizeof(double));
-    p->have_prev2 = 1;
-    uint32_t *tr = p->rabs_prev;
-    p->rabs_prev = p->rabs;
-    p->rabs = tr;
+    if (rabs_out) memcpy(rabs_out, p->rabs, p->n * sizeof *rabs_out);
     return SAC_OK;
 }
 
-sac_error sac__pred_inter_encode(sac_pred *p, sac_message *msg, const double *target, sac_writer *w, double *out)
+sac_error sac__pred_inter_encode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, const double *target,
+                                 double dz_scale, sac_writer *w, double *out, uint32_t *rabs_out)
 {
     sac_rc_encoder e;
     sac__rc_enc_init(&e, w);
-    sac_error err = inter(p, msg, &e, target, NULL, out);
+    p->refs = refs;
+    sac_error err = inter(p, msg, &e, target, dz_scale, NULL, out, rabs_out);
+    p->refs = NULL;
     sac__rc_enc_finish(&e);
     if (err == SAC_OK && sac__writer_error(w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     return err;
 }
 
-sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, sac_reader *r, double *out)
+sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, sac_reader *r, double *out,
+                                 uint32_t *rabs_out)
 {
     sac_rc_decoder d;
     sac__rc_dec_init(&d, r);
-    sac_error err = inter(p, msg, NULL, NULL, &d, out);
+    p->refs = refs;
+    sac_error err = inter(p, msg, NULL, NULL, 1.0, &d, out, rabs_out);
+    p->refs = NULL;
     if (err != SAC_OK) return err;
     err = sac__rc_dec_status(&d);
     if (err != SAC_OK) return sac__fail(msg, err, "the residual block is %s", err == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");

@@ -30,12 +30,24 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
                                  int with_connectivity, double *out);
 
-/* P-frame: target (M_i) predicted from the last decoded frames; out: decoded M'_i. */
-sac_error sac__pred_inter_encode(sac_pred *p, sac_message *msg, const double *target, sac_writer *w, double *out);
-sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, sac_reader *r, double *out);
+/* What an inter-coded frame is predicted from (all decoded frames, n x 3; see codec/gop.h). */
+typedef struct sac_pred_refs {
+    const double *a;         /* P: the anchor before; B: the reference before */
+    const uint32_t *rabs_a;  /* a's residual sizes (the coder's context), NULL after an intra frame */
+    const double *a2;        /* P: the anchor before a when a is inter-coded (a component's first
+                                vertex moves with constant velocity), else NULL */
+    const double *b;         /* B: the reference after, else NULL */
+    double alpha;            /* B: (f - f_a) / (f_b - f_a) */
+} sac_pred_refs;
 
-/* Makes pos the last decoded frame (after frame 0 / an I-frame / a seek). */
-void sac__pred_set_reference(sac_pred *p, const double *pos);
+/* An inter-coded frame: target (M_i) predicted from refs; out: decoded M'_i; rabs_out
+ * (n, may be NULL): its residual sizes, for frames that use it as their reference a.
+ * dz_scale widens the encoder's dead zone (1 for references; B-frames that nothing refers to
+ * afford more). */
+sac_error sac__pred_inter_encode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, const double *target,
+                                 double dz_scale, sac_writer *w, double *out, uint32_t *rabs_out);
+sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, sac_reader *r, double *out,
+                                 uint32_t *rabs_out);
 
 /* Mean edge length of a mesh (the unit of the default step). */
 double sac__mean_edge_length(size_t ntris, const uint32_t *faces, const double *pos);

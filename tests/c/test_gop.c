@@ -1,0 +1,74 @@
+/* test_gop.c - the predictive mode's coding plan (codec/gop.c): every frame coded once,
+ * frame 0 first, every reference decoded before the frames that use it, B-frames bracketed
+ * by their references, each segment contiguous and led by its anchor; gop 1 is format 1.0's
+ * P-only order (frame order, each frame from the one before). */
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "codec/gop.h"
+
+static void check_plan(size_t t, unsigned gop, unsigned K)
+{
+    sac_gop_entry *plan = malloc(t * sizeof *plan);
+    uint32_t *pos = malloc(t * sizeof *pos);
+    unsigned char *seen = calloc(t, 1);
+    sac__gop_plan(t, gop, K, plan, pos);
+    CHECK(plan[0].frame == 0 && plan[0].kind == SAC_GOP_INTRA, "t=%zu gop=%u K=%u: frame 0 first", t, gop, K);
+    for (size_t i = 0; i < t; i++) {
+        const sac_gop_entry *e = &plan[i];
+        CHECK(e->frame < t && !seen[e->frame], "t=%zu gop=%u K=%u: frame %u twice or out of range", t, gop, K, e->frame);
+        if (e->frame >= t) break;
+        seen[e->frame] = 1;
+        CHECK(pos[e->frame] == i, "pos of frame %u", e->frame);
+        const int anchor = sac__gop_is_anchor(t, gop, K, e->frame);
+        CHECK(anchor == (e->kind != SAC_GOP_B), "frame %u: anchor %d kind %u", e->frame, anchor, e->kind);
+        CHECK((e->kind == SAC_GOP_INTRA) == sac__gop_is_intra(K, e->frame), "frame %u: intra", e->frame);
+        if (e->kind != SAC_GOP_INTRA) CHECK(e->ref_a < e->frame && pos[e->ref_a] < i, "frame %u: ref a %u not before", e->frame, e->ref_a);
+        if (e->kind == SAC_GOP_B) {
+            CHECK(e->ref_b > e->frame && e->ref_b < t && pos[e->ref_b] < i, "frame %u: ref b %u", e->frame, e->ref_b);
+            CHECK(e->seg_a <= e->ref_a && e->ref_b <= e->seg_b, "frame %u: refs inside the segment", e->frame);
+        }
+        if (e->kind == SAC_GOP_P) {
+            CHECK(e->ref_a == e->seg_a && e->frame == e->seg_b, "frame %u: a P-frame spans its segment", e->frame);
+            CHECK(e->ref_a2 == SAC_GOP_NONE || (e->ref_a2 < e->ref_a && !sac__gop_is_intra(K, e->ref_a)),
+                  "frame %u: ref a2 %u", e->frame, e->ref_a2);
+        }
+        if (i > 0) {
+            CHECK(e->seg_a < e->frame && e->frame <= e->seg_b && e->seg_b - e->seg_a <= gop, "frame %u: segment", e->frame);
+            /* contiguous: the segment's entries follow its anchor */
+            CHECK(i >= pos[e->seg_b] && i - pos[e->seg_b] < e->seg_b - e->seg_a, "frame %u: segment contiguous", e->frame);
+        }
+    }
+    for (size_t f = 0; f < t; f++) CHECK(seen[f], "t=%zu gop=%u K=%u: frame %zu never coded", t, gop, K, f);
+    if (gop == 1)
+        for (size_t i = 1; i < t; i++) {
+            CHECK(plan[i].frame == i, "gop 1: frame order");
+            if (plan[i].kind == SAC_GOP_P) {
+                CHECK(plan[i].ref_a == i - 1, "gop 1: from the frame before");
+                /* format 1.0: a constant-velocity second reference whenever the first is inter-coded */
+                CHECK(plan[i].ref_a2 == (sac__gop_is_intra(K, i - 1) ? SAC_GOP_NONE : (uint32_t)(i - 2)), "gop 1: ref a2 of %zu", i);
+            }
+        }
+    free(plan);
+    free(pos);
+    free(seen);
+}
+
+int main(void)
+{
+    const size_t ts[] = {1, 2, 3, 9, 17, 64, 65, 200};
+    const unsigned gops[] = {1, 2, 3, 8, 16, 64};
+    const unsigned ks[] = {0, 1, 4, 7, 30};
+    for (size_t a = 0; a < sizeof ts / sizeof *ts; a++)
+        for (size_t b = 0; b < sizeof gops / sizeof *gops; b++)
+            for (size_t c = 0; c < sizeof ks / sizeof *ks; c++) check_plan(ts[a], gops[b], ks[c]);
+    /* the bisection order of one group of 8: 8, then 4, 2, 1, 3, 6, 5, 7 */
+    sac_gop_entry plan[9];
+    sac__gop_plan(9, 8, 0, plan, NULL);
+    const uint32_t want[9] = {0, 8, 4, 2, 1, 3, 6, 5, 7};
+    for (int i = 0; i < 9; i++) CHECK(plan[i].frame == want[i], "gop 8: entry %d is frame %u, expected %u", i, plan[i].frame, want[i]);
+    CHECK(plan[2].ref_a == 0 && plan[2].ref_b == 8 && plan[4].ref_a == 0 && plan[4].ref_b == 2, "gop 8: references");
+    printf("gop: %s\n", failures ? "FAILED" : "plans are consistent");
+    return failures != 0;
+}

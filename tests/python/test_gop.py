@@ -1,0 +1,97 @@
+"""The predictive mode's frame structure (libsac/src/codec/gop.c): B-frames between every
+gop-th frame, coded after the anchor that follows them. Decoding is checked against the
+encoder's own reconstruction, in order, by seeking, and on every prefix of a stream."""
+import pathlib
+
+import numpy as np
+import pytest
+
+import sac
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SAMPLE = ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz"
+
+
+@pytest.fixture(scope="module")
+def sample():
+    return sac.load(SAMPLE)
+
+
+@pytest.mark.parametrize("gop,iframe_period", [(1, 0), (2, 0), (3, 5), (8, 0), (8, 6), (64, 0), (4, 4)])
+def test_every_structure_decodes_to_the_encoders_reconstruction(sample, gop, iframe_period):
+    faces, frames = sample
+    res = sac.encode_with_details(faces, frames[:17], gop=gop, iframe_period=iframe_period, step=0.03, backend="cpu")
+    assert sac.info(res.data)["gop"] == gop
+    _, dec = sac.decode(res.data, backend="cpu")
+    assert np.array_equal(dec, res.reconstruction)
+    # random access: any order of seeks gives the same frames
+    d = sac.Decoder(res.data, backend="cpu")
+    for f in np.random.default_rng(gop * 31 + iframe_period).permutation(17):
+        d.seek(int(f))
+        assert np.array_equal(d.next_frame(), res.reconstruction[f]), f
+    d.close()
+
+
+def test_b_frames_cost_fewer_bits_at_the_same_sted(sample):
+    # measured on the whole sample at STED 0.02: gop 1 2.1 bpvf, gop 8 1.6 bpvf
+    faces, frames = sample
+    p_only = sac.encode_with_details(faces, frames, gop=1, target_sted=0.02, backend="cpu")
+    grouped = sac.encode_with_details(faces, frames, gop=8, target_sted=0.02, backend="cpu")
+    assert sac.sted(faces, frames, grouped.reconstruction) <= 0.02
+    assert len(grouped.data) < 0.9 * len(p_only.data), (len(grouped.data), len(p_only.data))
+
+
+def test_gop_out_of_range_is_refused(sample):
+    faces, frames = sample
+    with pytest.raises(sac.InvalidArgumentError, match="gop"):
+        sac.encode(faces, frames[:4], gop=65, backend="cpu")
+    with pytest.raises(ValueError, match="gop"):
+        sac.encode(faces, frames[:4], gop=-1, backend="cpu")
+
+
+def _grid_section(data):
+    """Offset of the GRID section's payload (the section after the 12 + 52 header bytes)."""
+    at = 12 + 52
+    assert data[at] == 5, "GRID is the first section"
+    return at + 8
+
+
+def _recrc(data, start):
+    import zlib
+    length = int.from_bytes(data[start + 4:start + 8], "little")
+    body = bytes(data[start:start + 8 + length])
+    data[start + 8 + length:start + 12 + length] = zlib.crc32(body).to_bytes(4, "little")
+
+
+@pytest.mark.parametrize("value", [0, 65, 255])
+def test_a_stream_declaring_a_bad_gop_is_refused(sample, value):
+    faces, frames = sample
+    data = bytearray(sac.encode(faces, frames[:6], backend="cpu"))
+    g = _grid_section(data)
+    assert data[g + 32] == 8
+    data[g + 32] = value
+    _recrc(data, g - 8)
+    with pytest.raises(sac.CorruptStreamError, match="frames per group"):
+        sac.decode(bytes(data), backend="cpu")
+
+
+def test_every_prefix_of_a_grouped_stream_fails_cleanly_or_decodes_exactly(sample):
+    faces, frames = sample
+    res = sac.encode_with_details(faces, frames[:10], gop=4, step=0.05, backend="cpu")
+    data = res.data
+    # every cut through the frame sections, in steps that land in every section
+    for cut in range(len(data) - 1, 0, -max(1, len(data) // 300)):
+        try:
+            d = sac.Decoder(data[:cut], backend="cpu")
+        except sac.SacError:
+            continue
+        got = 0
+        try:
+            for f in range(10):
+                frame = d.next_frame()
+                assert np.array_equal(frame, res.reconstruction[f]), (cut, f)
+                got += 1
+        except sac.SacError:
+            pass
+        d.close()
+        assert got < 10 or cut >= len(data) - 16, cut
