@@ -116,3 +116,32 @@ def pareto_table(rows, order, anims, kg_target, sted_target):
         if any(c != "-" for c in cells):
             lines.append("| %s | " % m + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+#: The quality ladder of ladder_table: (KG percent, STED) limits, strictest first.
+LEVELS = ((0.5, 0.01), (0.5, 0.02), (1.0, 0.03), (2.0, 0.05), (5.0, 0.1))
+
+
+def ladder_table(rows, anims, ours, levels=LEVELS):
+    """Markdown: per quality level (KG <= k and STED <= s) and animation, `ours`'s lowest bpvf
+    there against the best other method's (name), and their ratio (< 1: ours is cheaper)."""
+    anims = [a for a in anims if any(r["animation"] == a for r in rows)]
+    lines = ["Lowest bpvf per quality level: %s against the best other method (ratio < 1: %s is cheaper)." % (ours, ours),
+             "", "| KG <= %, STED <= | " + " | ".join(anims) + " |", "|---" * (len(anims) + 1) + "|"]
+    for kg, st in levels:
+        cells = []
+        for a in anims:
+            ok = [r for r in rows if r["animation"] == a and r["kg"] <= kg and r["sted"] <= st]
+            mine = [r["bpvf"] for r in ok if r["method"] == ours]
+            other = [r for r in ok if r["method"] != ours]
+            best = min(other, key=lambda r: r["bpvf"]) if other else None
+            if not mine and not best:
+                cells.append("-")
+            elif not mine:
+                cells.append("not reached; %s %.3f" % (best["method"], best["bpvf"]))
+            elif not best:
+                cells.append("%.3f; no other" % min(mine))
+            else:
+                cells.append("%.3f; %s %.3f (%.2f)" % (min(mine), best["method"], best["bpvf"], min(mine) / best["bpvf"]))
+        lines.append("| %g, %g | " % (kg, st) + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -185,6 +185,8 @@ def main(argv=None):
     pngs = plots.rd_charts(keep, out, labels, order, KG_TARGET, STED_TARGET)
     pngs.append(plots.speed_chart(keep, out / "speed.png", labels, order))
     table = plots.pareto_table(keep, order, names, KG_TARGET, STED_TARGET)
+    if any(r["method"] == "sac" for r in keep):
+        table += "\n" + plots.ladder_table(keep, names, "sac")
     (out / "pareto.md").write_text(table)
     print(table)
     print("rd: wrote %s, %s, %s and %s (%.0f s)" % (csv_path, out / "rd.json", out / "pareto.md",

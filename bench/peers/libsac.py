@@ -28,9 +28,9 @@ def version():
 
 
 def grid(quick=False):
-    steps = (0.01, 0.04) if quick else (0.005, 0.01, 0.02, 0.04, 0.08, 0.16, 0.32)
-    # and the encoder's own rate control, aimed at the Pareto table's STED target
-    return [{"step": s} for s in steps] + ([] if quick else [{"target_sted": 0.02}])
+    steps = (0.01, 0.04) if quick else (0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.06, 0.08, 0.12, 0.16, 0.24, 0.32)
+    # and the encoder's own rate control, aimed at each STED of the quality ladder
+    return [{"step": s} for s in steps] + ([] if quick else [{"target_sted": s} for s in (0.01, 0.02, 0.03, 0.05, 0.1)])
 
 
 def encode(faces, frames, **options):

@@ -22,7 +22,9 @@
  * back little: a wider dead zone there costs less error per bit saved. */
 /* Measured at STED 0.02 (gop 8): pdance 2.15 bpvf with 1.5, 2.00 with 2, 2.01 with 2.5, 2.05
  * with 3; horse_collapse 2.69, 2.61, 2.58, 2.58; KG grows with it. */
+#ifndef SAC_PRED_B_DEADZONE_SCALE /* bench/ablations_predictive.py builds with -DSAC_PRED_B_DEADZONE_SCALE=... */
 #define SAC_PRED_B_DEADZONE_SCALE 2.0
+#endif
 #define MAX_PASSES 24
 
 typedef struct pass_result {

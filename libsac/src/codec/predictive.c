@@ -48,16 +48,24 @@
  * horse_collapse: 4.62 bpvf at STED 0.0137 with 0.75 against about 5.05 with 0.5; 1.0 is
  * worse again (4.45 at 0.0157, where 0.75 gives about 4.3). An encoder choice only: the
  * decoder never sees it. */
+#ifndef SAC_PRED_DEADZONE /* bench/ablations_predictive.py builds with -DSAC_PRED_DEADZONE=... */
 #define SAC_PRED_DEADZONE 0.75
+#endif
 /* Along the normal (measured on pdance at STED 0.02 with DRIFT_FOLLOW: 1.5 gives 2.49 bpvf
  * against 2.61 with 0.75; 2.0 gives 2.52, 3.0 2.69). */
+#ifndef SAC_PRED_DEADZONE_NORMAL /* bench/ablations_predictive.py builds with -DSAC_PRED_DEADZONE_NORMAL=... */
 #define SAC_PRED_DEADZONE_NORMAL 1.5
+#endif
 /* How much of the decoded neighbours' shared error the encoder follows (see aim(); on pdance
  * at STED 0.02: 0.5 -> 2.75 bpvf, 0.7 -> 2.65, 0.85 -> 2.61, 1.0 lets KG grow to 0.4 %). */
+#ifndef SAC_PRED_DRIFT_FOLLOW /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_FOLLOW=... */
 #define SAC_PRED_DRIFT_FOLLOW 0.85
+#endif
 /* The most it follows, in steps (on pdance at STED 0.02 a cap of 3 costs 4 % more bits than
  * none and cuts KG from 0.35 % to 0.22 %; 2 costs 6 %): with it the error has a hard bound. */
+#ifndef SAC_PRED_DRIFT_MAX /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_MAX=... */
 #define SAC_PRED_DRIFT_MAX 3.0
+#endif
 #define SAC_PRED_MOVED_WEIGHT 3.0
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
 #define SAC_MESH_MAX_GRID_BITS 30

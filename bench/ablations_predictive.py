@@ -1,0 +1,105 @@
+"""Ablations of the predictive mode: each technique of the default encoder removed on its own,
+and the 0.1.0 encoder (none of them), as the bpvf where STED reaches 0.02 (log-log
+interpolation of a step sweep; KG at that point beside it).
+
+    python3 bench/ablations_predictive.py [--animations a,b] [--out FILE]
+
+The encoder-only techniques are compile-time constants (libsac/src/codec/predictive.c,
+encode_predictive.c), so each variant is a real build of the library, with -D overrides, in
+/tmp/sac_ablate/NAME; the frame structure (gop) is a run-time option. Every variant's streams
+are decoded by that variant and checked against its encoder's reconstruction.
+"""
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data"
+STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
+
+#: name, -D overrides, gop, what it shows
+VARIANTS = [
+    ("default", {}, 8, "the default encoder (format 1.1)"),
+    ("no B-frames", {}, 1, "gop 1: P-frames only"),
+    ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0}, 8, "B-frames with the P-frames' dead zone"),
+    ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, "the encoder aims at the input itself"),
+    ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, "drift following without its 3-step cap"),
+    ("normal dead zone 0.75", {"SAC_PRED_DEADZONE_NORMAL": 0.75}, 8, "the same dead zone on all three axes"),
+    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE_NORMAL": 0.75}, 1,
+     "none of the above: the encoder of libsac 0.1.0"),
+]
+
+CHILD = r'''
+import json, sys, numpy as np, sac
+name, gop, steps = sys.argv[1], int(sys.argv[2]), [float(s) for s in sys.argv[3].split(",")]
+d = np.load(sys.argv[4]); F, X = d["faces"], d["frames"]
+t, n, _ = X.shape
+out = []
+for s in steps:
+    r = sac.encode_with_details(F, X, step=s, gop=gop, backend="cpu")
+    _, dec = sac.decode(r.data, backend="cpu")
+    assert np.array_equal(dec, r.reconstruction)
+    out.append((s, len(r.data) * 8 / (t * n), sac.kg_error(X, r.reconstruction), sac.sted(F, X, r.reconstruction)))
+print(json.dumps(out))
+'''
+
+
+def build(name, defines):
+    if not defines:
+        return ROOT / "build" / "libsac" / "libsac.so"
+    d = pathlib.Path("/tmp/sac_ablate") / name.replace(" ", "_").replace(".", "")
+    args = " ".join("-D%s=%r" % (k, v) for k, v in defines.items())
+    if not (d / "build.ninja").exists():
+        subprocess.run(["meson", "setup", str(d), str(ROOT), "-Dc_args=" + args, "-Dopencl=disabled"],
+                       check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(["meson", "compile", "-C", str(d), "sac"], check=True, stdout=subprocess.DEVNULL)
+    return d / "libsac" / "libsac.so"
+
+
+def at_sted(points, target=0.02):
+    import numpy as np
+    pts = sorted(points, key=lambda p: p[3])
+    st = np.log([p[3] for p in pts])
+    if not (st[0] <= np.log(target) <= st[-1]):
+        return None, None
+    b = np.exp(np.interp(np.log(target), st, np.log([p[1] for p in pts])))
+    kg = np.exp(np.interp(np.log(target), st, np.log([p[2] for p in pts])))
+    return b, kg
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--animations", default="horse_collapse,pdance,pjump,chickencrossing,samba")
+    ap.add_argument("--out", default=None, help="also write the table (markdown) here")
+    a = ap.parse_args()
+    names = a.animations.split(",")
+    libs = {v[0]: build(v[0], v[1]) for v in VARIANTS}
+    res = {}
+    for anim in names:
+        for vname, _, gop, _ in VARIANTS:
+            env = dict(os.environ, SAC_LIBRARY=str(libs[vname]), PYTHONPATH=str(ROOT / "python"))
+            p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, STEPS)),
+                                str(DATA / (anim + ".npz"))], env=env, capture_output=True, text=True, check=True)
+            res[(anim, vname)] = at_sted(json.loads(p.stdout))
+            b, kg = res[(anim, vname)]
+            print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED 0.02 outside the sweep"),
+                  flush=True)
+    lines = ["bpvf at STED 0.02 (KG % there), each technique removed on its own from the default encoder:", "",
+             "| variant | what | " + " | ".join(names) + " |", "|---|---" + "|---" * len(names) + "|"]
+    for vname, _, _, what in VARIANTS:
+        cells = []
+        for anim in names:
+            b, kg = res[(anim, vname)]
+            cells.append("%.3f (%.2f)" % (b, kg) if b else "-")
+        lines.append("| %s | %s | %s |" % (vname, what, " | ".join(cells)))
+    table = "\n".join(lines) + "\n"
+    print(table)
+    if a.out:
+        pathlib.Path(a.out).write_text(table)
+
+
+if __name__ == "__main__":
+    main()
