@@ -25,10 +25,14 @@ VARIANTS = [
     ("default", {}, 8, "the default encoder (format 1.1)"),
     ("no B-frames", {}, 1, "gop 1: P-frames only"),
     ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0}, 8, "B-frames with the P-frames' dead zone"),
+    ("dead zones 0.75 / 1.5", {"SAC_PRED_DEADZONE": 0.75, "SAC_PRED_B_DEADZONE_SCALE": 2.0}, 8,
+     "P-frames' dead zone 0.75 (the 0.1.0 value), B-frames' the same 1.5"),
     ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, "the encoder aims at the input itself"),
     ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, "drift following without its 3-step cap"),
-    ("normal dead zone 0.75", {"SAC_PRED_DEADZONE_NORMAL": 0.75}, 8, "the same dead zone on all three axes"),
-    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE_NORMAL": 0.75}, 1,
+    ("normal dead zone 1.5", {"SAC_PRED_DEADZONE_NORMAL": 1.5}, 8,
+     "twice the dead zone along the normal (paid with P-frames only; not kept)"),
+    ("P-only, normal dead zone 1.5", {"SAC_PRED_DEADZONE_NORMAL": 1.5}, 1, "the same, without B-frames"),
+    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75}, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 

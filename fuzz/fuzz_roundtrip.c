@@ -123,7 +123,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     o.polar = fl & 1;
     o.entropy_coding = (fl >> 1) & 1;
     o.mode = fl & 8 ? SAC_MODE_PREDICTIVE : SAC_MODE_PAPER;
-    if (o.mode == SAC_MODE_PREDICTIVE) o.step = 0.001 + 0.2 * (fl >> 4) / 15.0;
+    if (o.mode == SAC_MODE_PREDICTIVE) {
+        o.step = 0.001 + 0.2 * (fl >> 4) / 15.0;
+        o.gop = o.bases; /* 1..10: P-only, and B-frames of every depth up to MAXF frames */
+    }
     const double amp = 0.3 * next_byte(&b) / 255.0 * (fl & 4 ? 3 : 1);
     /* with bit 6, the whole animation scaled by 10^(-32..31): the size limits of the
      * float32 fingerprint and of the grids */

@@ -64,6 +64,9 @@ def streams():
     if "predictive" in modes():
         yield "predictive", sac.encode(f, p, mode="predictive")
         yield "predictive-iframes", sac.encode(f2, p2, mode="predictive", iframe_period=2)
+        yield "predictive-p-only", sac.encode(f, p, mode="predictive", gop=1)
+        f3, p3 = grid(4, 9)
+        yield "predictive-gop4-iframes", sac.encode(f3, p3, mode="predictive", gop=4, iframe_period=6)
 
 
 ROUNDTRIP = {

@@ -195,10 +195,10 @@ typedef struct sac_encode_options {
     sac_progress_fn progress; /* optional */
     void *progress_user;
     /* Predictive mode. The grid step, in units of frame 0's mean edge length (default 0.02).
-     * Every decoded vertex lies within 5 steps of its input in P-frames and 6.7 in B-frames
-     * (3 steps the encoder may follow its neighbours' shared error, which STED does not see,
-     * plus the dead zone: 0.75 step along each tangent and 1.5 along the normal, twice that
-     * in B-frames), and within half a step per coordinate in I-frames; errors never accumulate;
+     * Every decoded vertex lies within 4.1 steps of its input in P-frames and 5.6 in
+     * B-frames (3 steps the encoder may follow its neighbours' shared error, which STED does
+     * not see, plus the dead zone: 0.6 step per axis of the vertex's local frame, 1.5 in
+     * B-frames), and within half a step per coordinate in I-frames; errors never accumulate;
      * or a rate target: at most one of target_kg (percent), target_sted, target_bpvf may be
      * non-zero, and the encoder then searches the step that meets it (within 10 %). */
     double step;

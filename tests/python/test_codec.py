@@ -305,13 +305,13 @@ def test_predictive_is_the_default_and_round_trips_bit_for_bit(sample):
     _, dec = sac.decode(res.data, backend="cpu")
     assert np.array_equal(dec, res.reconstruction)
     # the error has a hard bound, in every frame (it does not accumulate): the encoder aims at
-    # most 3 steps from the input, and the dead zone adds at most (0.75, 0.75, 1.5) steps per
-    # local axis in P-frames, twice that in B-frames (sac.h)
+    # most 3 steps from the input, and the dead zone adds at most 0.6 step per local axis in
+    # P-frames, 1.5 in B-frames (sac.h)
     err = np.linalg.norm(dec.astype(np.float64) - frames[:15], axis=2).max(axis=1)
     slack = (1 + 1e-6), 8 * np.finfo(np.float32).eps * np.abs(frames).max()
     anchors = [f for f in range(15) if f % 8 == 0 or f == 14]
-    p_bound = info["grid_step"] * (3 + np.linalg.norm([0.75, 0.75, 1.5])) * slack[0] + slack[1]
-    b_bound = info["grid_step"] * (3 + 2 * np.linalg.norm([0.75, 0.75, 1.5])) * slack[0] + slack[1]
+    p_bound = info["grid_step"] * (3 + 0.6 * 3 ** 0.5) * slack[0] + slack[1]
+    b_bound = info["grid_step"] * (3 + 1.5 * 3 ** 0.5) * slack[0] + slack[1]
     assert info["gop"] == 8
     assert err[anchors].max() <= p_bound
     assert err.max() <= b_bound

@@ -20,10 +20,11 @@
 #define DEFAULT_STEP 0.02 /* in mean edge lengths: STED about 0.01 on the shared animations */
 /* B-frames are predicted from both sides and few frames refer to them, so their error feeds
  * back little: a wider dead zone there costs less error per bit saved. */
-/* Measured at STED 0.02 (gop 8): pdance 2.15 bpvf with 1.5, 2.00 with 2, 2.01 with 2.5, 2.05
- * with 3; horse_collapse 2.69, 2.61, 2.58, 2.58; KG grows with it. */
+/* Measured at STED 0.02 (gop 8, P dead zone 0.75): pdance 2.15 bpvf with 1.5, 2.00 with 2,
+ * 2.01 with 2.5, 2.05 with 3; horse_collapse 2.69, 2.61, 2.58, 2.58; KG grows with it. With
+ * the P dead zone at 0.6 (predictive.c), 2.5 keeps the B-frames' at 1.5 steps. */
 #ifndef SAC_PRED_B_DEADZONE_SCALE /* bench/ablations_predictive.py builds with -DSAC_PRED_B_DEADZONE_SCALE=... */
-#define SAC_PRED_B_DEADZONE_SCALE 2.0
+#define SAC_PRED_B_DEADZONE_SCALE 2.5
 #endif
 #define MAX_PASSES 24
 

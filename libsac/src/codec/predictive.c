@@ -17,8 +17,7 @@
  * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
  * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
  * Error bound: |decoded - input| <= SAC_PRED_DRIFT_MAX + |dead zone| steps, where the dead
- * zone is (0.75, 0.75, 1.5) steps per local axis in references and twice that in B-frames
- * (sac.h states the bound). Frame 0 and I-frames are snapped to the grid and coded spatially. */
+ * zone is 0.6 step per local axis in P-frames and 1.5 in B-frames (sac.h states it). Frame 0 and I-frames are snapped to the grid and coded spatially. */
 #include "codec/predictive.h"
 
 #include <math.h>
@@ -42,19 +41,22 @@
 /* Grid coordinates beyond 2^40 steps from the origin are damage, not data. */
 #define Q_LIMIT ((int64_t)1 << 40)
 /* The encoder's dead zone, in steps: a residual is coded as 0 while |x - prediction| is below
- * it. Above 1/2 it trades a little error (at most this many steps per coordinate instead of
- * half a step) for far fewer non-zero residuals, which also keeps the decoded neighbourhoods
- * consistent from frame to frame, so the predictions that use them stay good. Measured on
- * horse_collapse: 4.62 bpvf at STED 0.0137 with 0.75 against about 5.05 with 0.5; 1.0 is
- * worse again (4.45 at 0.0157, where 0.75 gives about 4.3). An encoder choice only: the
- * decoder never sees it. */
+ * it. Above 1/2 it trades a little error for far fewer non-zero residuals, which also keeps
+ * the decoded neighbourhoods consistent from frame to frame, so the predictions that use them
+ * stay good. With P-frames only 0.75 was best (horse_collapse: 4.62 bpvf at STED 0.0137
+ * against about 5.05 with 0.5; 1.0 worse again). With B-frames the anchors are worth more:
+ * 0.6 here and 1.5 in B-frames (SAC_PRED_B_DEADZONE_SCALE 2.5) against 0.75 and 1.5 gives,
+ * at STED 0.02, pdance 1.90 against 1.91 bpvf, horse_collapse 2.54 against 2.62, pjump 3.33
+ * against 3.43 (0.5 and 1.5: 1.93, 2.55; 1.0 and 1.5: 2.10, 2.84). An encoder choice only:
+ * the decoder never sees it. */
 #ifndef SAC_PRED_DEADZONE /* bench/ablations_predictive.py builds with -DSAC_PRED_DEADZONE=... */
-#define SAC_PRED_DEADZONE 0.75
+#define SAC_PRED_DEADZONE 0.6
 #endif
-/* Along the normal (measured on pdance at STED 0.02 with DRIFT_FOLLOW: 1.5 gives 2.49 bpvf
- * against 2.61 with 0.75; 2.0 gives 2.52, 3.0 2.69). */
+/* Along the normal. STED barely sees an error there, and with P-frames only a wider dead zone
+ * paid (pdance at STED 0.02: 1.5 gave 2.49 bpvf against 2.61 with 0.75); with B-frames it no
+ * longer does (gop 8: 0.75 gives 1.91, 1.0 1.96, 1.5 2.08; horse_collapse 2.62, 2.61, 2.66). */
 #ifndef SAC_PRED_DEADZONE_NORMAL /* bench/ablations_predictive.py builds with -DSAC_PRED_DEADZONE_NORMAL=... */
-#define SAC_PRED_DEADZONE_NORMAL 1.5
+#define SAC_PRED_DEADZONE_NORMAL 0.75
 #endif
 /* How much of the decoded neighbours' shared error the encoder follows (see aim(); on pdance
  * at STED 0.02: 0.5 -> 2.75 bpvf, 0.7 -> 2.65, 0.85 -> 2.61, 1.0 lets KG grow to 0.4 %). */
@@ -438,8 +440,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         for (int k = 0; k < 3; k++)
             for (int r = 0; r < 3; r++) p->normal[3 * (size_t)f[k] + (size_t)r] += x[r];
     }
-    /* the dead zone per local axis (tangent, tangent, normal): STED barely sees an error
-     * along the normal (edge lengths change to second order), so it is wider there */
+    /* the dead zone per local axis (tangent, tangent, normal) */
     const double dz[3] = {SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE_NORMAL * dz_scale};
     for (size_t k = 0; k < p->n; k++) {
         const uint32_t v = p->order[k];
