@@ -4,7 +4,8 @@
 
 Paper mode (l = 100, 18 bits): polar decomposition on/off (the paper's Fig 5), arithmetic
 coding on/off (Fig 9), the number of bases, the quantization bits.
-Predictive mode: I-frame periods (the rate cost of random access) at the default step.
+Predictive mode: I-frame periods (the rate cost of random access) at the default step, with
+B-frames (gop 8) and without (gop 1).
 Reads ../shared/data/NAME.npz.
 """
 import pathlib
@@ -42,9 +43,12 @@ def main():
             run(name, faces, frames, "paper, l = %d" % l, mode="paper", bases=l)
         for b in (12, 14, 16):
             run(name, faces, frames, "paper, %d bits" % b, mode="paper", bits=b)
-        run(name, faces, frames, "predictive (default step 0.02)")
-        for k in (10, 30):
+        run(name, faces, frames, "predictive (default step 0.02, gop 8)")
+        for k in (8, 16, 32):
             run(name, faces, frames, "predictive, I-frame every %d" % k, iframe_period=k)
+        run(name, faces, frames, "predictive, gop 1 (P-frames only)", gop=1)
+        for k in (10, 30):
+            run(name, faces, frames, "predictive, gop 1, I-frame every %d" % k, gop=1, iframe_period=k)
 
 
 if __name__ == "__main__":

@@ -189,7 +189,8 @@ typedef struct sac_encode_options {
     unsigned bases;           /* paper mode: l, manifold harmonic bases, 1..min(nverts-1, 4096); default 100 */
     unsigned bits;            /* paper mode: descriptor quantization bits, 1..24; default 18 */
     unsigned frame0_bits;     /* paper mode: position bits of I-frames, 1..30; default 16 */
-    unsigned iframe_period;   /* an I-frame every K frames (random access); 0 = frame 0 only */
+    unsigned iframe_period;   /* a random-access frame every K frames; 0 = frame 0 only. Predictive
+                                 mode: coded on its own or from frame 0, whichever is smaller */
     int polar;                /* 1: polar decomposition (default); 0: code J's 9 entries (Fig 5) */
     int entropy_coding;       /* 1: adaptive arithmetic coding (default); 0: fixed-width (Fig 9) */
     sac_progress_fn progress; /* optional */

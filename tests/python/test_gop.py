@@ -95,3 +95,27 @@ def test_every_prefix_of_a_grouped_stream_fails_cleanly_or_decodes_exactly(sampl
             pass
         d.close()
         assert got < 10 or cut >= len(data) - 16, cut
+
+
+def _section_types(data):
+    out, p = [], 64
+    while p + 12 <= len(data):
+        length = int.from_bytes(data[p + 4:p + 8], "little")
+        out.append(data[p])
+        p += 12 + length
+    return out
+
+
+def test_random_access_frames_from_frame_0_are_chosen_when_smaller(sample):
+    # the sample's later frames resemble frame 0 far more than nothing does: the encoder codes
+    # its random-access frames from frame 0 (section type 7), and seeking to any frame after one
+    # decodes the same frames as playing the stream through
+    faces, frames = sample
+    res = sac.encode_with_details(faces, frames[:25], iframe_period=8, step=0.03, backend="cpu")
+    types = _section_types(res.data)
+    assert types.count(7) + types.count(4) == 3 and 7 in types, types
+    d = sac.Decoder(res.data, backend="cpu")
+    for f in (24, 9, 16, 17, 8):
+        d.seek(f)
+        assert np.array_equal(d.next_frame(), res.reconstruction[f]), f
+    d.close()

@@ -63,6 +63,7 @@ typedef struct scan_result {
     double grid_step;   /* predictive mode */
     unsigned gop;       /* predictive mode: frames per group (1: format 1.0) */
     size_t intact;      /* sections (in coding order, frame 0's included) that read correctly */
+    int v11;            /* predictive mode: a format 1.1 stream (GRID holds gop) */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -93,6 +94,7 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
         res->bytes[2] = r.pos - at;
         if (payload.size == 32 || payload.size == 33) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
         res->gop = payload.size == 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
+        res->v11 = payload.size == 33;
         if (res->gop < 1 || res->gop > SAC_GOP_MAX)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section declares %u frames per group (1..%d)", res->gop, SAC_GOP_MAX);
         at = r.pos;
@@ -144,6 +146,8 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
             int iframe = h->iframe_period && f % h->iframe_period == 0;
             uint8_t want = want_end ? SAC_SECTION_END : iframe ? SAC_SECTION_IFRAME
                            : plan && plan[i].kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME;
+            /* format 1.1: a random-access frame may be predicted from frame 0 instead */
+            if (iframe && !want_end && predictive && res->v11 && type == SAC_SECTION_RFRAME) want = SAC_SECTION_RFRAME;
             if (type != want)
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: expected section type %u, found %u", f,
                                 want, type);
@@ -156,7 +160,7 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
         }
         if (i == h->nframes) break;
         if (offset && f < offset_count) offset[f] = at;
-        res->bytes[type == SAC_SECTION_IFRAME ? 4 : 3] += r.pos - at;
+        res->bytes[type == SAC_SECTION_IFRAME || type == SAC_SECTION_RFRAME ? 4 : 3] += r.pos - at;
         intact = i + 1;
     }
     res->available = res->intact = intact;
@@ -408,7 +412,11 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
     uint32_t stored = sac__get_u32(&payload);
     if (sac__reader_failed(&payload) || stored != f)
         return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "expected frame %zu, the stream holds frame %u", f, stored);
-    if (!refs) {
+    if (!refs && type == SAC_SECTION_RFRAME) { /* a random-access frame from frame 0 */
+        const sac_pred_refs r0 = {d->pos0, NULL, NULL, NULL, 0.0};
+        err = sac__pred_inter_decode(d->pred, &d->msg, &r0, &payload, dst, rabs);
+        memset(rabs, 0, d->h.nverts * sizeof *rabs);
+    } else if (!refs) {
         err = sac__pred_intra_decode(d->a, &d->msg, &payload, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
                                      d->grid_step, 0, dst);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);

@@ -73,7 +73,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, &p);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
-    if (err == SAC_OK && (!plan || !rabs)) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
+    if (err == SAC_OK && (!plan || !rabs || !alt)) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, NULL);
     st->bytes_pframes = st->bytes_iframes = 0;
     t0 = sac__now();
@@ -81,27 +82,49 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
         const sac_gop_entry *e = &plan[i];
         const size_t f = e->frame;
         const int intra = e->kind == SAC_GOP_INTRA;
-        sec = sac__section_begin(&w, intra ? SAC_SECTION_IFRAME : e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
-        sac__put_u32(&w, (uint32_t)f);
         double *out = recon + f * 3 * n;
         if (intra) {
-            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, step, frames + f * 3 * n, 0, &w, out);
+            /* a random-access frame: coded on its own, or predicted from frame 0 (which a
+             * decoder always holds), whichever is smaller */
+            sac_writer wi, wr;
+            sac__writer_init(&wi, a);
+            sac__writer_init(&wr, a);
+            sac__put_u32(&wi, (uint32_t)f);
+            sac__put_u32(&wr, (uint32_t)f);
+            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, step, frames + f * 3 * n, 0, &wi, out);
+            const sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0};
+            if (err == SAC_OK)
+                err = sac__pred_inter_encode(p, msg, &r0, frames + f * 3 * n, 1.0, &wr, alt, rabs + f * n);
+            if (err == SAC_OK && (sac__writer_error(&wi) != SAC_OK || sac__writer_error(&wr) != SAC_OK))
+                err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+            if (err == SAC_OK) {
+                const int from0 = wr.size < wi.size;
+                if (from0) memcpy(out, alt, 3 * n * sizeof(double));
+                sec = sac__section_begin(&w, from0 ? SAC_SECTION_RFRAME : SAC_SECTION_IFRAME);
+                sac__put_bytes(&w, from0 ? wr.data : wi.data, from0 ? wr.size : wi.size);
+                sac__section_end(&w, sec);
+                st->bytes_iframes += w.size - sec;
+            }
             memset(rabs + f * n, 0, n * sizeof *rabs);
+            sac__writer_free(&wi);
+            sac__writer_free(&wr);
         } else {
+            sec = sac__section_begin(&w, e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
+            sac__put_u32(&w, (uint32_t)f);
             sac_pred_refs r = {recon + (size_t)e->ref_a * 3 * n, sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
                                e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
                                e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
                                e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0};
             err = sac__pred_inter_encode(p, msg, &r, frames + f * 3 * n, e->kind == SAC_GOP_B ? SAC_PRED_B_DEADZONE_SCALE : 1.0, &w,
                                          out, rabs + f * n);
+            sac__section_end(&w, sec);
+            st->bytes_pframes += w.size - sec;
         }
-        sac__section_end(&w, sec);
-        if (intra) st->bytes_iframes += w.size - sec;
-        else st->bytes_pframes += w.size - sec;
         if (o->progress) o->progress(o->progress_user, i + 1, t);
     }
     sac__free(a, plan);
     sac__free(a, rabs);
+    sac__free(a, alt);
     st->t_code = sac__now() - t0;
     sec = sac__section_begin(&w, SAC_SECTION_END);
     sac__put_u32(&w, (uint32_t)t);

@@ -26,6 +26,7 @@ enum {
     SAC_SECTION_IFRAME = 4,
     SAC_SECTION_GRID = 5, /* predictive mode: the position grid, before MESH */
     SAC_SECTION_BFRAME = 6, /* predictive mode (format 1.1): a B-frame */
+    SAC_SECTION_RFRAME = 7, /* predictive mode (format 1.1): a random-access frame predicted from frame 0 */
     SAC_SECTION_END = 255
 };
 
