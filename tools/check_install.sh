@@ -28,7 +28,9 @@ done
 echo "check_install: cc examples/player.c \$(pkg-config --cflags --libs libsac)"
 cc -std=c99 -Wall -Wextra -Werror -O2 examples/player.c $(pkg-config --cflags --libs libsac) -o "$tmp/player"
 python3 -m sac --quiet encode python/sac/data/cloth_vellum_drape.npz "$tmp/sample.sac" --backend cpu
-LD_LIBRARY_PATH="$libdir" ldd "$tmp/player" | grep -q "$tmp/stage" \
+# (grep without -q: it reads all of ldd's output, so ldd never dies of SIGPIPE, which pipefail
+# would report as a failure)
+LD_LIBRARY_PATH="$libdir" ldd "$tmp/player" | grep "$tmp/stage" >/dev/null \
   || { echo "check_install: the player does not load the installed libsac" >&2; exit 1; }
 LD_LIBRARY_PATH="$libdir" "$tmp/player" "$tmp/sample.sac" --backend cpu --dump "$tmp/frames.f32" | tee "$tmp/player.out" \
   | awk 'NR <= 4 || /^decoded/'
