@@ -24,7 +24,7 @@ STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 VARIANTS = [
     ("default", {}, 8, "the default encoder (format 1.1)"),
     ("no B-frames", {}, 1, "gop 1: P-frames only"),
-    ("no B-frames, dead zone 0.75", {"SAC_PRED_DEADZONE": 0.75}, 1,
+    ("no B-frames (dead zone 0.75)", {"SAC_PRED_DEADZONE": 0.75}, 1,
      "gop 1 with the P-only encoder's own best dead zone (0.75)"),
     ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0}, 8, "B-frames with the P-frames' dead zone"),
     ("dead zones 0.75 / 1.5", {"SAC_PRED_DEADZONE": 0.75, "SAC_PRED_B_DEADZONE_SCALE": 2.0}, 8,
@@ -80,12 +80,12 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--animations", default="horse_collapse,pdance,pjump,chickencrossing,samba")
     ap.add_argument("--out", default=None, help="also write the table (markdown) here")
-    ap.add_argument("--variants", default=None, help="only these variants (comma-separated names)")
+    ap.add_argument("--variants", default=None, help="only these variants (names separated by semicolons)")
     a = ap.parse_args()
     names = a.animations.split(",")
     global VARIANTS
     if a.variants:
-        VARIANTS = [v for v in VARIANTS if v[0] in a.variants.split(",")]
+        VARIANTS = [v for v in VARIANTS if v[0] in a.variants.split(";")]
     libs = {v[0]: build(v[0], v[1]) for v in VARIANTS}
     res = {}
     for anim in names:

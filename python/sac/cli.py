@@ -136,7 +136,7 @@ def cmd_demo(a):
     raw = frames.nbytes + faces.astype(np.int32).nbytes
     print("size      %d bytes raw (float32 positions + int32 faces) -> %d bytes (ratio %.1f:1)"
           % (raw, len(data), raw / len(data)))
-    print("rate      %.3f bpvf (whole stream), %.3f bpvf (P-frames alone)" % (info["bpvf"], info["bpvf_pframes"]))
+    print("rate      %.3f bpvf (whole stream), %.3f bpvf (inter-coded frames alone)" % (info["bpvf"], info["bpvf_pframes"]))
     print("error     KG %.4f %%, STED %.5f" % (sac.kg_error(frames, dec), sac.sted(faces, frames, dec)))
     print("time      encode %.2f s (%.1f ms/frame), decode %.2f s (%.1f ms/frame), backend %s"
           % (t_enc, 1e3 * t_enc / t, t_dec, 1e3 * t_dec / t, sac.Context(a.backend).backend))
