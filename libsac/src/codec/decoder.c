@@ -495,6 +495,18 @@ static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
 static sac_error pred_frame(sac_decoder *d, size_t f, const double **out)
 {
     const sac_gop_entry *e = &d->plan[d->plan_pos[f]];
+    if (e->kind == SAC_GOP_INTRA) {
+        /* a random-access frame: start the segment after it at it, so that a seek there
+         * decodes that frame alone (the B-frames before it would need the anchor chain) */
+        const size_t next = f + 1 < d->h.nframes ? d->plan[d->plan_pos[f + 1]].seg_b : f;
+        sac_error err = pred_enter_segment(d, f, next);
+        if (err != SAC_OK) {
+            d->seg_valid = 0;
+            return err;
+        }
+        *out = slot_pos(d, 0);
+        return SAC_OK;
+    }
     sac_error err = pred_enter_segment(d, e->seg_a, e->seg_b);
     if (err != SAC_OK) {
         d->seg_valid = 0;
