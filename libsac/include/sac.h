@@ -201,7 +201,8 @@ typedef struct sac_encode_options {
      * not see, plus the dead zone: 0.6 step per axis of the vertex's local frame, 1.5 in
      * B-frames), and within half a step per coordinate in I-frames; errors never accumulate;
      * or a rate target: at most one of target_kg (percent), target_sted, target_bpvf may be
-     * non-zero, and the encoder then searches the step that meets it (within 10 %). */
+     * non-zero, and the encoder then searches the step that meets it from below (within 3 %
+     * where ten passes reach it, within 10 % always). */
     double step;
     double target_kg;
     double target_sted;

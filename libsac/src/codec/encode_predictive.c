@@ -3,7 +3,8 @@
  * One pass codes every frame on a grid of the given step (predictive.c). With a target
  * (KG, STED or bpvf) the encoder searches the step: the error grows and the rate falls
  * monotonically with the step (up to quantization noise), so a bracketing search on
- * log(step) finds one that meets the target from below within 10 % in a dozen passes. */
+ * log(step) finds one that meets the target from below within 3 % in about ten passes (within
+ * 10 % always). */
 #include <math.h>
 #include <string.h>
 #include <stdlib.h>
@@ -27,6 +28,11 @@
 #define SAC_PRED_B_DEADZONE_SCALE 2.5
 #endif
 #define MAX_PASSES 24
+/* Rate control stops at a pass within 3 % below the target, or after SAC_RATE_PASSES passes
+ * at one within 10 %: closer to the target is fewer bits for the same promise (at STED 0.02 a
+ * 10 % window left up to 5 % of the rate on the table). */
+#define SAC_RATE_TIGHT 0.97
+#define SAC_RATE_PASSES 10
 
 typedef struct pass_result {
     uint8_t *data;
@@ -212,7 +218,8 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
             } else {
                 sac__free(a, cur.data);
             }
-            if (meets && r >= 0.9) break; /* within 10 % */
+            if (meets && r >= SAC_RATE_TIGHT) break;
+            if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
             if (meets) s_ok = s;
             else s_bad = s;
             if (s_ok > 0 && s_bad > 0) s = sqrt(s_ok * s_bad);
