@@ -75,3 +75,21 @@ def small_anim():
 def anim_factory():
     """make_animation itself, for tests that need other sizes: anim_factory(nx, ny, t, seed)."""
     return make_animation
+
+
+def stream_sections(data):
+    """(offset, type, length) of every section of a libsac stream (after the 12-byte preamble
+    and the 52-byte header; doc/format.md)."""
+    out, pos = [], 64
+    while pos < len(data):
+        typ, length = data[pos], int.from_bytes(data[pos + 4:pos + 8], "little")
+        out.append((pos, typ, length))
+        pos += 12 + length
+    return out
+
+
+def stream_recrc(data, offset, length):
+    """Recomputes the crc32 of the section at offset (data: a bytearray), after an edit."""
+    import zlib
+    body = bytes(data[offset:offset + 8 + length])
+    data[offset + 8 + length:offset + 12 + length] = zlib.crc32(body).to_bytes(4, "little")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import sac
-from conftest import shared_data_path
+from conftest import shared_data_path, stream_recrc as _recrc, stream_sections as _sections
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz"
@@ -151,22 +151,6 @@ def test_symmetric_meshes_round_trip_where_eigenvalues_repeat():
     _, dec = sac.decode(res.data, backend="cpu")
     assert np.array_equal(dec, res.reconstruction)
     assert sac.kg_error(frames, dec) < 5
-
-
-def _sections(data):
-    """(offset, type, length) of every section after the 12-byte preamble and 52-byte header."""
-    out, pos = [], 64
-    while pos < len(data):
-        typ, length = data[pos], int.from_bytes(data[pos + 4:pos + 8], "little")
-        out.append((pos, typ, length))
-        pos += 12 + length
-    return out
-
-
-def _recrc(data, offset, length):
-    import zlib
-    body = bytes(data[offset:offset + 8 + length])
-    data[offset + 8 + length:offset + 12 + length] = zlib.crc32(body).to_bytes(4, "little")
 
 
 def test_a_decoder_whose_basis_differs_refuses(sample_encoded):

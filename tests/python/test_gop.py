@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import sac
+from conftest import stream_recrc, stream_sections
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz"
@@ -49,28 +50,15 @@ def test_gop_out_of_range_is_refused(sample):
         sac.encode(faces, frames[:4], gop=-1, backend="cpu")
 
 
-def _grid_section(data):
-    """Offset of the GRID section's payload (the section after the 12 + 52 header bytes)."""
-    at = 12 + 52
-    assert data[at] == 5, "GRID is the first section"
-    return at + 8
-
-
-def _recrc(data, start):
-    import zlib
-    length = int.from_bytes(data[start + 4:start + 8], "little")
-    body = bytes(data[start:start + 8 + length])
-    data[start + 8 + length:start + 12 + length] = zlib.crc32(body).to_bytes(4, "little")
-
-
 @pytest.mark.parametrize("value", [0, 65, 255])
 def test_a_stream_declaring_a_bad_gop_is_refused(sample, value):
     faces, frames = sample
     data = bytearray(sac.encode(faces, frames[:6], backend="cpu"))
-    g = _grid_section(data)
-    assert data[g + 32] == 8
-    data[g + 32] = value
-    _recrc(data, g - 8)
+    at, typ, length = stream_sections(data)[0]
+    assert typ == 5 and length == 33, "GRID is the first section, 33 bytes in format 1.1"
+    assert data[at + 8 + 32] == 8
+    data[at + 8 + 32] = value
+    stream_recrc(data, at, length)
     with pytest.raises(sac.CorruptStreamError, match="frames per group"):
         sac.decode(bytes(data), backend="cpu")
 
@@ -97,22 +85,13 @@ def test_every_prefix_of_a_grouped_stream_fails_cleanly_or_decodes_exactly(sampl
         assert got < 10 or cut >= len(data) - 16, cut
 
 
-def _section_types(data):
-    out, p = [], 64
-    while p + 12 <= len(data):
-        length = int.from_bytes(data[p + 4:p + 8], "little")
-        out.append(data[p])
-        p += 12 + length
-    return out
-
-
 def test_random_access_frames_from_frame_0_are_chosen_when_smaller(sample):
     # the sample's later frames resemble frame 0 far more than nothing does: the encoder codes
     # its random-access frames from frame 0 (section type 7), and seeking to any frame after one
     # decodes the same frames as playing the stream through
     faces, frames = sample
     res = sac.encode_with_details(faces, frames[:25], iframe_period=8, step=0.03, backend="cpu")
-    types = _section_types(res.data)
+    types = [typ for _, typ, _ in stream_sections(res.data)]
     assert types.count(7) + types.count(4) == 3 and 7 in types, types
     d = sac.Decoder(res.data, backend="cpu")
     for f in (24, 9, 16, 17, 8):
