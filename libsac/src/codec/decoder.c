@@ -67,9 +67,10 @@ typedef struct scan_result {
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
- * (sized after the header is read: the caller passes a callback-free two-pass instead). */
-static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_result *res, size_t *offset,
-                      size_t offset_count)
+ * (sized after the header is read: the caller passes a callback-free two-pass instead). a: the
+ * allocator for the predictive mode's coding plan (NULL: malloc). */
+static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, sac_message *msg, scan_result *res,
+                      size_t *offset, size_t offset_count)
 {
     memset(res, 0, sizeof *res);
     sac_reader r;
@@ -127,11 +128,11 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
     sac_gop_entry *plan = NULL;
     uint32_t *pos = NULL;
     if (predictive && h->nframes > 1) {
-        plan = malloc(h->nframes * sizeof *plan);
-        pos = malloc(h->nframes * sizeof *pos);
+        plan = sac__alloc(a, h->nframes, sizeof *plan);
+        pos = sac__alloc(a, h->nframes, sizeof *pos);
         if (!plan || !pos) {
-            free(plan);
-            free(pos);
+            sac__free(a, plan);
+            sac__free(a, pos);
             return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the plan of %u frames", (unsigned)h->nframes);
         }
         sac__gop_plan(h->nframes, res->gop, h->iframe_period, plan, pos);
@@ -170,8 +171,8 @@ static sac_error scan(const uint8_t *data, size_t size, sac_message *msg, scan_r
                 res->available = f;
                 break;
             }
-    free(plan);
-    free(pos);
+    sac__free(a, plan);
+    sac__free(a, pos);
     if (res->damage == SAC_OK && sac__reader_left(&r) != 0) {
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu trailing bytes after the END section", sac__reader_left(&r));
     }
@@ -227,7 +228,7 @@ sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *in
     }
     scan_result *res = malloc(sizeof *res);
     if (!res) return SAC_ERROR_OUT_OF_MEMORY;
-    sac_error err = scan(data, size, &msg, res, NULL, 0);
+    sac_error err = scan(NULL, data, size, &msg, res, NULL, 0);
     if (err == SAC_OK) fill_info(res, info);
     else if (error_message && error_message_size) snprintf(error_message, error_message_size, "%s", msg.text);
     free(res);
@@ -346,7 +347,7 @@ sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size, sa
     }
     d->ctx = ctx;
     d->a = a;
-    if ((err = scan(data, size, &msg, res, NULL, 0)) != SAC_OK) goto fail;
+    if ((err = scan(a, data, size, &msg, res, NULL, 0)) != SAC_OK) goto fail;
     d->h = res->h;
     const size_t n = d->h.nverts, m = d->h.ntris, t = d->h.nframes;
     d->data = sac__alloc(a, size, 1);
@@ -361,7 +362,7 @@ sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size, sa
     }
     memcpy(d->data, data, size);
     d->size = size;
-    if ((err = scan(d->data, size, &msg, res, d->offset, t)) != SAC_OK) goto fail;
+    if ((err = scan(a, d->data, size, &msg, res, d->offset, t)) != SAC_OK) goto fail;
     d->info.struct_size = sizeof d->info;
     fill_info(res, &d->info);
     d->available = res->available;
