@@ -126,6 +126,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (o.mode == SAC_MODE_PREDICTIVE) {
         o.step = 0.001 + 0.2 * (fl >> 4) / 15.0;
         o.gop = o.bases; /* 1..10: P-only, and B-frames of every depth up to MAXF frames */
+        o.fits = o.bits % 5; /* 0 (all local fits) .. 4; 1: the rigid fit alone */
     }
     const double amp = 0.3 * next_byte(&b) / 255.0 * (fl & 4 ? 3 : 1);
     /* with bit 6, the whole animation scaled by 10^(-32..31): the size limits of the
@@ -145,8 +146,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
 #ifdef FUZZ_VERBOSE /* for reading a crash: what the input chose */
     fprintf(stderr, "fuzz: n %zu, m %zu, t %zu, mode %d, bases %u, bits %u, frame0_bits %u, iframes %u, polar %d, "
-            "entropy %d, step %g, amplitude %g, scale %g\n", n, m, t, (int)o.mode, o.bases, o.bits, o.frame0_bits,
-            o.iframe_period, o.polar, o.entropy_coding, o.step, amp, scale);
+            "entropy %d, step %g, fits %u, amplitude %g, scale %g\n", n, m, t, (int)o.mode, o.bases, o.bits, o.frame0_bits,
+            o.iframe_period, o.polar, o.entropy_coding, o.step, o.fits, amp, scale);
 #endif
     sac_context *ctx = fuzz_context();
     if (!ctx) abort();

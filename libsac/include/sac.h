@@ -38,7 +38,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 2
+#define SAC_VERSION_MINOR 3
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -211,6 +211,11 @@ typedef struct sac_encode_options {
      * P-frame (or an I-frame); the frames between are B-frames, predicted from both sides.
      * 1 gives the P-only structure of format 1.0. */
     unsigned gop;
+    /* Predictive mode: how many local fits the encoder tries per inter-coded frame, keeping
+     * the one that codes it smallest (1..4; 0 = the default, all 4). 1 is the rigid fit alone
+     * (format 1.1's predictor) and encodes about 4 times faster; on skinned characters all 4
+     * cost 30 to 45 % fewer bits. */
+    unsigned fits;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);

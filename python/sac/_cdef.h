@@ -94,6 +94,7 @@ typedef struct sac_encode_options {
     double target_sted;
     double target_bpvf;
     unsigned gop;
+    unsigned fits;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);

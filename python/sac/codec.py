@@ -44,13 +44,13 @@ def _frames_array(frames):
 
 
 def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
-             target_sted=0.0, target_bpvf=0.0, gop=8):
+             target_sted=0.0, target_bpvf=0.0, gop=8, fits=0):
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
         raise ValueError("mode must be one of %s, got %r" % (sorted(_MODES), mode))
     for name, value in (("bases", bases), ("bits", bits), ("frame0_bits", frame0_bits),
-                        ("iframe_period", iframe_period), ("gop", gop)):
+                        ("iframe_period", iframe_period), ("gop", gop), ("fits", fits)):
         if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
             raise ValueError("%s must be a non-negative int, got %r" % (name, value))
     opts.mode = _MODES[mode]
@@ -59,6 +59,7 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
     opts.frame0_bits = int(frame0_bits)
     opts.iframe_period = int(iframe_period)
     opts.gop = int(gop)
+    opts.fits = int(fits)
     opts.polar = 1 if polar else 0
     opts.entropy_coding = 1 if entropy_coding else 0
     for name, value in (("step", step), ("target_kg", target_kg), ("target_sted", target_sted),
@@ -73,7 +74,7 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=8, progress=None, context=None, backend="auto"):
+                        target_bpvf=None, gop=8, fits=0, progress=None, context=None, backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
     Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict).
@@ -81,7 +82,7 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
     opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
-                    target_sted, target_bpvf, gop)
+                    target_sted, target_bpvf, gop, fits)
     keep = []
     progress = _progress.make(progress, "encode")   # True: a tqdm bar (or a stderr line)
     if progress is not None:
@@ -115,7 +116,8 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     decoded neighbourhood; step (grid step in mean edge lengths, default 0.02) or one of
     target_kg (percent), target_sted, target_bpvf sets the quality; gop (8) frames per group:
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
-    only, the structure of format 1.0).
+    only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
+    smallest kept (1: the rigid fit alone, about 4 times faster to encode).
     mode="paper": the method of the paper, faithfully: bases (l, 100), bits (18), frame0_bits
     (16), polar (True), entropy_coding (True).
     Both: iframe_period (0: frame 0 only), progress (callable(done, total), or True for a

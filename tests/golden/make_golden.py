@@ -12,9 +12,10 @@ give and the number of frames that decode before it (-1: sac_decoder_create refu
 Everything goes to MANIFEST.txt next to this file; test_golden.c reads only that and the
 streams.
 
-Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only) and are
-frozen: this script keeps them and their manifest lines as they are, so that every later
-decoder is checked against what that version decoded.
+Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only), those named
+*-v1.1-* by libsac 0.2.0 (format 1.1: B-frames, the rigid fit only); both are frozen: this
+script keeps them and their manifest lines as they are, so that every later decoder is
+checked against what those versions decoded.
 """
 import hashlib
 import os
@@ -110,12 +111,12 @@ def valid_streams():
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-*, *-v1.1-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if "-v1.0-" in ln.split(" ")[0]]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-"))]
 
 
 def damaged_predictive(base):
@@ -123,6 +124,9 @@ def damaged_predictive(base):
     secs = sections(base)
     bframes = [s for s in secs if s[1] == 6]
     yield "truncated-in-bframe", base[:bframes[0][2] + bframes[0][3] // 2]
+    b = bytearray(base)
+    b[bframes[0][2] + 4] = 4  # format 1.2: the first B-frame's fit byte, one past the last fit
+    yield "fit-byte-out-of-range", recrc(bytes(b))
 
 
 def damaged(base):

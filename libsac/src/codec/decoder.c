@@ -38,6 +38,7 @@ struct sac_decoder {
     sac_session *s;        /* paper mode */
     sac_pred *pred;        /* predictive mode */
     double grid_origin[3], grid_step;
+    int fits;              /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
     /* predictive mode: the coding plan (codec/gop.h) and the decoded frames of the segment
      * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
      * residual sizes; a2 holds the anchor before seg_a (a P-frame's second reference). */
@@ -63,7 +64,8 @@ typedef struct scan_result {
     double grid_step;   /* predictive mode */
     unsigned gop;       /* predictive mode: frames per group (1: format 1.0) */
     size_t intact;      /* sections (in coding order, frame 0's included) that read correctly */
-    int v11;            /* predictive mode: a format 1.1 stream (GRID holds gop) */
+    int v11;            /* predictive mode: a format 1.1 stream or later (GRID holds gop) */
+    int fits;           /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -93,9 +95,13 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_at = (size_t)(payload.data - data);
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
-        if (payload.size == 32 || payload.size == 33) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
-        res->gop = payload.size == 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
-        res->v11 = payload.size == 33;
+        /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits) */
+        if (payload.size >= 32 && payload.size <= 34) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
+        res->gop = payload.size >= 33 && payload.size <= 34 ? payload.data[32] : 1; /* format 1.0: P-frames only */
+        res->v11 = payload.size == 33 || payload.size == 34;
+        res->fits = payload.size == 34 ? payload.data[33] : 0;
+        if (res->fits > 1)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's fits byte is %d (0 or 1)", res->fits);
         if (res->gop < 1 || res->gop > SAC_GOP_MAX)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section declares %u frames per group (1..%d)", res->gop, SAC_GOP_MAX);
         at = r.pos;
@@ -300,7 +306,9 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     for (int k = 0; k < 3; k++) d->grid_origin[k] = sac__get_f64(&gr);
     d->grid_step = sac__get_f64(&gr);
     d->gop = res->gop;
-    if (res->basis_len == 33) (void)sac__get_u8(&gr); /* gop, read by scan */
+    d->fits = res->fits;
+    if (res->basis_len >= 33) (void)sac__get_u8(&gr); /* gop, read by scan */
+    if (res->basis_len >= 34) (void)sac__get_u8(&gr); /* fits, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -413,8 +421,15 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
     uint32_t stored = sac__get_u32(&payload);
     if (sac__reader_failed(&payload) || stored != f)
         return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "expected frame %zu, the stream holds frame %u", f, stored);
+    const int inter = refs || type == SAC_SECTION_RFRAME;
+    unsigned fit = 0;
+    if (inter && d->fits) {
+        fit = sac__get_u8(&payload);
+        if (sac__reader_failed(&payload) || fit >= SAC_PRED_FITS)
+            return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: local fit %u (0..%d)", f, fit, SAC_PRED_FITS - 1);
+    }
     if (!refs && type == SAC_SECTION_RFRAME) { /* a random-access frame from frame 0 */
-        const sac_pred_refs r0 = {d->pos0, NULL, NULL, NULL, 0.0};
+        const sac_pred_refs r0 = {d->pos0, NULL, NULL, NULL, 0.0, fit};
         err = sac__pred_inter_decode(d->pred, &d->msg, &r0, &payload, dst, rabs);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else if (!refs) {
@@ -422,7 +437,9 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
                                      d->grid_step, 0, dst);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else {
-        err = sac__pred_inter_decode(d->pred, &d->msg, refs, &payload, dst, rabs);
+        sac_pred_refs rf = *refs;
+        rf.fit = fit;
+        err = sac__pred_inter_decode(d->pred, &d->msg, &rf, &payload, dst, rabs);
     }
     if (err == SAC_OK && sac__reader_left(&payload) != 0)
         err = sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: %zu unexpected trailing bytes", f, sac__reader_left(&payload));
@@ -440,7 +457,7 @@ static sac_error pred_decode_entry(sac_decoder *d, const sac_gop_entry *e, size_
     if (e->ref_a2 != SAC_GOP_NONE && !d->a2_valid)
         return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its second reference is not decoded", (unsigned)e->frame);
     sac_pred_refs r = {slot_pos(d, ia), sac__gop_is_intra(d->h.iframe_period, e->ref_a) ? NULL : slot_rabs(d, ia),
-                       e->ref_a2 != SAC_GOP_NONE ? d->a2 : NULL, NULL, 0.0};
+                       e->ref_a2 != SAC_GOP_NONE ? d->a2 : NULL, NULL, 0.0, 0};
     if (e->kind == SAC_GOP_B) {
         r.b = slot_pos(d, e->ref_b - a);
         r.alpha = (double)(e->frame - e->ref_a) / (double)(e->ref_b - e->ref_a);

@@ -40,10 +40,63 @@ typedef struct pass_result {
     double kg, sted;
 } pass_result;
 
-/* One encode at absolute step; recon (t x n x 3 doubles) receives the decoded frames. */
+/* Scratch for choosing a frame's fit: the best candidate so far. */
+typedef struct fit_trial {
+    sac_writer w;
+    double *out;
+    uint32_t *rabs;
+} fit_trial;
+
+/* Codes one inter-coded frame's fit byte and residuals into w: with choose, with each fit in
+ * turn, keeping the smallest (fit records the choice), else with *fit. out and rabs receive
+ * the decoded frame and its residual sizes. */
+static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, const double *target, double dz_scale,
+                            unsigned choices, int choose, uint8_t *fit, fit_trial *best, size_t n, sac_writer *w,
+                            double *out, uint32_t *rabs)
+{
+    sac_error err = SAC_OK;
+    if (choose && choices > 1) {
+        size_t best_size = SIZE_MAX;
+        for (unsigned c = 0; c < choices && err == SAC_OK; c++) {
+            sac_writer *tw = best_size == SIZE_MAX ? &best->w : w; /* w is scratch until the end */
+            size_t start = tw->size;
+            r->fit = c;
+            err = sac__pred_inter_encode(p, msg, r, target, dz_scale, tw, out, rabs);
+            if (err != SAC_OK) break;
+            size_t size = tw->size - start;
+            if (size < best_size) {
+                if (tw == w) { /* the new best moves into best's buffers */
+                    best->w.size = 0;
+                    sac__put_bytes(&best->w, w->data + start, size);
+                }
+                best_size = size;
+                *fit = (uint8_t)c;
+                memcpy(best->out, out, 3 * n * sizeof(double));
+                memcpy(best->rabs, rabs, n * sizeof(uint32_t));
+            }
+            if (tw == w) w->size = start;
+        }
+        if (err == SAC_OK) {
+            sac__put_u8(w, *fit);
+            sac__put_bytes(w, best->w.data, best->w.size);
+            memcpy(out, best->out, 3 * n * sizeof(double));
+            memcpy(rabs, best->rabs, n * sizeof(uint32_t));
+        }
+        best->w.size = 0;
+        if (err == SAC_OK && sac__writer_error(&best->w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+        return err;
+    }
+    if (choose || *fit >= choices) *fit = 0;
+    r->fit = *fit;
+    sac__put_u8(w, *fit);
+    return sac__pred_inter_encode(p, msg, r, target, dz_scale, w, out, rabs);
+}
+
+/* One encode at absolute step; recon (t x n x 3 doubles) receives the decoded frames; fits
+ * (t) each inter-coded frame's fit, chosen in this pass if choose, else read. */
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomponents, double step,
-                             double *recon, pass_result *res, sac_encode_stats *st)
+                             uint8_t *fits, int choose, double *recon, pass_result *res, sac_encode_stats *st)
 {
     memset(res, 0, sizeof *res);
     double origin[3] = {INFINITY, INFINITY, INFINITY};
@@ -66,8 +119,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     size_t sec = sac__section_begin(&w, SAC_SECTION_GRID);
     for (int k = 0; k < 3; k++) sac__put_f64(&w, origin[k]);
     sac__put_f64(&w, step);
-    const unsigned gop = o->gop ? o->gop : SAC_DEFAULT_GOP;
+    const unsigned gop = o->gop ? o->gop : SAC_DEFAULT_GOP, choices = o->fits ? o->fits : SAC_PRED_FITS;
     sac__put_u8(&w, (uint8_t)gop);
+    sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
     sac__section_end(&w, sec);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
@@ -80,7 +134,12 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
     double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
-    if (err == SAC_OK && (!plan || !rabs || !alt)) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    fit_trial trial;
+    sac__writer_init(&trial.w, a);
+    trial.out = sac__alloc(a, 3 * n, sizeof(double));
+    trial.rabs = sac__alloc(a, n, sizeof(uint32_t));
+    if (err == SAC_OK && (!plan || !rabs || !alt || !trial.out || !trial.rabs))
+        err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, NULL);
     st->bytes_pframes = st->bytes_iframes = 0;
     t0 = sac__now();
@@ -98,9 +157,10 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__put_u32(&wi, (uint32_t)f);
             sac__put_u32(&wr, (uint32_t)f);
             err = sac__pred_intra_encode(a, msg, n, m, faces, origin, step, frames + f * 3 * n, 0, &wi, out);
-            const sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0};
+            sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0};
             if (err == SAC_OK)
-                err = sac__pred_inter_encode(p, msg, &r0, frames + f * 3 * n, 1.0, &wr, alt, rabs + f * n);
+                err = code_inter(p, msg, &r0, frames + f * 3 * n, 1.0, choices, choose, fits + f, &trial, n, &wr, alt,
+                                 rabs + f * n);
             if (err == SAC_OK && (sac__writer_error(&wi) != SAC_OK || sac__writer_error(&wr) != SAC_OK))
                 err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
             if (err == SAC_OK) {
@@ -120,9 +180,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac_pred_refs r = {recon + (size_t)e->ref_a * 3 * n, sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
                                e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
                                e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
-                               e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0};
-            err = sac__pred_inter_encode(p, msg, &r, frames + f * 3 * n, e->kind == SAC_GOP_B ? SAC_PRED_B_DEADZONE_SCALE : 1.0, &w,
-                                         out, rabs + f * n);
+                               e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0, 0};
+            err = code_inter(p, msg, &r, frames + f * 3 * n, e->kind == SAC_GOP_B ? SAC_PRED_B_DEADZONE_SCALE : 1.0, choices,
+                             choose, fits + f, &trial, n, &w, out, rabs + f * n);
             sac__section_end(&w, sec);
             st->bytes_pframes += w.size - sec;
         }
@@ -131,6 +191,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__free(a, plan);
     sac__free(a, rabs);
     sac__free(a, alt);
+    sac__writer_free(&trial.w);
+    sac__free(a, trial.out);
+    sac__free(a, trial.rabs);
     st->t_code = sac__now() - t0;
     sec = sac__section_begin(&w, SAC_SECTION_END);
     sac__put_u32(&w, (uint32_t)t);
@@ -173,11 +236,14 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate targets must be finite and non-negative");
     if (o->step < 0 || !isfinite(o->step)) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "step must be finite and >= 0");
     if (o->gop > SAC_GOP_MAX) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "gop %u is above %d", o->gop, SAC_GOP_MAX);
+    if (o->fits > SAC_PRED_FITS)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fits %u is above %d (the local fits format 1.2 defines)", o->fits, SAC_PRED_FITS);
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));
     double *best_recon = targets ? sac__alloc(a, t * 3 * n, sizeof(double)) : NULL;
+    uint8_t *fits = sac__calloc(a, t, 1);
     sac_topology *topo = NULL;
     sac_error err = SAC_OK;
-    if (!frames || !recon || (targets && !best_recon)) {
+    if (!frames || !recon || !fits || (targets && !best_recon)) {
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }
@@ -191,17 +257,22 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     pass_result best = {0}, cur;
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
-        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, recon, &best, st);
+        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, fits, 1, recon, &best, st);
         st->rate_iterations = 1;
     } else {
         /* Errors grow with the step, the rate falls: the side that meets the target is the
          * small steps for an error target and the large ones for a bpvf target. Keep the
          * step nearest the other side that still meets it. */
         const int err_target = o->target_bpvf <= 0;
-        double s_ok = 0, s_bad = 0, best_s = 0;
+        double s_ok = 0, s_bad = 0, best_s = 0, s_chosen = 0;
         unsigned passes = 0;
         while (passes < MAX_PASSES) {
-            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, recon, &cur, st);
+            /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
+             * choices of an earlier one within a factor 2 of its step (the best fit depends on
+             * the motion far more than on the step). */
+            const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2);
+            if (choose) s_chosen = s;
+            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, fits, choose, recon, &cur, st);
             if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
             passes++;
             if (err != SAC_OK) {
@@ -260,6 +331,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     *out_size = best.size;
 done:
     sac__topology_free(topo);
+    sac__free(a, fits);
     sac__free(a, frames);
     sac__free(a, recon);
     sac__free(a, best_recon);

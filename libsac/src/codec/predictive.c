@@ -2,9 +2,11 @@
  *
  * Traversal: vertices in breadth-first order from the lowest vertex of each component, so
  * every vertex but a component's first has decoded neighbours when it is coded.
- * Prediction of vertex v in an inter-coded frame: the rigid motion (Kabsch) that best maps
- * v's decoded 2-ring in the reference frame onto the same vertices already decoded in this
- * frame, applied to v's reference position. A P-frame has one reference (the anchor before);
+ * Prediction of vertex v in an inter-coded frame: the local motion that best maps v's
+ * decoded 2-ring in the reference frame onto the same vertices already decoded in this
+ * frame, applied to v's reference position: rigid (Kabsch), or from format 1.2 on an affine
+ * map pulled toward the rigid one, as the frame's fit byte says (the encoder codes the frame
+ * with each of the SAC_PRED_FITS fits and keeps the smallest). A P-frame has one reference (the anchor before);
  * a B-frame has one on each side and takes the mean of the two predictions weighted by
  * distance, which interpolates the local shape between them. Where no fit exists, the
  * deformation gradient of a decoded neighbouring triangle carries v (Sumner's fourth vertex,
@@ -279,11 +281,36 @@ static unsigned bucket_nb(uint32_t sum, uint32_t count)
 
 static unsigned bucket_prev(uint32_t r) { return r == 0 ? 0 : r <= 2 ? 1 : 2; }
 
-/* The rigid motion that best maps the decoded 2-ring from frame i-1 to frame i (Kabsch:
- * the rotation factor of the polar decomposition of the cross-covariance), applied to v.
- * Fitting over up to 16 decoded vertices averages out their quantization noise, which a
- * single triangle's deformation gradient amplifies. Returns 0 with fewer than 3 points. */
-static int predict_rigid(const sac_pred *p, size_t k, const double *ref, double pred[3])
+/* How strongly each fit pulls the affine map toward the rigid one: lambda = c * trace(P) / 3
+ * (P: the ring's weighted scatter in the reference frame), so the choice does not depend on
+ * the mesh's size or the step. Fit 0 is the rigid fit. Measured at step 0.02 (bpvf, the
+ * encoder choosing per frame against rigid only): pjump 2.62 against 4.66, samba 2.04 against
+ * 3.34, pdance 1.59 against 2.36, horse_collapse 2.75 against 2.91 (c = 0.001, 0.01, 0.1: about
+ * the same; one fixed c is 1-10 % worse than the choice: the best c differs between
+ * animations and between frames). */
+static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
+
+/* 3 x 3 inverse of a symmetric positive definite matrix by cofactors; 0 if it is singular. */
+static int inverse3(const double A[9], double M[9])
+{
+    double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
+                   A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
+                   A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
+    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
+    if (!(det > 0) || !isfinite(det)) return 0;
+    for (int i = 0; i < 9; i++) M[i] = c[i] / det;
+    return 1;
+}
+
+/* The local motion that best maps v's decoded 2-ring from the reference frame to this frame,
+ * applied to v. Fit 0: the rigid motion (Kabsch: the rotation factor R of the polar
+ * decomposition of the cross-covariance H). Fitting over up to 16 decoded vertices averages out
+ * their quantization noise, which a single triangle's deformation gradient amplifies. Fits
+ * 1..3: the affine map J = (H + lambda R)(P + lambda I)^-1, least squares with a ridge toward R,
+ * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
+ * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. Returns
+ * 0 with fewer than 3 points. */
+static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pred[3])
 {
     const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
     if (r1 - r0 < 3) return 0;
@@ -315,6 +342,22 @@ static int predict_rigid(const sac_pred *p, size_t k, const double *ref, double 
     }
     double R[9], S[9];
     if (sac__polar3(Ht, R, S) & SAC_POLAR_NONFINITE) return 0;
+    const unsigned fit = p->refs->fit;
+    if (fit > 0 && fit < SAC_PRED_FITS) {
+        double Pm[9] = {0}, M[9];
+        for (uint32_t i = r0; i < r1; i++) {
+            const double *a = ref + 3 * (size_t)p->ring[i];
+            double w = p->rabs[p->ring[i]] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
+            for (int r = 0; r < 3; r++)
+                for (int c = 0; c < 3; c++) Pm[3 * r + c] += w * (a[r] - pc[r]) * (a[c] - pc[c]);
+        }
+        const double lambda = fit_ridge[fit] * (Pm[0] + Pm[4] + Pm[8]) / 3.0;
+        for (int i = 0; i < 9; i++) Ht[i] += lambda * R[i];
+        for (int i = 0; i < 3; i++) Pm[4 * i] += lambda;
+        if (inverse3(Pm, M)) /* else (all ring points at one place) the rigid fit stands */
+            for (int r = 0; r < 3; r++)
+                for (int c = 0; c < 3; c++) R[3 * r + c] = Ht[3 * r] * M[c] + Ht[3 * r + 1] * M[3 + c] + Ht[3 * r + 2] * M[6 + c];
+    }
     /* collinear points leave the rotation about their line free: polar picks one, deterministically */
     double d[3] = {pv[0] - pc[0], pv[1] - pc[1], pv[2] - pc[2]};
     for (int r = 0; r < 3; r++) pred[r] = qc[r] + R[3 * r] * d[0] + R[3 * r + 1] * d[1] + R[3 * r + 2] * d[2];
@@ -323,7 +366,7 @@ static int predict_rigid(const sac_pred *p, size_t k, const double *ref, double 
 
 static void predict_from(const sac_pred *p, size_t k, const double *ref, const double *ref2, double pred[3]);
 
-/* A B-frame: the local shape interpolated between the two references, each carried rigidly
+/* A B-frame: the local shape interpolated between the two references, each carried by the local fit
  * onto this frame's decoded 2-ring; where no fit exists, positions interpolated linearly. */
 static void predict(const sac_pred *p, size_t k, double pred[3])
 {
@@ -334,7 +377,7 @@ static void predict(const sac_pred *p, size_t k, double pred[3])
     }
     const uint32_t v = p->order[k];
     double pa[3], pb[3];
-    if (predict_rigid(p, k, rf->a, pa) && predict_rigid(p, k, rf->b, pb)) {
+    if (predict_fit(p, k, rf->a, pa) && predict_fit(p, k, rf->b, pb)) {
         for (int r = 0; r < 3; r++) pred[r] = (1 - rf->alpha) * pa[r] + rf->alpha * pb[r];
         return;
     }
@@ -347,7 +390,7 @@ static void predict_from(const sac_pred *p, size_t k, const double *ref, const d
 {
     const uint32_t v = p->order[k];
     const double *pv = ref + 3 * (size_t)v;
-    if (predict_rigid(p, k, ref, pred)) return;
+    if (predict_fit(p, k, ref, pred)) return;
     double acc[3] = {0, 0, 0};
     int cnt = 0;
     for (uint32_t i = p->cand_start[k]; i < p->cand_start[k + 1]; i++) {

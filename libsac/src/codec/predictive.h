@@ -38,7 +38,13 @@ typedef struct sac_pred_refs {
                                 vertex moves with constant velocity), else NULL */
     const double *b;         /* B: the reference after, else NULL */
     double alpha;            /* B: (f - f_a) / (f_b - f_a) */
+    unsigned fit;            /* the local fit, 0 .. SAC_PRED_FITS - 1 (format 1.2: the frame's fit byte) */
 } sac_pred_refs;
+
+/* The local fits a vertex's prediction may use (format 1.2; one per inter-coded frame, chosen
+ * by the encoder): 0 is the rigid fit of formats 1.0 and 1.1, the others affine fits pulled
+ * toward it, each more strongly (predictive.c). */
+#define SAC_PRED_FITS 4
 
 /* An inter-coded frame: target (M_i) predicted from refs; out: decoded M'_i; rabs_out
  * (n, may be NULL): its residual sizes, for frames that use it as their reference a.
