@@ -1,15 +1,17 @@
 """Ablations of the predictive mode: each technique of the default encoder removed on its own,
-and the 0.1.0 encoder (none of them), as the bpvf where STED reaches 0.02 (log-log
-interpolation of a step sweep; KG at that point beside it).
+and the 0.1.0 and 0.2.0 encoders, as the bpvf where STED reaches 0.02 (log-log interpolation
+of a step sweep; KG at that point beside it).
 
-    python3 bench/ablations_predictive.py [--animations a,b] [--out FILE]
+    python3 bench/ablations_predictive.py [--animations a,b] [--out FILE] [--jobs N]
 
 The encoder-only techniques are compile-time constants (libsac/src/codec/predictive.c,
 encode_predictive.c), so each variant is a real build of the library, with -D overrides, in
-/tmp/sac_ablate/NAME; the frame structure (gop) is a run-time option. Every variant's streams
-are decoded by that variant and checked against its encoder's reconstruction.
+/tmp/sac_ablate/NAME; the frame structure (gop) and the local fits tried (fits) are run-time
+options. Every variant's streams are decoded by that variant and checked against its
+encoder's reconstruction.
 """
 import argparse
+import concurrent.futures
 import json
 import os
 import pathlib
@@ -20,32 +22,27 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
 STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 
-#: name, -D overrides, gop, what it shows
+#: name, -D overrides, gop, fits, what it shows
 VARIANTS = [
-    ("default", {}, 8, "the default encoder (format 1.1)"),
-    ("no B-frames", {}, 1, "gop 1: P-frames only"),
-    ("no B-frames (dead zone 0.75)", {"SAC_PRED_DEADZONE": 0.75}, 1,
-     "gop 1 with the P-only encoder's own best dead zone (0.75)"),
-    ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0}, 8, "B-frames with the P-frames' dead zone"),
-    ("dead zones 0.75 / 1.5", {"SAC_PRED_DEADZONE": 0.75, "SAC_PRED_B_DEADZONE_SCALE": 2.0}, 8,
-     "P-frames' dead zone 0.75 (the 0.1.0 value), B-frames' the same 1.5"),
-    ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, "the encoder aims at the input itself"),
-    ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, "drift following without its 3-step cap"),
-    ("normal dead zone 1.5", {"SAC_PRED_DEADZONE_NORMAL": 1.5}, 8,
-     "twice the dead zone along the normal (paid with P-frames only; not kept)"),
-    ("P-only, normal dead zone 1.5", {"SAC_PRED_DEADZONE_NORMAL": 1.5}, 1, "the same, without B-frames"),
-    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75}, 1,
+    ("default", {}, 8, 0, "the default encoder (format 1.2)"),
+    ("rigid fit only", {}, 8, 1, "fits 1: the rigid local fit alone, the predictor (and encoder) of libsac 0.2.0"),
+    ("no B-frames", {}, 1, 0, "gop 1: P-frames only"),
+    ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0}, 8, 0, "B-frames with the P-frames' dead zone"),
+    ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, 0, "the encoder aims at the input itself"),
+    ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, 0, "drift following without its 3-step cap"),
+    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75}, 1, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 
 CHILD = r'''
 import json, sys, numpy as np, sac
 name, gop, steps = sys.argv[1], int(sys.argv[2]), [float(s) for s in sys.argv[3].split(",")]
+fits = int(sys.argv[5])
 d = np.load(sys.argv[4]); F, X = d["faces"], d["frames"]
 t, n, _ = X.shape
 out = []
 for s in steps:
-    r = sac.encode_with_details(F, X, step=s, gop=gop, backend="cpu")
+    r = sac.encode_with_details(F, X, step=s, gop=gop, fits=fits, backend="cpu")
     _, dec = sac.decode(r.data, backend="cpu")
     assert np.array_equal(dec, r.reconstruction)
     out.append((s, len(r.data) * 8 / (t * n), sac.kg_error(X, r.reconstruction), sac.sted(F, X, r.reconstruction)))
@@ -81,6 +78,7 @@ def main():
     ap.add_argument("--animations", default="horse_collapse,pdance,pjump,chickencrossing,samba")
     ap.add_argument("--out", default=None, help="also write the table (markdown) here")
     ap.add_argument("--variants", default=None, help="only these variants (names separated by semicolons)")
+    ap.add_argument("--jobs", type=int, default=1, help="sweeps run at once (default 1)")
     a = ap.parse_args()
     names = a.animations.split(",")
     global VARIANTS
@@ -88,18 +86,22 @@ def main():
         VARIANTS = [v for v in VARIANTS if v[0] in a.variants.split(";")]
     libs = {v[0]: build(v[0], v[1]) for v in VARIANTS}
     res = {}
-    for anim in names:
-        for vname, _, gop, _ in VARIANTS:
-            env = dict(os.environ, SAC_LIBRARY=str(libs[vname]), PYTHONPATH=str(ROOT / "python"))
-            p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, STEPS)),
-                                str(DATA / (anim + ".npz"))], env=env, capture_output=True, text=True, check=True)
-            res[(anim, vname)] = at_sted(json.loads(p.stdout))
-            b, kg = res[(anim, vname)]
-            print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED 0.02 outside the sweep"),
-                  flush=True)
+
+    def sweep(job):
+        anim, vname, gop, fits = job
+        env = dict(os.environ, SAC_LIBRARY=str(libs[vname]), PYTHONPATH=str(ROOT / "python"))
+        p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, STEPS)),
+                            str(DATA / (anim + ".npz")), str(fits)], env=env, capture_output=True, text=True, check=True)
+        res[(anim, vname)] = b, kg = at_sted(json.loads(p.stdout))
+        print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED 0.02 outside the sweep"),
+              flush=True)
+
+    jobs = [(anim, v[0], v[2], v[3]) for anim in names for v in VARIANTS]
+    with concurrent.futures.ThreadPoolExecutor(max(1, a.jobs)) as pool:
+        list(pool.map(sweep, jobs))
     lines = ["bpvf at STED 0.02 (KG % there), each technique removed on its own from the default encoder:", "",
              "| variant | what | " + " | ".join(names) + " |", "|---|---" + "|---" * len(names) + "|"]
-    for vname, _, _, what in VARIANTS:
+    for vname, _, _, _, what in VARIANTS:
         cells = []
         for anim in names:
             b, kg = res[(anim, vname)]
