@@ -1,6 +1,6 @@
 """Ablations of both modes, each technique on its own (bpvf for the whole stream, KG %, STED).
 
-    python3 bench/ablations.py [NAME ...]      (default: horse_collapse)
+    python3 bench/ablations.py [--predictive-only] [NAME ...]      (default: horse_collapse)
 
 Paper mode (l = 100, 18 bits): polar decomposition on/off (the paper's Fig 5), arithmetic
 coding on/off (Fig 9), the number of bases, the quantization bits.
@@ -30,19 +30,22 @@ def run(name, faces, frames, label, **opts):
 
 
 def main():
-    names = sys.argv[1:] or ["horse_collapse"]
+    args = sys.argv[1:]
+    predictive_only = "--predictive-only" in args
+    names = [a for a in args if a != "--predictive-only"] or ["horse_collapse"]
     print("| animation | variant | bpvf | bpvf P | KG % | STED | encode s |")
     print("|---|---|---|---|---|---|---|")
     for name in names:
         d = np.load(DATA / (name + ".npz"))
         faces, frames = d["faces"], d["frames"]
-        run(name, faces, frames, "paper", mode="paper")
-        run(name, faces, frames, "paper, polar off", mode="paper", polar=False)
-        run(name, faces, frames, "paper, arithmetic coding off", mode="paper", entropy_coding=False)
-        for l in (10, 50, 200):
-            run(name, faces, frames, "paper, l = %d" % l, mode="paper", bases=l)
-        for b in (12, 14, 16):
-            run(name, faces, frames, "paper, %d bits" % b, mode="paper", bits=b)
+        if not predictive_only:
+            run(name, faces, frames, "paper", mode="paper")
+            run(name, faces, frames, "paper, polar off", mode="paper", polar=False)
+            run(name, faces, frames, "paper, arithmetic coding off", mode="paper", entropy_coding=False)
+            for l in (10, 50, 200):
+                run(name, faces, frames, "paper, l = %d" % l, mode="paper", bases=l)
+            for b in (12, 14, 16):
+                run(name, faces, frames, "paper, %d bits" % b, mode="paper", bits=b)
         run(name, faces, frames, "predictive (default step 0.02, gop 8)")
         for k in (8, 16, 32):
             run(name, faces, frames, "predictive, I-frame every %d" % k, iframe_period=k)
