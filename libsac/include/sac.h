@@ -213,8 +213,9 @@ typedef struct sac_encode_options {
     unsigned gop;
     /* Predictive mode: how many local fits the encoder tries per inter-coded frame, keeping
      * the one that codes it smallest (1..4; 0 = the default, all 4). 1 is the rigid fit alone
-     * (format 1.1's predictor) and encodes about 4 times faster; on skinned characters all 4
-     * cost 30 to 45 % fewer bits. */
+     * (format 1.1's predictor) and encodes about 4 times faster; all 4 cost 34 to 48 % fewer
+     * bits at the same STED on skinned characters (pjump, pdance, samba), 6 to 9 % on
+     * horse_collapse and chickencrossing. */
     unsigned fits;
 } sac_encode_options;
 
