@@ -1,9 +1,10 @@
 /* predictive.h - the predictive mode (SAC_MODE_PREDICTIVE, bitstream mode 1): every frame's
  * positions on one uniform grid, each vertex predicted from what is already decoded by the
- * deformation gradient of a neighbouring decoded triangle (SAC's local deformation model,
- * applied to prediction instead of transform coding), and the integer residual range-coded
- * with contexts chosen by the neighbours' residuals. The error is the grid's alone: it never
- * accumulates, and the step sets it directly. */
+ * local deformation of its decoded 2-ring, a rigid or a ridge-regularized affine map from the
+ * reference frame (SAC's local deformation model, applied to prediction instead of transform
+ * coding), and the integer residual range-coded with contexts chosen by the neighbours'
+ * residuals. The error is the grid's alone: it never accumulates, and the step sets it
+ * directly. */
 #ifndef SAC_CODEC_PREDICTIVE_H
 #define SAC_CODEC_PREDICTIVE_H
 
