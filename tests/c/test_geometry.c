@@ -1,4 +1,5 @@
-/* test_geometry.c - polar decomposition, rotation log/exp and field packing (geometry stage).
+/* test_geometry.c - polar decomposition, rotation log/exp, field packing and the local fits
+ * of the predictive mode (geometry stage).
  * References are independent of the code under test: rotations built from quaternions,
  * J = R1 diag(s) R2^T with a known polar factor, a Taylor-series matrix exponential, and the
  * closed-form eigenvalues of a symmetric 3x3. Fixed-seed PRNG, so every run is the same. */
@@ -10,6 +11,7 @@
 #include <string.h>
 
 #include "geometry/fields.h"
+#include "geometry/local_fit.h"
 #include "geometry/polar.h"
 #include "geometry/rotation.h"
 
@@ -510,6 +512,121 @@ static void test_fields(rng *r)
     free(J); free(J2); free(F);
 }
 
+
+/* ------------------------------------------------------------ local fits */
+
+/* Plain reference for the ridge fit: J minimizes sum w |J d_i - e_i|^2 + lambda |J - R|_F^2
+ * (d = p - pc, e = q - qc), solved as the 9 x 9 normal equations by Gaussian elimination with
+ * partial pivoting; R comes from sac__polar3 of H (tested above). */
+static void ridge_reference(size_t n, const double *p, const double *q, const double *w, double k, double J[9])
+{
+    double pc[3] = {0, 0, 0}, qc[3] = {0, 0, 0}, ws = 0, H[9] = {0}, P[9] = {0}, R[9], S[9];
+    for (size_t i = 0; i < n; i++) {
+        ws += w[i];
+        for (int r = 0; r < 3; r++) pc[r] += w[i] * p[3 * i + r], qc[r] += w[i] * q[3 * i + r];
+    }
+    for (int r = 0; r < 3; r++) pc[r] /= ws, qc[r] /= ws;
+    for (size_t i = 0; i < n; i++)
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) {
+                H[3 * r + c] += w[i] * (q[3 * i + r] - qc[r]) * (p[3 * i + c] - pc[c]);
+                P[3 * r + c] += w[i] * (p[3 * i + r] - pc[r]) * (p[3 * i + c] - pc[c]);
+            }
+    sac__polar3(H, R, S);
+    const double lambda = k * (P[0] + P[4] + P[8]) / 3.0;
+    /* unknown x[3 r + c] = J[r][c]; row (r, c) of the normal equations:
+     * sum_c' J[r][c'] (P[c'][c] + lambda delta) = H[r][c] + lambda R[r][c] */
+    double A[9][10];
+    memset(A, 0, sizeof A);
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            for (int c2 = 0; c2 < 3; c2++) A[3 * r + c][3 * r + c2] = P[3 * c2 + c] + (c2 == c ? lambda : 0.0);
+            A[3 * r + c][9] = H[3 * r + c] + lambda * R[3 * r + c];
+        }
+    for (int col = 0; col < 9; col++) {
+        int piv = col;
+        for (int i = col + 1; i < 9; i++)
+            if (fabs(A[i][col]) > fabs(A[piv][col])) piv = i;
+        for (int j = 0; j < 10; j++) {
+            double t = A[col][j];
+            A[col][j] = A[piv][j];
+            A[piv][j] = t;
+        }
+        for (int i = 0; i < 9; i++) {
+            if (i == col) continue;
+            double f = A[i][col] / A[col][col];
+            for (int j = col; j < 10; j++) A[i][j] -= f * A[col][j];
+        }
+    }
+    for (int i = 0; i < 9; i++) J[i] = A[i][9] / A[i][i];
+}
+
+static void test_local_fit(rng *r)
+{
+    enum { N = 16 };
+    double p[3 * N], q[3 * N], w[N], pc[3], qc[3], J[9], Jr[9], Q[9], k[3];
+    double e_rigid = 0, e_affine = 0, e_ref = 0, e_normal = 0, e_centroid = 0;
+    for (int trial = 0; trial < 500; trial++) {
+        const size_t n = 3 + (size_t)(next_u64(r) % (N - 2));
+        random_axis(r, k);
+        quat_rotation(k, M_PI * (2 * uniform(r) - 1), Q);
+        double A[9], t[3] = {gauss(r), gauss(r), gauss(r)};
+        for (int i = 0; i < 9; i++) A[i] = Q[i] + 0.3 * gauss(r) * (i % 4 == 0 ? 1.0 : 0.5);
+        if (det3(A) < 0.1) continue;
+        const int planar = trial % 3 == 0; /* a flat ring, as on a surface */
+        for (size_t i = 0; i < n; i++) {
+            w[i] = 1 + 2 * (double)(next_u64(r) % 2);
+            for (int c = 0; c < 3; c++) p[3 * i + c] = planar && c == 2 ? 0.5 : gauss(r);
+        }
+        /* rigid motion: fit 0 returns the rotation itself and the weighted centroids */
+        for (size_t i = 0; i < n; i++)
+            for (int c = 0; c < 3; c++)
+                q[3 * i + c] = t[c] + Q[3 * c] * p[3 * i] + Q[3 * c + 1] * p[3 * i + 1] + Q[3 * c + 2] * p[3 * i + 2];
+        CHECK(sac__local_fit(n, p, q, w, 0.0, pc, qc, J), "rigid fit failed (n %zu)", n);
+        if (!planar) e_rigid = maxd(e_rigid, diff_fro(J, Q));
+        double ws = 0, pw[3] = {0, 0, 0};
+        for (size_t i = 0; i < n; i++) {
+            ws += w[i];
+            for (int c = 0; c < 3; c++) pw[c] += w[i] * p[3 * i + c];
+        }
+        for (int c = 0; c < 3; c++) e_centroid = maxd(e_centroid, fabs(pw[c] / ws - pc[c]));
+        /* affine motion, full 3-D points, a tiny ridge: J is the affine map */
+        for (size_t i = 0; i < n; i++)
+            for (int c = 0; c < 3; c++)
+                q[3 * i + c] = t[c] + A[3 * c] * p[3 * i] + A[3 * c + 1] * p[3 * i + 1] + A[3 * c + 2] * p[3 * i + 2] +
+                               0.01 * gauss(r);
+        for (int fit = 0; fit < 3; fit++) {
+            const double ridge = fit == 0 ? 1e-9 : fit == 1 ? 0.03 : 0.3;
+            CHECK(sac__local_fit(n, p, q, w, ridge, pc, qc, J), "ridge fit failed");
+            ridge_reference(n, p, q, w, ridge, Jr);
+            /* with 3-5 points and no ridge to speak of the scatter is (nearly) singular and
+             * both solves lose digits: compare where the problem is well posed */
+            if (ridge >= 0.03 || (!planar && n >= 6)) e_ref = maxd(e_ref, diff_fro(J, Jr) / maxd(1.0, fro(Jr)));
+            if (fit == 0 && !planar && n >= 8) {
+                /* noise 0.01 on >= 8 points: the least-squares map is near A */
+                e_affine = maxd(e_affine, diff_fro(J, A) / fro(A));
+            }
+            if (planar) { /* the direction the ring does not span stays rigid: J e_z = R e_z */
+                double R[9];
+                CHECK(sac__local_fit(n, p, q, w, 0.0, pc, qc, R), "rigid fit failed");
+                for (int c = 0; c < 3; c++) e_normal = maxd(e_normal, fabs(J[3 * c + 2] - R[3 * c + 2]));
+            }
+        }
+    }
+    CHECK(e_rigid < 1e-12, "rigid fit: |J - Q| = %g", e_rigid);
+    CHECK(e_centroid < 1e-13, "centroid error %g", e_centroid);
+    CHECK(e_ref < 1e-9, "ridge fit against the 9x9 normal equations: %g", e_ref);
+    CHECK(e_affine < 0.05, "affine fit: |J - A| / |A| = %g", e_affine);
+    CHECK(e_normal < 1e-12, "flat ring: the normal column moved by %g", e_normal);
+    /* degenerate input: too few points, and every point at one place */
+    CHECK(!sac__local_fit(2, p, q, w, 0.03, pc, qc, J), "2 points must not fit");
+    for (int i = 0; i < 3 * N; i++) p[i] = 1.0, q[i] = 2.0;
+    if (sac__local_fit(N, p, q, w, 0.03, pc, qc, J))
+        for (int i = 0; i < 9; i++) CHECK(isfinite(J[i]), "coincident points: J not finite");
+    printf("local fit: rigid %.1e, centroid %.1e, ridge vs reference %.1e, affine %.3f, flat-ring normal %.1e\n", e_rigid,
+           e_centroid, e_ref, e_affine, e_normal);
+}
+
 int main(void)
 {
     rng r = {0x5ac0ull};
@@ -518,6 +635,7 @@ int main(void)
     test_polar_special(&r);
     test_rotation(&r);
     test_fields(&r);
+    test_local_fit(&r);
     if (failures) {
         printf("test_geometry: %d FAILURES\n", failures);
         return 1;

@@ -32,7 +32,7 @@
 #include "coding/symbols.h"
 #include "common/alloc.h"
 #include "geometry/gradient.h"
-#include "geometry/polar.h"
+#include "geometry/local_fit.h"
 
 #define MAX_CAND 6
 #define MAX_NB 8
@@ -281,32 +281,19 @@ static unsigned bucket_nb(uint32_t sum, uint32_t count)
 
 static unsigned bucket_prev(uint32_t r) { return r == 0 ? 0 : r <= 2 ? 1 : 2; }
 
-/* How strongly each fit pulls the affine map toward the rigid one: lambda = c * trace(P) / 3
- * (P: the ring's weighted scatter in the reference frame), so the choice does not depend on
- * the mesh's size or the step. Fit 0 is the rigid fit. Measured at step 0.02 (bpvf, the
- * encoder choosing per frame against rigid only): pjump 2.62 against 4.66, samba 2.04 against
- * 3.34, pdance 1.59 against 2.36, horse_collapse 2.75 against 2.91 (c = 0.001, 0.01, 0.1: about
- * the same; one fixed c is 1-10 % worse than the choice: the best c differs between
- * animations and between frames). */
+/* How strongly each fit pulls the affine map toward the rigid one (geometry/local_fit.h:
+ * lambda = c * trace(P) / 3, P the ring's weighted scatter in the reference frame, so the
+ * choice does not depend on the mesh's size or the step). Fit 0 is the rigid fit. Measured at
+ * step 0.02 (bpvf, the encoder choosing per frame against rigid only): pjump 2.62 against
+ * 4.66, samba 2.04 against 3.34, pdance 1.59 against 2.36, horse_collapse 2.75 against 2.91
+ * (c = 0.001, 0.01, 0.1: about the same; one fixed c is 1-10 % worse than the choice: the best
+ * c differs between animations and between frames). */
 static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
 
-/* 3 x 3 inverse of a symmetric positive definite matrix by cofactors; 0 if it is singular. */
-static int inverse3(const double A[9], double M[9])
-{
-    double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
-                   A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
-                   A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
-    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
-    if (!(det > 0) || !isfinite(det)) return 0;
-    for (int i = 0; i < 9; i++) M[i] = c[i] / det;
-    return 1;
-}
-
-/* The local motion that best maps v's decoded 2-ring from the reference frame to this frame,
- * applied to v. Fit 0: the rigid motion (Kabsch: the rotation factor R of the polar
- * decomposition of the cross-covariance H). Fitting over up to 16 decoded vertices averages out
- * their quantization noise, which a single triangle's deformation gradient amplifies. Fits
- * 1..3: the affine map J = (H + lambda R)(P + lambda I)^-1, least squares with a ridge toward R,
+/* The local motion that best maps v's decoded 2-ring from the reference frame to this frame
+ * (geometry/local_fit.c), applied to v. Fit 0: the rigid motion (Kabsch). Fitting over up to
+ * 16 decoded vertices averages out their quantization noise, which a single triangle's
+ * deformation gradient amplifies. Fits 1..3: an affine map with a ridge toward the rigid one,
  * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
  * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. Returns
  * 0 with fewer than 3 points. */
@@ -319,48 +306,20 @@ static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pr
      * motion, the others only echo their prediction: the corrected ones weigh 3 times more
      * (measured: 2.5 % fewer bits at equal STED on pdance and horse_collapse; 1/4 costs 10 %
      * more, 10 costs 3 % more) */
-    double pc[3] = {0, 0, 0}, qc[3] = {0, 0, 0}, wsum = 0;
-    for (uint32_t i = r0; i < r1; i++) {
-        double w = p->rabs[p->ring[i]] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
-        wsum += w;
+    double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], pc[3], qc[3], J[9];
+    size_t count = 0;
+    for (uint32_t i = r0; i < r1; i++, count++) {
+        const uint32_t u = p->ring[i];
+        w[count] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
         for (int r = 0; r < 3; r++) {
-            pc[r] += w * ref[3 * (size_t)p->ring[i] + (size_t)r];
-            qc[r] += w * p->cur[3 * (size_t)p->ring[i] + (size_t)r];
+            a[3 * count + (size_t)r] = ref[3 * (size_t)u + (size_t)r];
+            b[3 * count + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
         }
     }
-    const double inv = 1.0 / wsum;
-    for (int r = 0; r < 3; r++) {
-        pc[r] *= inv;
-        qc[r] *= inv;
-    }
-    double Ht[9] = {0}; /* sum w (q - qc)(p - pc)^T: its rotation factor maps p-offsets to q-offsets */
-    for (uint32_t i = r0; i < r1; i++) {
-        const double *a = ref + 3 * (size_t)p->ring[i], *b = p->cur + 3 * (size_t)p->ring[i];
-        double w = p->rabs[p->ring[i]] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
-        for (int r = 0; r < 3; r++)
-            for (int c = 0; c < 3; c++) Ht[3 * r + c] += w * (b[r] - qc[r]) * (a[c] - pc[c]);
-    }
-    double R[9], S[9];
-    if (sac__polar3(Ht, R, S) & SAC_POLAR_NONFINITE) return 0;
-    const unsigned fit = p->refs->fit;
-    if (fit > 0 && fit < SAC_PRED_FITS) {
-        double Pm[9] = {0}, M[9];
-        for (uint32_t i = r0; i < r1; i++) {
-            const double *a = ref + 3 * (size_t)p->ring[i];
-            double w = p->rabs[p->ring[i]] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
-            for (int r = 0; r < 3; r++)
-                for (int c = 0; c < 3; c++) Pm[3 * r + c] += w * (a[r] - pc[r]) * (a[c] - pc[c]);
-        }
-        const double lambda = fit_ridge[fit] * (Pm[0] + Pm[4] + Pm[8]) / 3.0;
-        for (int i = 0; i < 9; i++) Ht[i] += lambda * R[i];
-        for (int i = 0; i < 3; i++) Pm[4 * i] += lambda;
-        if (inverse3(Pm, M)) /* else (all ring points at one place) the rigid fit stands */
-            for (int r = 0; r < 3; r++)
-                for (int c = 0; c < 3; c++) R[3 * r + c] = Ht[3 * r] * M[c] + Ht[3 * r + 1] * M[3 + c] + Ht[3 * r + 2] * M[6 + c];
-    }
-    /* collinear points leave the rotation about their line free: polar picks one, deterministically */
+    const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
+    if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) return 0;
     double d[3] = {pv[0] - pc[0], pv[1] - pc[1], pv[2] - pc[2]};
-    for (int r = 0; r < 3; r++) pred[r] = qc[r] + R[3 * r] * d[0] + R[3 * r + 1] * d[1] + R[3 * r + 2] * d[2];
+    for (int r = 0; r < 3; r++) pred[r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
     return 1;
 }
 

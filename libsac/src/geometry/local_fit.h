@@ -1,0 +1,20 @@
+/* local_fit.h - the local motion of a small point set between two frames: the rigid fit
+ * (Kabsch) or an affine fit with a ridge toward it. The predictive mode predicts each vertex
+ * with it from its decoded 2-ring (codec/predictive.c); the arithmetic is part of bitstream
+ * 1.2 (doc/format.md, "Local fits"), so its operation order is fixed. */
+#ifndef SAC_GEOMETRY_LOCAL_FIT_H
+#define SAC_GEOMETRY_LOCAL_FIT_H
+
+#include <stddef.h>
+
+/* count points p[i] (reference frame) and q[i] (this frame), 3 doubles each, weights w[i] > 0:
+ * the weighted centroids pc and qc and the 3x3 map J (row-major) with q - qc ~ J (p - pc).
+ * ridge = 0: J = R, the rotation factor of the polar decomposition of
+ * H = sum w (q - qc)(p - pc)^T. ridge = k > 0: J = (H + lambda R)(P + lambda I)^-1 with
+ * P = sum w (p - pc)(p - pc)^T and lambda = k trace(P) / 3, the least-squares affine map
+ * with a ridge toward R (J = R where P + lambda I is singular). Returns 0 (J unset) with
+ * fewer than 3 points or a non-finite H. */
+int sac__local_fit(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
+                   double qc[3], double J[9]);
+
+#endif
