@@ -6,9 +6,10 @@
  * decoded 2-ring in the reference frame onto the same vertices already decoded in this
  * frame, applied to v's reference position: rigid (Kabsch), or from format 1.2 on an affine
  * map pulled toward the rigid one, as the frame's fit byte says (the encoder codes the frame
- * with each of the SAC_PRED_FITS fits and keeps the smallest). A P-frame has one reference (the anchor before);
- * a B-frame has one on each side and takes the mean of the two predictions weighted by
- * distance, which interpolates the local shape between them. Where no fit exists, the
+ * with each of the SAC_PRED_FITS fits and keeps the smallest). A P-frame has one reference
+ * (the anchor before); a B-frame has one on each side and takes the mean of the two
+ * predictions weighted by distance, which interpolates the local shape between them. Where
+ * no fit exists, the
  * deformation gradient of a decoded neighbouring triangle carries v (Sumner's fourth vertex,
  * geometry/gradient.c); failing that v moves with its decoded neighbours (P) or is
  * interpolated (B); a component's first vertex moves with constant velocity (P).
