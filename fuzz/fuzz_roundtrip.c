@@ -104,6 +104,26 @@ static size_t build_mesh(byte_source *b, uint32_t *faces, size_t *ntris, double 
 #define MAXT 102
 #define MAXF 5
 
+static int face_cmp(const void *x, const void *y)
+{
+    const uint32_t *a = x, *b = y;
+    for (int k = 0; k < 3; k++)
+        if (a[k] != b[k]) return a[k] < b[k] ? -1 : 1;
+    return 0;
+}
+
+/* Each face rotated to start at its smallest index (orientation kept), then the faces sorted. */
+static void canonical_faces(uint32_t *f, size_t m)
+{
+    for (size_t j = 0; j < m; j++) {
+        uint32_t *t = f + 3 * j;
+        int k = t[0] <= t[1] && t[0] <= t[2] ? 0 : t[1] <= t[2] ? 1 : 2;
+        uint32_t r[3] = {t[k], t[(k + 1) % 3], t[(k + 2) % 3]};
+        memcpy(t, r, sizeof r);
+    }
+    qsort(f, m, 3 * sizeof *f, face_cmp);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     byte_source b = {data, size};
@@ -128,6 +148,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         o.gop = o.bases; /* 1..10: P-only, and B-frames of every depth up to MAXF frames */
         o.fits = o.bits % 5; /* 0 (all local fits) .. 4; 1: the rigid fit alone */
     }
+    uint32_t vmap[MAXV];
+    o.reorder = (o.frame0_bits & 1) != 0; /* both modes: an order-free stream, half the time */
+    o.vertex_map = vmap;
     const double amp = 0.3 * next_byte(&b) / 255.0 * (fl & 4 ? 3 : 1);
     /* with bit 6, the whole animation scaled by 10^(-32..31): the size limits of the
      * float32 fingerprint and of the grids */
@@ -171,8 +194,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     e = sac_decoder_create(ctx, stream, ssize, &d);
     if (e != SAC_OK) fuzz_fail(ctx, e, "the decoder refuses the encoder's stream");
     uint32_t f2[3 * MAXT];
-    if (sac_decoder_faces(d, f2, 3 * m) != SAC_OK || memcmp(f2, faces, 3 * m * sizeof *faces) != 0)
-        fuzz_fail(ctx, SAC_OK, "decoded faces differ");
+    if (sac_decoder_faces(d, f2, 3 * m) != SAC_OK) fuzz_fail(ctx, SAC_OK, "no decoded faces");
+    if (!o.reorder && memcmp(f2, faces, 3 * m * sizeof *faces) != 0) fuzz_fail(ctx, SAC_OK, "decoded faces differ");
+    if (o.reorder) { /* the same faces renumbered by the map, each rotated, in another order */
+        uint32_t f1[3 * MAXT];
+        for (size_t j = 0; j < 3 * m; j++) f1[j] = vmap[faces[j]];
+        canonical_faces(f1, m);
+        canonical_faces(f2, m);
+        if (memcmp(f1, f2, 3 * m * sizeof *f1) != 0) fuzz_fail(ctx, SAC_OK, "reordered faces are not the input's renumbered");
+    }
     for (size_t f = 0; f < t; f++) {
         if ((e = sac_decoder_next_frame(d, got, 3 * n)) != SAC_OK) fuzz_fail(ctx, e, "a frame does not decode");
         if (memcmp(got, recon + f * n * 3, 3 * n * sizeof *got) != 0) /* bit for bit */

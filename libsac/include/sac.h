@@ -217,6 +217,15 @@ typedef struct sac_encode_options {
      * bits at the same STED on skinned characters (pjump, pdance, samba), 6 to 9 % on
      * horse_collapse and chickencrossing. */
     unsigned fits;
+    /* Both modes. 0 (default): the stream keeps the input's vertex and face order exactly.
+     * 1: the encoder renumbers the vertices and reorders (and rotates) the faces into a
+     * traversal order, which the connectivity coder codes far more cheaply (on the shared
+     * animations 9 to 22 bits per vertex less, once per stream); the decoder, and
+     * reconstruction, then give that order, and vertex_map (nverts entries, caller-owned, may
+     * be NULL) receives the new index of each input vertex. The orientation of every face is
+     * kept. */
+    int reorder;
+    uint32_t *vertex_map;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);

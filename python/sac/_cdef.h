@@ -95,6 +95,8 @@ typedef struct sac_encode_options {
     double target_bpvf;
     unsigned gop;
     unsigned fits;
+    int reorder;
+    uint32_t *vertex_map;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);

@@ -74,16 +74,26 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=8, fits=0, progress=None, context=None, backend="auto"):
+                        target_bpvf=None, gop=8, fits=0, reorder=False, progress=None, context=None,
+                        backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
-    Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict).
+    Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict). With
+    reorder=True, reconstruction is in the decoder's vertex order and stats["vertex_map"]
+    ((n,) uint32) gives the new index of each input vertex.
     """
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
     opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
                     target_sted, target_bpvf, gop, fits)
     keep = []
+    vertex_map = None
+    if reorder:
+        vertex_map = np.empty(frames.shape[1], dtype=np.uint32)
+        buf = ffi.from_buffer("uint32_t[]", vertex_map, require_writable=True)
+        opts.reorder = 1
+        opts.vertex_map = buf
+        keep.append(buf)
     progress = _progress.make(progress, "encode")   # True: a tqdm bar (or a stderr line)
     if progress is not None:
 
@@ -106,7 +116,10 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
         data = bytes(ffi.buffer(out[0], size[0]))
     finally:
         lib.sac_free(ctx.ptr, out[0])
-    return EncodeResult(data, recon, {k: getattr(stats, k) for k in _STAT_FIELDS})
+    info = {k: getattr(stats, k) for k in _STAT_FIELDS}
+    if vertex_map is not None:
+        info["vertex_map"] = vertex_map
+    return EncodeResult(data, recon, info)
 
 
 def encode(faces, frames, *, bases=100, bits=18, **options):
@@ -118,6 +131,9 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
     smallest kept (1: the rigid fit alone, about 4 times faster to encode).
+    Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
+    into a traversal order whose connectivity costs far fewer bits; decode() then returns
+    that order (encode_with_details gives the map).
     mode="paper": the method of the paper, faithfully: bases (l, 100), bits (18), frame0_bits
     (16), polar (True), entropy_coding (True).
     Both: iframe_period (0: frame 0 only), progress (callable(done, total), or True for a

@@ -10,6 +10,7 @@
 #include "codec/encode_predictive.h"
 #include "codec/session.h"
 #include "coding/meshcoder.h"
+#include "mesh/reorder.h"
 #include "common/alloc.h"
 
 void sac_encode_options_init(sac_encode_options *o)
@@ -56,6 +57,10 @@ static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size
     return SAC_OK;
 }
 
+static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
+                                size_t nframes, const uint32_t *faces, const float *frames, void **out_data,
+                                size_t *out_size, float *reconstruction, sac_encode_stats *stats);
+
 sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t nverts, size_t ntris, size_t nframes,
                      const uint32_t *faces, const float *frames, void **out_data, size_t *out_size, float *reconstruction,
                      sac_encode_stats *stats)
@@ -75,7 +80,40 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: stats.struct_size is not set");
     sac_error err = check_input(ctx, &o, nverts, ntris, nframes, faces, frames);
     if (err != SAC_OK) return err;
+    if (!o.reorder)
+        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, out_data, out_size, reconstruction, stats);
+    /* an order-free stream: the mesh in its traversal order (mesh/reorder.c), the caller's
+     * arrays left as they are */
+    const sac_allocator *a = ctx->alloc;
+    uint32_t *faces2 = sac__alloc(a, 3 * ntris, sizeof *faces2), *newid = sac__alloc(a, nverts, sizeof *newid);
+    float *frames2 = nframes <= SIZE_MAX / (3 * nverts * sizeof(float)) ? sac__alloc(a, nframes * 3 * nverts, sizeof(float)) : NULL;
+    sac_message msg;
+    msg.text[0] = 0;
+    if (!faces2 || !newid || !frames2) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
+    else err = sac__mesh_traversal_order(a, &msg, nverts, ntris, faces, faces2, newid);
+    if (err == SAC_OK) {
+        for (size_t f = 0; f < nframes; f++)
+            for (size_t i = 0; i < nverts; i++)
+                for (int k = 0; k < 3; k++)
+                    frames2[(f * nverts + newid[i]) * 3 + (size_t)k] = frames[(f * nverts + i) * 3 + (size_t)k];
+        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, out_data, out_size, reconstruction, stats);
+        if (err == SAC_OK && o.vertex_map) memcpy(o.vertex_map, newid, nverts * sizeof *newid);
+    } else {
+        sac__ctx_take(ctx, err, &msg);
+    }
+    sac__free(a, faces2);
+    sac__free(a, newid);
+    sac__free(a, frames2);
+    return err;
+}
 
+/* sac_encode after its checks, on the faces and frames as they will be coded. */
+static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
+                                size_t nframes, const uint32_t *faces, const float *frames, void **out_data,
+                                size_t *out_size, float *reconstruction, sac_encode_stats *stats)
+{
+    sac_encode_options o = *opt;
+    sac_error err = SAC_OK;
     const sac_allocator *a = ctx->alloc;
     sac_message msg;
     msg.text[0] = 0;
