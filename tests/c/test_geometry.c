@@ -618,6 +618,21 @@ static void test_local_fit(rng *r)
     CHECK(e_ref < 1e-9, "ridge fit against the 9x9 normal equations: %g", e_ref);
     CHECK(e_affine < 0.05, "affine fit: |J - A| / |A| = %g", e_affine);
     CHECK(e_normal < 1e-12, "flat ring: the normal column moved by %g", e_normal);
+    /* a collapsed reference ring (every point within 1e-6 of the others) under a regular
+     * current one: the least-squares map would stretch by ~1e6; the rigid fit stands */
+    for (int trial = 0; trial < 50; trial++) {
+        double R0[9];
+        for (size_t i = 0; i < 8; i++) {
+            w[i] = 1.0;
+            for (int c = 0; c < 3; c++) {
+                p[3 * i + c] = 1e-6 * gauss(r);
+                q[3 * i + c] = gauss(r);
+            }
+        }
+        CHECK(sac__local_fit(8, p, q, w, 0.0, pc, qc, R0), "rigid fit failed");
+        CHECK(sac__local_fit(8, p, q, w, 0.003, pc, qc, J), "ridge fit failed");
+        CHECK(diff_fro(J, R0) == 0, "collapsed ring: J is not the rigid fit (|J| = %g)", fro(J));
+    }
     /* degenerate input: too few points, and every point at one place */
     CHECK(!sac__local_fit(2, p, q, w, 0.03, pc, qc, J), "2 points must not fit");
     for (int i = 0; i < 3 * N; i++) p[i] = 1.0, q[i] = 2.0;

@@ -54,8 +54,16 @@ int sac__local_fit(size_t count, const double *p, const double *q, const double 
     const double lambda = ridge * (P[0] + P[4] + P[8]) / 3.0;
     for (int i = 0; i < 9; i++) H[i] += lambda * J[i];
     for (int i = 0; i < 3; i++) P[4 * i] += lambda;
-    if (inverse3(P, M)) /* else (all points at one place) the rigid fit stands */
-        for (int r = 0; r < 3; r++)
-            for (int c = 0; c < 3; c++) J[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];
+    if (!inverse3(P, M)) return 1; /* all points at one place: the rigid fit stands */
+    double A[9], norm2 = 0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            A[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];
+            norm2 += A[3 * r + c] * A[3 * r + c];
+        }
+    /* A reference ring that has (nearly) collapsed gives a map that blows its offsets up
+     * without bound: beyond an RMS stretch of SAC_LOCAL_FIT_MAX_STRETCH the rigid fit stands. */
+    if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return 1;
+    for (int i = 0; i < 9; i++) J[i] = A[i];
     return 1;
 }

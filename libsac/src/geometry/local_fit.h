@@ -12,8 +12,10 @@
  * ridge = 0: J = R, the rotation factor of the polar decomposition of
  * H = sum w (q - qc)(p - pc)^T. ridge = k > 0: J = (H + lambda R)(P + lambda I)^-1 with
  * P = sum w (p - pc)(p - pc)^T and lambda = k trace(P) / 3, the least-squares affine map
- * with a ridge toward R (J = R where P + lambda I is singular). Returns 0 (J unset) with
- * fewer than 3 points or a non-finite H. */
+ * with a ridge toward R; J = R where P + lambda I is singular, or where that map's Frobenius
+ * norm is not at most sqrt(3) SAC_LOCAL_FIT_MAX_STRETCH (a collapsed reference ring; or
+ * non-finite). Returns 0 (J unset) with fewer than 3 points or a non-finite H. */
+#define SAC_LOCAL_FIT_MAX_STRETCH 4.0
 int sac__local_fit(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
                    double qc[3], double J[9]);
 
