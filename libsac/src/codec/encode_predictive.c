@@ -62,6 +62,11 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
             size_t start = tw->size;
             r->fit = c;
             err = sac__pred_inter_encode(p, msg, r, target, dz_scale, tw, out, rabs);
+            if (err == SAC_ERROR_NUMERICAL && c > 0) { /* a fit that cannot code this frame is no candidate */
+                err = SAC_OK;
+                if (tw == w) w->size = start;
+                continue;
+            }
             if (err != SAC_OK) break;
             size_t size = tw->size - start;
             if (size < best_size) {
