@@ -44,6 +44,18 @@ def shared_animation():
     return get
 
 
+def grid_sheet(g):
+    """A g x g grid on the unit square, two triangles per cell, consistently oriented:
+    (faces int32 (m, 3), u, v) with u, v the vertices' coordinates (g*g each, row by row)."""
+    faces = []
+    for y in range(g - 1):
+        for x in range(g - 1):
+            a = y * g + x
+            faces += [(a, a + 1, a + g + 1), (a, a + g + 1, a + g)]
+    u, v = np.meshgrid(np.linspace(0, 1, g), np.linspace(0, 1, g))
+    return np.array(faces, dtype=np.int32), u.ravel(), v.ravel()
+
+
 def make_animation(nx=7, ny=5, t=6, seed=0):
     """A small deterministic animation: an nx-by-ny grid sheet (2*(nx-1)*(ny-1) triangles,
     open, disk topology) bending in a travelling wave, with a little noise so that positions

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import sac
-from conftest import stream_recrc, stream_sections
+from conftest import grid_sheet, stream_recrc, stream_sections
 
 INTER = (3, 6, 7)  # PFRAME, BFRAME, RFRAME
 
@@ -13,13 +13,8 @@ INTER = (3, 6, 7)  # PFRAME, BFRAME, RFRAME
 def stretching_sheet(g=14, t=9):
     """A bumpy g x g sheet under a growing, non-rigid affine map (stretch and shear) plus a
     rotation: a local rigid fit cannot follow it, an affine one can."""
-    faces = []
-    for y in range(g - 1):
-        for x in range(g - 1):
-            a = y * g + x
-            faces += [(a, a + 1, a + g + 1), (a, a + g + 1, a + g)]
-    u, v = np.meshgrid(np.linspace(0, 1, g), np.linspace(0, 1, g))
-    rest = np.stack([u.ravel(), v.ravel(), 0.05 * np.sin(7 * u.ravel()) * np.cos(5 * v.ravel())], axis=1)
+    faces, u, v = grid_sheet(g)
+    rest = np.stack([u, v, 0.05 * np.sin(7 * u) * np.cos(5 * v)], axis=1)
     frames = []
     for f in range(t):
         s = 0.06 * f
@@ -27,7 +22,7 @@ def stretching_sheet(g=14, t=9):
         c, si = np.cos(0.1 * f), np.sin(0.1 * f)
         R = np.array([[c, -si, 0], [si, c, 0], [0, 0, 1]])
         frames.append(rest @ (R @ A).T + [0.02 * f, 0, 0])
-    return np.array(faces, dtype=np.int32), np.array(frames, dtype=np.float32)
+    return faces, np.array(frames, dtype=np.float32)
 
 
 def fit_bytes(data):

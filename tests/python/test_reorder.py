@@ -5,22 +5,15 @@ import numpy as np
 import pytest
 
 import sac
-from conftest import stream_sections
+from conftest import grid_sheet, stream_sections
 
 
 def scrambled_sheet(g=16, t=6, seed=3):
     """A bending sheet whose vertices are numbered at random and whose faces are shuffled:
     the order an exporter may leave, and the one the order-keeping coder pays most for."""
     rng = np.random.default_rng(seed)
-    faces = []
-    for y in range(g - 1):
-        for x in range(g - 1):
-            a = y * g + x
-            faces += [(a, a + 1, a + g + 1), (a, a + g + 1, a + g)]
-    faces = np.array(faces, dtype=np.int64)
-    u, v = np.meshgrid(np.linspace(0, 1, g), np.linspace(0, 1, g))
-    frames = np.array([np.stack([u.ravel(), v.ravel(), 0.2 * np.sin(2 * u.ravel() + 0.3 * f)], axis=1)
-                       for f in range(t)], dtype=np.float32)
+    faces, u, v = grid_sheet(g)
+    frames = np.array([np.stack([u, v, 0.2 * np.sin(2 * u + 0.3 * f)], axis=1) for f in range(t)], dtype=np.float32)
     perm = rng.permutation(g * g)  # new name of old vertex i
     scrambled = np.empty_like(frames)
     scrambled[:, perm] = frames
