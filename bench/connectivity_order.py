@@ -6,8 +6,11 @@ libsac's MESH section keeps the input's face and vertex order exactly. This meas
 section (at a grid step of 50 mean edge lengths, where the positions cost almost nothing) for
 frame 0 as given, and for the same mesh with its faces in a depth-first order over the most
 recently opened edge and its vertices renumbered by first use: the order an order-free coder
-would choose. Both streams are decoded and checked. Bits per vertex; the peers' Draco
-connectivity (bench/peers/_common.encode_connectivity) is beside them when DracoPy is there.
+would choose; and the stream of `reorder=True`, whose MESH section (format 1.3) holds the
+traversal coder's connectivity (coding/mesh_traversal.c: the decoder rebuilds the faces in its
+own order, the gates implicit). Every stream is decoded and checked. Bits per vertex; the
+peers' Draco connectivity (bench/peers/_common.encode_connectivity) is beside them when DracoPy
+is there.
 """
 import pathlib
 import sys
@@ -60,10 +63,16 @@ def traversal(faces):
     return newid[out].astype(np.int32), newid
 
 
-def mesh_bits(faces, frame0):
-    data = sac.encode(faces, frame0[None], step=50.0, backend="cpu")
+def mesh_bits(faces, frame0, reorder=False):
+    res = sac.encode_with_details(faces, frame0[None], step=50.0, reorder=reorder, backend="cpu")
+    data = res.data
     dec_faces, _ = sac.decode(data, backend="cpu")
-    assert np.array_equal(dec_faces, faces)
+    if reorder:  # the input's faces, renumbered and rotated, as a set
+        vm = res.stats["vertex_map"].astype(np.int64)
+        canon = lambda f: sorted(tuple(np.roll(t, -int(np.argmin(t)))) for t in f)  # noqa: E731
+        assert canon(vm[faces]) == canon(dec_faces.astype(np.int64))
+    else:
+        assert np.array_equal(dec_faces, faces)
     pos = 64
     while pos < len(data):  # the MESH section (type 1), framing included
         typ, length = data[pos], int.from_bytes(data[pos + 4:pos + 8], "little")
@@ -81,8 +90,8 @@ def main():
         draco = peers_common.DracoPy is not None
     except Exception:
         draco = False
-    print("| animation | vertices | input order | traversal order | Draco |")
-    print("|---|---|---|---|---|")
+    print("| animation | vertices | input order | traversal order | traversal coder (reorder) | Draco |")
+    print("|---|---|---|---|---|---|")
     for name in (sys.argv[1] if len(sys.argv) > 1 else DEFAULT).split(","):
         with np.load(DATA / (name + ".npz")) as z:
             faces, frame0 = np.ascontiguousarray(z["faces"], dtype=np.int32), z["frames"][0]
@@ -93,8 +102,9 @@ def main():
         if draco:
             conn, _ = peers_common.encode_connectivity(faces, frame0)
             dr = "%.1f" % (8 * len(conn) / len(frame0))
-        print("| %s | %d | %.1f | %.1f | %s |" % (name, len(frame0), mesh_bits(faces, frame0),
-                                                 mesh_bits(faces2, frame2), dr), flush=True)
+        print("| %s | %d | %.1f | %.1f | %.1f | %s |" % (name, len(frame0), mesh_bits(faces, frame0),
+                                                        mesh_bits(faces2, frame2), mesh_bits(faces, frame0, True), dr),
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -27,15 +27,37 @@ def version():
     return sac.__version__
 
 
+#: The STED of each level of the quality ladder (bench/plots.py).
+LADDER_STED = (0.01, 0.02, 0.03, 0.05, 0.1)
+
+
 def grid(quick=False):
     steps = (0.01, 0.04) if quick else (0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.06, 0.08, 0.12, 0.16, 0.24, 0.32)
-    # and the encoder's own rate control, aimed at each STED of the quality ladder
-    return [{"step": s} for s in steps] + ([] if quick else [{"target_sted": s} for s in (0.01, 0.02, 0.03, 0.05, 0.1)])
+    runs = [{"step": s} for s in steps]
+    if quick:
+        return runs
+    # the encoder's own rate control, aimed at each STED of the quality ladder: the order kept,
+    # and order-free (reorder: the traversal connectivity coder, vertices renumbered as Draco's
+    # are); at the two loosest levels KG has room to spare, so also without the drift cap
+    runs += [{"target_sted": s} for s in LADDER_STED]
+    runs += [{"target_sted": s, "reorder": True} for s in LADDER_STED]
+    runs += [{"target_sted": s, "drift_max": float("inf")} for s in LADDER_STED[3:]]
+    runs += [{"target_sted": s, "reorder": True, "drift_max": float("inf")} for s in LADDER_STED[3:]]
+    return runs
+
+
+#: reorder runs: the vertex map of each stream, for match() (the map is the encoder's output,
+#: not stream content: the harness needs it only to compare with the input's order)
+_MAPS = {}
 
 
 def encode(faces, frames, **options):
     import sac
-    return sac.encode(faces, frames, mode=MODE, backend=BACKEND, **options)
+    if not options.get("reorder"):
+        return sac.encode(faces, frames, mode=MODE, backend=BACKEND, **options)
+    res = sac.encode_with_details(faces, frames, mode=MODE, backend=BACKEND, **options)
+    _MAPS[hash(res.data)] = res.stats["vertex_map"]
+    return res.data
 
 
 def decode(data):
@@ -44,4 +66,5 @@ def decode(data):
 
 
 def match(faces, frames, data):
-    return np.arange(frames.shape[1])
+    m = _MAPS.pop(hash(data), None)
+    return np.arange(frames.shape[1]) if m is None else m

@@ -97,6 +97,7 @@ typedef struct sac_encode_options {
     unsigned fits;
     int reorder;
     uint32_t *vertex_map;
+    double drift_max;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);

@@ -44,6 +44,9 @@ def _encode_args(p):
                    help="predictive mode: frames per group; those between are B-frames (default 8; 1: P-frames only)")
     p.add_argument("--fits", type=int, default=0,
                    help="predictive mode: local fits tried per frame, 1..4 (default 0: all; 1: rigid only, fastest)")
+    p.add_argument("--drift-max", type=float, default=0.0,
+                   help="predictive mode: how far (steps) the encoder may follow its neighbours' shared error "
+                        "(default 0: 3; inf: no cap; larger is cheaper at loose STED targets, KG grows)")
     p.add_argument("--reorder", action="store_true",
                    help="renumber vertices and reorder faces into a traversal order: cheaper connectivity; the "
                         "decoded mesh then has that order")
@@ -53,7 +56,7 @@ def _encode_args(p):
                    help="predictive (default: every frame on one grid, predicted from its decoded neighbourhood) "
                         "or paper (the method of the paper, faithfully)")
     p.add_argument("--step", type=float, default=0.0,
-                   help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 4.1 steps, 5.6 in B-frames)")
+                   help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 4.2 steps, 5.9 in B-frames)")
     p.add_argument("--target-kg", type=float, default=None, help="predictive: search the step that meets this KG error (%%)")
     p.add_argument("--target-sted", type=float, default=None, help="predictive: search the step that meets this STED")
     p.add_argument("--target-bpvf", type=float, default=None, help="predictive: search the step that meets this rate")
@@ -62,7 +65,7 @@ def _encode_args(p):
 
 def _encode_kwargs(a):
     return dict(bases=a.bases, bits=a.bits, frame0_bits=a.frame0_bits, iframe_period=a.iframe_period, gop=a.gop, fits=a.fits,
-                reorder=a.reorder,
+                reorder=a.reorder, drift_max=a.drift_max,
                 polar=not a.no_polar, entropy_coding=not a.no_entropy, mode=a.mode, backend=a.backend, step=a.step,
                 target_kg=a.target_kg, target_sted=a.target_sted, target_bpvf=a.target_bpvf)
 
@@ -149,7 +152,7 @@ def cmd_demo(a):
     if info["mode"] == "paper":
         print("settings  mode paper, l = %d bases (%d asked), %d bits" % (info["bases"], info["bases_requested"], info["bits"]))
     else:
-        print("settings  mode predictive, grid step %.3g, %d frames per group (every vertex within 5.6 steps)"
+        print("settings  mode predictive, grid step %.3g, %d frames per group (every vertex within 5.9 steps)"
               % (info["grid_step"], info["gop"]))
 
 

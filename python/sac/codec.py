@@ -44,7 +44,7 @@ def _frames_array(frames):
 
 
 def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
-             target_sted=0.0, target_bpvf=0.0, gop=8, fits=0):
+             target_sted=0.0, target_bpvf=0.0, gop=8, fits=0, drift_max=0.0):
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
@@ -63,7 +63,7 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
     opts.polar = 1 if polar else 0
     opts.entropy_coding = 1 if entropy_coding else 0
     for name, value in (("step", step), ("target_kg", target_kg), ("target_sted", target_sted),
-                        ("target_bpvf", target_bpvf)):
+                        ("target_bpvf", target_bpvf), ("drift_max", drift_max)):
         if value is None:
             value = 0.0
         if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool) or value < 0:
@@ -74,7 +74,7 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=8, fits=0, reorder=False, progress=None, context=None,
+                        target_bpvf=None, gop=8, fits=0, reorder=False, drift_max=None, progress=None, context=None,
                         backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
@@ -85,7 +85,7 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
     opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
-                    target_sted, target_bpvf, gop, fits)
+                    target_sted, target_bpvf, gop, fits, drift_max)
     keep = []
     vertex_map = None
     if reorder:
@@ -130,7 +130,9 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     target_kg (percent), target_sted, target_bpvf sets the quality; gop (8) frames per group:
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
-    smallest kept (1: the rigid fit alone, about 4 times faster to encode).
+    smallest kept (1: the rigid fit alone, about 4 times faster to encode); drift_max (3
+    steps; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
+    shared error: a larger cap is cheaper at loose STED targets and lets KG grow.
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
     that order (encode_with_details gives the map).

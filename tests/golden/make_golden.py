@@ -13,7 +13,8 @@ Everything goes to MANIFEST.txt next to this file; test_golden.c reads only that
 streams.
 
 Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only), those named
-*-v1.1-* by libsac 0.2.0 (format 1.1: B-frames, the rigid fit only); both are frozen: this
+*-v1.1-* by libsac 0.2.0 (format 1.1: B-frames, the rigid fit only), those named *-v1.2-* by
+libsac 0.3.0 (format 1.2: local fits; frame 0 on the inter grid); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -108,15 +109,17 @@ def valid_streams():
         yield "predictive-two-components-iframes", f2, p2, dict(mode="predictive", iframe_period=3)
         f3, p3 = sheet(5, 11)
         yield "predictive-gop4-iframes", f3, p3, dict(mode="predictive", gop=4, iframe_period=6)
+        # format 1.3: an order-free stream, its faces rebuilt by the traversal coder
+        yield "predictive-reorder-traversal", f2, p2, dict(mode="predictive", reorder=True)
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-*, *-v1.1-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-*, *-v1.1-*, *-v1.2-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-"))]
 
 
 def damaged_predictive(base):
@@ -127,6 +130,13 @@ def damaged_predictive(base):
     b = bytearray(base)
     b[bframes[0][2] + 4] = 4  # format 1.2: the first B-frame's fit byte, one past the last fit
     yield "fit-byte-out-of-range", recrc(bytes(b))
+    grid = [s for s in secs if s[1] == 5][0]
+    b = bytearray(base)
+    b[grid[2] + 34] = 9  # format 1.3: an intra shift beyond 8
+    yield "grid-intra-shift-out-of-range", recrc(bytes(b))
+    b = bytearray(base)
+    b[grid[2] + 35] = 2  # format 1.3: a connectivity coder that does not exist
+    yield "grid-unknown-connectivity-coder", recrc(bytes(b))
 
 
 def damaged(base):

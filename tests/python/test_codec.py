@@ -294,8 +294,9 @@ def test_predictive_is_the_default_and_round_trips_bit_for_bit(sample):
     err = np.linalg.norm(dec.astype(np.float64) - frames[:15], axis=2).max(axis=1)
     slack = (1 + 1e-6), 8 * np.finfo(np.float32).eps * np.abs(frames).max()
     anchors = [f for f in range(15) if f % 8 == 0 or f == 14]
-    p_bound = info["grid_step"] * (3 + 0.6 * 3 ** 0.5) * slack[0] + slack[1]
-    b_bound = info["grid_step"] * (3 + 1.5 * 3 ** 0.5) * slack[0] + slack[1]
+    dz = (2 * 0.6 ** 2 + 0.75 ** 2) ** 0.5  # the P dead zone per local axis: tangents, normal
+    p_bound = info["grid_step"] * (3 + dz) * slack[0] + slack[1]
+    b_bound = info["grid_step"] * (3 + 2.5 * dz) * slack[0] + slack[1]
     assert info["gop"] == 8
     assert err[anchors].max() <= p_bound
     assert err.max() <= b_bound

@@ -50,7 +50,7 @@ def test_a_reordered_stream_decodes_to_the_same_mesh_renumbered(mode):
     _, dec_kept = sac.decode(kept.data, backend="cpu")
     if mode == "predictive":
         unit = np.linalg.norm(frames[0][faces[:, 0]] - frames[0][faces[:, 1]], axis=1).mean()
-        assert np.abs(dec[:, vm] - frames).max() <= 5.6 * 0.01 * unit * 1.0001
+        assert np.abs(dec[:, vm] - frames).max() <= 5.9 * 0.01 * unit * 1.0001
     else:  # the basis and the anchors follow the numbering: the error is alike, not the same
         err, err_kept = np.abs(dec[:, vm] - frames).max(), np.abs(dec_kept - frames).max()
         assert err < 2 * err_kept + 1e-4, (err, err_kept)
@@ -70,3 +70,69 @@ def test_reorder_keeps_an_isolated_vertex_and_every_component():
     assert np.array_equal(canonical(dec_faces), canonical(vm[faces]))
     assert vm[-1] == frames.shape[1] - 1, "a vertex in no face is numbered last"
     assert np.array_equal(dec, res.reconstruction)
+
+
+# ---------------------------------------------------------------- the traversal coder (format 1.3)
+
+def grid_byte(data, offset):
+    """A byte of the GRID section's payload (doc/format.md: 34 is intra_shift, 35 connectivity)."""
+    at, typ, length = stream_sections(data)[0]
+    assert typ == 5 and length == 36
+    return data[at + 8 + offset]
+
+
+def test_a_reordered_predictive_stream_codes_its_faces_as_a_traversal():
+    faces, frames = scrambled_sheet(g=40, t=2)
+    kept = sac.encode(faces, frames, step=50.0, backend="cpu")
+    res = sac.encode_with_details(faces, frames, step=50.0, reorder=True, backend="cpu")
+    paper = sac.encode(faces, frames, mode="paper", bases=8, bits=8, frame0_bits=1, reorder=True, backend="cpu")
+    assert grid_byte(kept, 35) == 0 and grid_byte(res.data, 35) == 1
+    dec_faces, _ = sac.decode(res.data, backend="cpu")
+    assert np.array_equal(canonical(dec_faces), canonical(res.stats["vertex_map"][faces]))
+    # at a step of 50 edge lengths the positions cost next to nothing: MESH is the connectivity.
+    # The triangle-list coder pays a cache slot and a rotation per triangle even in traversal
+    # order (the paper mode's reorder); the traversal coder's gates are implicit (measured:
+    # 1.7 against 6.4 bits per vertex here)
+    n = frames.shape[1]
+    bpv = 8 * mesh_bytes(res.data) / n
+    assert bpv < 3.0, bpv
+    assert mesh_bytes(res.data) < 0.5 * mesh_bytes(paper), (mesh_bytes(res.data), mesh_bytes(paper))
+
+
+def test_the_traversal_coder_keeps_awkward_connectivity():
+    """Non-manifold edges, a flipped face, a bowtie vertex and a lone triangle round-trip as a set."""
+    faces, frames = scrambled_sheet(g=8, t=3)
+    n = frames.shape[1]
+    a, b, c = (int(x) for x in faces[0])
+    extra = [(a, b, n), (b, a, n + 1),           # a third and a fourth face on edge (a, b)
+             (c, b, a),                          # faces[0] again, flipped
+             (n + 2, n + 3, a), (n + 4, n + 5, a),  # two fans meeting only at a (a bowtie)
+             (n + 6, n + 7, n + 8)]              # a component of one triangle
+    faces = np.concatenate([faces, np.array(extra, dtype=np.int32)])
+    rng = np.random.default_rng(5)
+    more = rng.normal(size=(frames.shape[0], 9, 3)).astype(np.float32)
+    frames = np.concatenate([frames, more], axis=1)
+    res = sac.encode_with_details(faces, frames, step=0.02, reorder=True, backend="cpu")
+    dec_faces, dec = sac.decode(res.data, backend="cpu")
+    assert np.array_equal(canonical(dec_faces), canonical(res.stats["vertex_map"][faces]))
+    assert np.array_equal(dec, res.reconstruction)
+
+
+def test_every_prefix_and_a_wrong_coder_byte_fail_cleanly():
+    faces, frames = scrambled_sheet(g=10, t=3)
+    data = sac.encode(faces, frames, step=0.05, reorder=True, backend="cpu")
+    at, _, length = stream_sections(data)[1]  # MESH
+    for cut in range(at, at + 12 + length):
+        with pytest.raises(sac.SacError):
+            sac.decode(data[:cut], backend="cpu")
+    # the traversal's bits read as a triangle list: an error, or faces that are valid
+    from conftest import stream_recrc
+    bad = bytearray(data)
+    g_at, _, g_len = stream_sections(data)[0]
+    bad[g_at + 8 + 35] = 0
+    stream_recrc(bad, g_at, g_len)
+    try:
+        f, x = sac.decode(bytes(bad), backend="cpu")
+    except sac.SacError:
+        return
+    assert f.min() >= 0 and f.max() < frames.shape[1] and np.isfinite(x).all()

@@ -39,6 +39,7 @@ struct sac_decoder {
     sac_pred *pred;        /* predictive mode */
     double grid_origin[3], grid_step;
     int fits;              /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
+    double intra_step;     /* predictive mode: frame 0's and the I-frames' grid step (format 1.3) */
     /* predictive mode: the coding plan (codec/gop.h) and the decoded frames of the segment
      * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
      * residual sizes; a2 holds the anchor before seg_a (a P-frame's second reference). */
@@ -66,6 +67,8 @@ typedef struct scan_result {
     size_t intact;      /* sections (in coding order, frame 0's included) that read correctly */
     int v11;            /* predictive mode: a format 1.1 stream or later (GRID holds gop) */
     int fits;           /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
+    int intra_shift;    /* predictive mode, format 1.3: frame 0 and I-frames on step / 2^intra_shift */
+    int conn;           /* predictive mode, format 1.3: sac_pred_conn of the MESH section */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -95,13 +98,22 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_at = (size_t)(payload.data - data);
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
-        /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits) */
-        if (payload.size >= 32 && payload.size <= 34) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
-        res->gop = payload.size >= 33 && payload.size <= 34 ? payload.data[32] : 1; /* format 1.0: P-frames only */
-        res->v11 = payload.size == 33 || payload.size == 34;
-        res->fits = payload.size == 34 ? payload.data[33] : 0;
+        /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift, connectivity) */
+        const size_t gs = payload.size;
+        const int known = gs >= 32 && gs <= 36 && gs != 35;
+        if (known) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
+        res->gop = known && gs >= 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
+        res->v11 = known && gs >= 33;
+        res->fits = known && gs >= 34 ? payload.data[33] : 0;
+        res->intra_shift = known && gs >= 36 ? payload.data[34] : 0;
+        res->conn = known && gs >= 36 ? payload.data[35] : SAC_PRED_CONN_LIST;
         if (res->fits > 1)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's fits byte is %d (0 or 1)", res->fits);
+        if (res->intra_shift > SAC_PRED_INTRA_SHIFT_MAX)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's intra shift is %d (0..%d)", res->intra_shift,
+                             SAC_PRED_INTRA_SHIFT_MAX);
+        if (res->conn != SAC_PRED_CONN_LIST && res->conn != SAC_PRED_CONN_TRAVERSAL)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's connectivity byte is %d (0 or 1)", res->conn);
         if (res->gop < 1 || res->gop > SAC_GOP_MAX)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section declares %u frames per group (1..%d)", res->gop, SAC_GOP_MAX);
         at = r.pos;
@@ -309,6 +321,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     d->fits = res->fits;
     if (res->basis_len >= 33) (void)sac__get_u8(&gr); /* gop, read by scan */
     if (res->basis_len >= 34) (void)sac__get_u8(&gr); /* fits, read by scan */
+    if (res->basis_len >= 36) (void)sac__get_u16(&gr); /* intra shift and connectivity, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -316,10 +329,12 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (!(d->grid_step > 0) || !isfinite(d->grid_step))
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the grid step %g is not positive", d->grid_step);
     d->info.grid_step = d->grid_step;
+    d->intra_step = ldexp(d->grid_step, -res->intra_shift);
+    if (!(d->intra_step > 0)) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the intra grid step underflows");
     sac_reader mr;
     sac__reader_init(&mr, d->data + res->mesh_at, res->mesh_len);
     sac_error err = sac__pred_intra_decode(d->a, msg, &mr, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                           d->grid_step, 1, d->pos0);
+                                           d->intra_step, (sac_pred_conn)res->conn, d->pos0);
     if (err != SAC_OK) return err;
     if (sac__reader_left(&mr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu unexpected bytes at the end of the MESH section", sac__reader_left(&mr));
@@ -434,7 +449,7 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else if (!refs) {
         err = sac__pred_intra_decode(d->a, &d->msg, &payload, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                     d->grid_step, 0, dst);
+                                     d->intra_step, SAC_PRED_CONN_NONE, dst);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else {
         sac_pred_refs rf = *refs;

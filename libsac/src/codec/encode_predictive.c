@@ -127,15 +127,20 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     const unsigned gop = o->gop ? o->gop : SAC_DEFAULT_GOP, choices = o->fits ? o->fits : SAC_PRED_FITS;
     sac__put_u8(&w, (uint8_t)gop);
     sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
+    sac__put_u8(&w, SAC_PRED_INTRA_SHIFT); /* format 1.3: frame 0 and I-frames on a finer grid */
+    const sac_pred_conn conn = o->reorder ? SAC_PRED_CONN_TRAVERSAL : SAC_PRED_CONN_LIST;
+    sac__put_u8(&w, (uint8_t)conn); /* format 1.3: how MESH holds the faces */
     sac__section_end(&w, sec);
+    const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
     sec = sac__section_begin(&w, SAC_SECTION_MESH);
-    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, step, frames, 1, &w, recon);
+    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, &w, recon);
     sac__section_end(&w, sec);
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
     if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, &p);
+    if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
     double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
@@ -161,7 +166,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__writer_init(&wr, a);
             sac__put_u32(&wi, (uint32_t)f);
             sac__put_u32(&wr, (uint32_t)f);
-            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, step, frames + f * 3 * n, 0, &wi, out);
+            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE,
+                                         &wi, out);
             sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0};
             if (err == SAC_OK)
                 err = code_inter(p, msg, &r0, frames + f * 3 * n, 1.0, choices, choose, fits + f, &trial, n, &wr, alt,
@@ -240,6 +246,8 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         !isfinite(o->target_sted) || !isfinite(o->target_bpvf))
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate targets must be finite and non-negative");
     if (o->step < 0 || !isfinite(o->step)) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "step must be finite and >= 0");
+    if (!(o->drift_max >= 0)) /* infinity is allowed: no cap */
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "drift_max must be >= 0 (0: the default, %g steps)", SAC_PRED_DRIFT_MAX_DEFAULT);
     if (o->gop > SAC_GOP_MAX) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "gop %u is above %d", o->gop, SAC_GOP_MAX);
     if (o->fits > SAC_PRED_FITS)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fits %u is above %d (the local fits format 1.2 defines)", o->fits, SAC_PRED_FITS);

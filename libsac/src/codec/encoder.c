@@ -10,6 +10,8 @@
 #include "codec/encode_predictive.h"
 #include "codec/session.h"
 #include "coding/meshcoder.h"
+#include "coding/mesh_traversal.h"
+#include "coding/rangecoder.h"
 #include "mesh/reorder.h"
 #include "common/alloc.h"
 
@@ -61,6 +63,21 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
                                 size_t nframes, const uint32_t *faces, const float *frames, void **out_data,
                                 size_t *out_size, float *reconstruction, sac_encode_stats *stats);
 
+/* The order in which the predictive mode's traversal coder (coding/mesh_traversal.c) rebuilds
+ * the mesh: it codes once into scratch, for the order alone. */
+static sac_error traversal_coder_order(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
+                                       const uint32_t *faces, uint32_t *faces_out, uint32_t *newid)
+{
+    sac_writer w;
+    sac__writer_init(&w, a);
+    sac_rc_encoder e;
+    sac__rc_enc_init(&e, &w);
+    sac_error err = sac__traversal_encode(a, msg, &e, nverts, ntris, faces, faces_out, newid);
+    sac__rc_enc_finish(&e);
+    sac__writer_free(&w);
+    return err;
+}
+
 sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t nverts, size_t ntris, size_t nframes,
                      const uint32_t *faces, const float *frames, void **out_data, size_t *out_size, float *reconstruction,
                      sac_encode_stats *stats)
@@ -82,14 +99,15 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
     if (err != SAC_OK) return err;
     if (!o.reorder)
         return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, out_data, out_size, reconstruction, stats);
-    /* an order-free stream: the mesh in its traversal order (mesh/reorder.c), the caller's
-     * arrays left as they are */
+    /* an order-free stream: the mesh in its traversal order (the predictive mode's traversal
+     * coder's, the paper mode's mesh/reorder.c), the caller's arrays left as they are */
     const sac_allocator *a = ctx->alloc;
     uint32_t *faces2 = sac__alloc(a, 3 * ntris, sizeof *faces2), *newid = sac__alloc(a, nverts, sizeof *newid);
     float *frames2 = nframes <= SIZE_MAX / (3 * nverts * sizeof(float)) ? sac__alloc(a, nframes * 3 * nverts, sizeof(float)) : NULL;
     sac_message msg;
     msg.text[0] = 0;
     if (!faces2 || !newid || !frames2) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
+    else if (o.mode == SAC_MODE_PREDICTIVE) err = traversal_coder_order(a, &msg, nverts, ntris, faces, faces2, newid);
     else err = sac__mesh_traversal_order(a, &msg, nverts, ntris, faces, faces2, newid);
     if (err == SAC_OK) {
         for (size_t f = 0; f < nframes; f++)

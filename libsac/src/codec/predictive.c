@@ -19,8 +19,10 @@
  * of the decoded neighbours' residuals in this frame and of v's own in the reference frame.
  * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
  * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
- * Error bound: |decoded - input| <= SAC_PRED_DRIFT_MAX + |dead zone| steps, where the dead
- * zone is 0.6 step per local axis in P-frames and 1.5 in B-frames (sac.h states it). Frame 0 and I-frames are snapped to the grid and coded spatially. */
+ * Error bound: |decoded - input| <= drift_max + |dead zone| steps, where the dead
+ * zone is 0.6 step per tangent axis and 0.75 along the normal in P-frames, 2.5 times that in
+ * B-frames (sac.h states it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
+ * finer (format 1.3) and coded spatially. */
 #include "codec/predictive.h"
 
 #include <math.h>
@@ -29,6 +31,7 @@
 
 #include "coding/mesh_connectivity.h"
 #include "coding/mesh_positions.h"
+#include "coding/mesh_traversal.h"
 #include "coding/rangecoder.h"
 #include "coding/symbols.h"
 #include "common/alloc.h"
@@ -66,10 +69,14 @@
 #ifndef SAC_PRED_DRIFT_FOLLOW /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_FOLLOW=... */
 #define SAC_PRED_DRIFT_FOLLOW 0.85
 #endif
-/* The most it follows, in steps (on pdance at STED 0.02 a cap of 3 costs 4 % more bits than
- * none and cuts KG from 0.35 % to 0.22 %; 2 costs 6 %): with it the error has a hard bound. */
-#ifndef SAC_PRED_DRIFT_MAX /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_MAX=... */
-#define SAC_PRED_DRIFT_MAX 3.0
+/* The most it follows, in steps, is p->drift_max (SAC_PRED_DRIFT_MAX_DEFAULT, 3, unless the
+ * caller sets sac_encode_options.drift_max): on pdance at STED 0.02 a cap of 3 costs 4 % more
+ * bits than none and cuts KG from 0.35 % to 0.22 % (2 costs 6 %); with it the error has a
+ * hard bound. At loose targets KG has room to spare: at STED 0.1 no cap codes pjump in 0.519
+ * bpvf against 0.566 (KG 2.8 % against 1.6 %), samba in 0.538 against 0.577. */
+#ifdef SAC_PRED_DRIFT_MAX /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_MAX=... */
+#undef SAC_PRED_DRIFT_MAX_DEFAULT
+#define SAC_PRED_DRIFT_MAX_DEFAULT SAC_PRED_DRIFT_MAX
 #endif
 #define SAC_PRED_MOVED_WEIGHT 3.0
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
@@ -80,6 +87,7 @@ struct sac_pred {
     size_t n, m;
     uint32_t *faces;
     double origin[3], step;
+    double drift_max;           /* encoder only: in steps */
     uint32_t *order;            /* n */
     uint32_t *cand_start, *cand; /* CSR by order position: predictor faces */
     uint32_t *nb_start, *nb;     /* CSR by order position: decoded neighbours */
@@ -253,6 +261,7 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     p->m = ntris;
     memcpy(p->origin, origin, sizeof p->origin);
     p->step = step;
+    p->drift_max = SAC_PRED_DRIFT_MAX_DEFAULT;
     p->faces = sac__alloc(a, 3 * ntris, sizeof *p->faces);
     p->cur = sac__alloc(a, 3 * nverts, sizeof(double));
     p->normal = sac__alloc(a, 3 * nverts, sizeof(double));
@@ -271,6 +280,8 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     *out = p;
     return SAC_OK;
 }
+
+void sac__pred_set_drift_max(sac_pred *p, double steps) { p->drift_max = steps; }
 
 static unsigned bucket_nb(uint32_t sum, uint32_t count)
 {
@@ -419,8 +430,8 @@ static void aim(const sac_pred *p, size_t k, const double *target, double out[3]
     for (uint32_t i = n0; i < n1; i++)
         for (int r = 0; r < 3; r++) off[r] += p->cur[3 * (size_t)p->nb[i] + (size_t)r] - target[3 * (size_t)p->nb[i] + (size_t)r];
     double f = n1 > n0 ? SAC_PRED_DRIFT_FOLLOW / (double)(n1 - n0) : 0.0;
-    /* never aim further than SAC_PRED_DRIFT_MAX steps from the input: a hard error bound */
-    const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]), cap = SAC_PRED_DRIFT_MAX * p->step;
+    /* never aim further than drift_max steps from the input: a hard error bound */
+    const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]), cap = p->drift_max * p->step;
     if (len > cap) f *= cap / len;
     for (int r = 0; r < 3; r++) out[r] = target[3 * (size_t)v + (size_t)r] + f * off[r];
 }
@@ -516,9 +527,25 @@ sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, const sac_pred_r
     return SAC_OK;
 }
 
+/* The traversal coder rebuilds the faces in its own order: the encoder's must be in it
+ * already (sac_encode puts them there), which one more traversal checks. */
+static sac_error traversal_encode(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e, size_t nverts,
+                                  size_t ntris, const uint32_t *faces)
+{
+    uint32_t *f2 = sac__alloc(a, 3 * ntris + 1, sizeof *f2), *newid = sac__alloc(a, nverts + 1, sizeof *newid);
+    sac_error err = SAC_OK;
+    if (!f2 || !newid) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    if (err == SAC_OK) err = sac__traversal_encode(a, msg, e, nverts, ntris, faces, f2, newid);
+    if (err == SAC_OK && memcmp(f2, faces, 3 * ntris * sizeof *f2) != 0)
+        err = sac__fail(msg, SAC_ERROR_INTERNAL, "the faces are not in the traversal coder's order");
+    sac__free(a, f2);
+    sac__free(a, newid);
+    return err;
+}
+
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 int with_connectivity, sac_writer *w, double *out)
+                                 sac_pred_conn conn, sac_writer *w, double *out)
 {
     int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
     for (size_t i = 0; i < nverts; i++)
@@ -548,7 +575,8 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
     sac_rc_encoder e;
     sac__rc_enc_init(&e, w);
     sac_error err = SAC_OK;
-    if (with_connectivity) err = sac__connectivity_encode(a, msg, &e, nverts, ntris, faces);
+    if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_encode(a, msg, &e, nverts, ntris, faces);
+    else if (conn == SAC_PRED_CONN_TRAVERSAL) err = traversal_encode(a, msg, &e, nverts, ntris, faces);
     if (err == SAC_OK) err = sac__grid_positions_encode(a, msg, &e, nverts, ntris, faces, bits, q);
     sac__rc_enc_finish(&e);
     sac__free(a, q);
@@ -558,7 +586,7 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
 
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 int with_connectivity, double *out)
+                                 sac_pred_conn conn, double *out)
 {
     unsigned bits = sac__get_u8(r);
     int64_t lo[3];
@@ -572,7 +600,8 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
     sac_rc_decoder d;
     sac__rc_dec_init(&d, r);
     sac_error err = SAC_OK;
-    if (with_connectivity) err = sac__connectivity_decode(a, msg, &d, nverts, ntris, faces);
+    if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_decode(a, msg, &d, nverts, ntris, faces);
+    else if (conn == SAC_PRED_CONN_TRAVERSAL) err = sac__traversal_decode(a, msg, &d, nverts, ntris, faces);
     if (err == SAC_OK) err = sac__grid_positions_decode(a, msg, &d, nverts, ntris, faces, bits, q);
     if (err == SAC_OK && (err = sac__rc_dec_status(&d)) != SAC_OK)
         sac__fail(msg, err, "positions block is %s", err == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");

@@ -21,15 +21,39 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
                            const uint32_t *faces, const double origin[3], double step, sac_pred **out);
 void sac__pred_destroy(sac_pred *p);
 
-/* Frame 0 and I-frames: positions on the grid (origin, step), coded spatially with the
- * mesh coder's predictor; with_connectivity: frame 0's payload also holds the faces (decoded
- * into faces, which must hold ntris x 3; else faces is input). out: decoded positions. */
+/* How frame 0's payload holds the faces (format 1.3: the GRID section's connectivity byte). */
+typedef enum sac_pred_conn {
+    SAC_PRED_CONN_NONE = -1,     /* I-frames: no faces (faces is input) */
+    SAC_PRED_CONN_LIST = 0,      /* the triangle list in its order (coding/mesh_connectivity.c) */
+    SAC_PRED_CONN_TRAVERSAL = 1  /* rebuilt in traversal order (coding/mesh_traversal.c): the
+                                    encoder's faces must already be in that order */
+} sac_pred_conn;
+
+/* Frame 0 and I-frames: positions on the grid (origin, step: the intra step, format 1.3's
+ * GRID step / 2^intra_shift), coded spatially with the mesh coder's predictor; with conn
+ * other than SAC_PRED_CONN_NONE frame 0's payload also holds the faces (decoded into faces,
+ * which must hold ntris x 3; else faces is input). out: decoded positions. */
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 int with_connectivity, sac_writer *w, double *out);
+                                 sac_pred_conn conn, sac_writer *w, double *out);
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 int with_connectivity, double *out);
+                                 sac_pred_conn conn, double *out);
+
+/* Format 1.3: frame 0 and I-frames lie on a grid 2^SAC_PRED_INTRA_SHIFT times finer than the
+ * inter-coded frames'. Their error reaches every frame predicted from them, and it is white
+ * (each vertex snapped on its own), which is what STED sees most; a finer frame 0 costs about
+ * one bit per coordinate once. Measured under rate control (bpvf, shift 0 -> 1): at STED 0.1
+ * pjump 0.566 -> 0.545, samba 0.577 -> 0.532; at STED 0.02 samba 1.486 -> 1.451, pjump
+ * 1.756 -> 1.764 (shift 2 at STED 0.1: pjump 0.534). The decoder reads it from the stream
+ * (0..SAC_PRED_INTRA_SHIFT_MAX). */
+#define SAC_PRED_INTRA_SHIFT 1
+#define SAC_PRED_INTRA_SHIFT_MAX 8
+
+/* The encoder's drift cap: how far, in steps, it may follow its decoded neighbours' shared
+ * error (aim() in predictive.c; the default 3, sac_encode_options.drift_max). Encoder only. */
+void sac__pred_set_drift_max(sac_pred *p, double steps);
+#define SAC_PRED_DRIFT_MAX_DEFAULT 3.0
 
 /* What an inter-coded frame is predicted from (all decoded frames, n x 3; see codec/gop.h). */
 typedef struct sac_pred_refs {
