@@ -14,6 +14,7 @@ c_tests = {
   'metrics': 'c/test_metrics.c',
   'solve': 'c/test_solve.c',
   'spectral': 'c/test_spectral.c',
+  'traversal': 'c/test_traversal.c',
 }
 foreach name, src : c_tests
   exe = executable('test_' + name, src, dependencies: libsac_internal_dep)

@@ -32,32 +32,44 @@
  *     directed edge y -> x; none (a boundary, a face already coded, a non-manifold or
  *     flipped neighbour, which later become seeds): 0.
  *
- * Gate vertex code for w: a bit "new" (w = next_id++), with a context by the number of
- * decoded corners at y (0..7, saturating) and by whether the previous gate vertex was
- * new. Else the candidates (below): a bit "in the list" (if the list is not empty), then
- * the index as a binary tree of width ceil(log2(list size)) (contexts per width).
+ * Gate vertex code for w: a bit "new" (w = next_id++), with a context by hist (the classes
+ * of the last two gate vertices, 4 * older + last; class 0 new, 1 candidate 0, 2 candidate
+ * 1, 3 anything else; 0 at the start) and by the number of decoded corners at y and at x
+ * counted before this face (each 0..7, saturating). Else the candidates (below): a bit "in
+ * the list" (only if the list is not empty), then the index as a binary tree of width
+ * ceil(log2(list size)) (0 bits for a list of one), contexts per (last gate class, width).
  * Else the generic code without its "new" bit.
- * Candidates for the gate x -> y (opposite z), most likely first, never x, y or z, no
- * duplicates, at most CAND_MAX, each phase over the newest SCAN_MAX corners:
- *   1. "R": for each corner of y whose edge y -> u is unpaired: u;
+ * Candidates for the gate x -> y (opposite z), most likely first, never x, y or z, each
+ * vertex once (first place), at most CAND_MAX (the rest dropped); "the corners of v" are
+ * its newest SCAN_MAX corners, newest first:
+ *   1. "R": for each corner of y whose (outgoing) edge y -> u is unpaired: u;
  *   2. "L": for each corner of x whose incoming edge u -> x is unpaired: u;
- *   3. for each corner of y, then of x: its successor, then its predecessor.
+ *   3. the border walk, WALK steps: r = y, l = x; each step r = succ(r), then l = pred(l),
+ *      each listed when it exists; succ(v) is the target of the unpaired outgoing edge of
+ *      the newest such corner of v, pred(v) the source of the unpaired incoming edge of
+ *      the newest such corner; a side stops for good where it finds none;
+ *   4. for each corner of y, then of x: the vertex after it in its face, then the one
+ *      before it.
+ * (On a manifold, 1 and 2 are Edgebreaker's R and L; 3 finds its S vertices along the
+ * cut border; the adaptive index tree learns which comes first.)
  *
  * Generic vertex code (seed corners and escapes), each bit with a context per role:
  *   a bit "new" (not for an escape: already said); then, for seed corners 1 and 2 when
- *   there are candidates, "in the list" and the index as above; then a bit "in the
- *   16-entry cache" and the slot as a 4-bit tree (slot 0 = most recent entry); else
- *   adaptive Exp-Golomb (symbols.h, unsigned) of next_id - 1 - v.
+ *   there are candidates (phase 4 above for corner 0 as v, for corner 2 first corner 1
+ *   then corner 0; never an earlier corner), "in the list" and the index as above
+ *   (contexts of the role, class slot 0); then a bit "in the 16-entry cache" and the slot
+ *   as a 4-bit tree (slot 0 = most recent entry); else adaptive Exp-Golomb (symbols.h,
+ *   unsigned) of next_id - 1 - v. A decoder rejects a slot beyond the entries, a value
+ *   >= next_id, a new vertex when next_id == nverts, and a repeated vertex in a face.
+ *
+ * Caps (part of the format: encoder and decoder must use the same): SCAN_MAX 64 corners
+ * per vertex scanned, CAND_MAX 64 candidates, WALK 16 border steps per side.
  *
  * Vertices in no face get the ids after the last coded one (encoder: in input order); the
  * decoder needs nothing for them. */
 #include "mesh_traversal.h"
 
 #include <stdlib.h>
-#include <stdio.h>
-#include <math.h>
-static double st_cost[8]; static long st_n[8];
-#define STAT(k,ctx,b) do{ if(c->e){ double p0=(ctx)->p/65536.0; st_cost[k]+= -log2((b)?1-p0:p0); st_n[k]++;} }while(0)
 
 #include "common/alloc.h"
 #include "coding/symbols.h"
@@ -68,15 +80,17 @@ static double st_cost[8]; static long st_n[8];
 #define SCAN_MAX 64 /* corners of a vertex looked at, newest first */
 #define CAND_MAX 64
 #define CAND_BITS 6 /* indices < CAND_MAX */
-#define DEG_CTX 8   /* contexts by the number of corners at y */
+#define DEG_CTX 8   /* contexts by the number of corners at x, at y (saturating) */
+#define HIST 16     /* contexts by the classes of the last two gate vertices */
+#define WALK 16     /* border steps from y forward and from x backward */
 enum { ROLE_GATE, ROLE_SEED0, ROLE_SEED1, ROLE_SEED2, ROLES };
 
 typedef struct trav_models {
     sac_rc_bit follows[2];                 /* by the previous "follows" bit */
-    sac_rc_bit gate_new[2][DEG_CTX][DEG_CTX];       /* by previous gate vertex new, corners at y */
+    sac_rc_bit gate_new[HIST][DEG_CTX][DEG_CTX]; /* by hist, corners at y, corners at x */
     sac_rc_bit seed_new[ROLES];            /* ROLE_SEED* */
     sac_rc_bit in_cand[ROLES];
-    sac_rc_bit cand[ROLES][CAND_BITS + 1][1u << CAND_BITS]; /* tree by index width */
+    sac_rc_bit cand[ROLES][4][CAND_BITS + 1][1u << CAND_BITS]; /* by the last gate class (gate only), width */
     sac_rc_bit is_cached[ROLES];
     sac_rc_bit slot[ROLES][1u << SLOT_BITS];
     sac_eg_model back[ROLES];
@@ -97,7 +111,7 @@ typedef struct trav {
     size_t nout;
     uint32_t *head;     /* nverts: newest corner at the vertex, NONE if none */
     uint32_t *cnext;    /* 3 ntris: the next older corner at the same vertex */
-    uint32_t *ncorner;  /* nverts: corners at the vertex (saturating at DEG_CTX - 1 is enough) */
+    uint32_t *ncorner;  /* nverts: corners at the vertex, saturating at DEG_CTX - 1 */
     uint8_t *paired;    /* 3 ntris: edge k of the face is paired */
     uint32_t *stack;    /* 3 ntris corners */
     size_t top;
@@ -107,8 +121,9 @@ typedef struct trav {
     uint32_t cache[CACHE];
     unsigned cache_head, cache_count;
     uint32_t next_id;
-    unsigned prev_follows, prev_new;
-    unsigned last_new; /* the last code_vertex gave a new vertex */
+    unsigned prev_follows;
+    unsigned hist;       /* classes of the last two gate vertices: 4 * older + last */
+    unsigned last_class; /* of the last code_vertex: 0 new, 1 candidate 0, 2 candidate 1, 3 other */
     /* encoder only */
     const uint32_t *in; /* input faces */
     uint32_t *newid;    /* nverts: input -> new, NONE until seen */
@@ -120,10 +135,8 @@ typedef struct trav {
 } trav;
 
 /* ---- one call site for both directions */
-static int cur_cat;
 static unsigned bit(trav *c, sac_rc_bit *ctx, unsigned b)
 {
-    STAT(cur_cat,ctx,b);
     if (c->e) {
         sac__rc_enc_bit(c->e, ctx, b);
         return b;
@@ -193,6 +206,33 @@ static void cand_unmark(trav *c, const uint32_t *excl, unsigned nexcl)
     for (unsigned i = 0; i < nexcl; i++) c->mark[excl[i]] = 0;
 }
 
+/* The border successor of v (the target of its newest unpaired outgoing edge), or NONE. */
+static uint32_t open_succ(const trav *c, uint32_t v)
+{
+    unsigned n = 0;
+    for (uint32_t k = c->head[v]; k != NONE && n < SCAN_MAX; k = c->cnext[k], n++)
+        if (!c->paired[k]) return corner_vertex(c, succ_corner(k));
+    return NONE;
+}
+
+/* The border predecessor of v (the source of its newest unpaired incoming edge), or NONE. */
+static uint32_t open_pred(const trav *c, uint32_t v)
+{
+    unsigned n = 0;
+    for (uint32_t k = c->head[v]; k != NONE && n < SCAN_MAX; k = c->cnext[k], n++)
+        if (!c->paired[pred_corner(k)]) return corner_vertex(c, pred_corner(k));
+    return NONE;
+}
+
+static void border_walk(trav *c, uint32_t x, uint32_t y)
+{
+    uint32_t r = y, l = x;
+    for (int s = 0; s < WALK && (r != NONE || l != NONE); s++) {
+        if (r != NONE && (r = open_succ(c, r)) != NONE) cand_add(c, r);
+        if (l != NONE && (l = open_pred(c, l)) != NONE) cand_add(c, l);
+    }
+}
+
 static void gate_candidates(trav *c, uint32_t x, uint32_t y, uint32_t z)
 {
     c->ncand = 0;
@@ -205,6 +245,7 @@ static void gate_candidates(trav *c, uint32_t x, uint32_t y, uint32_t z)
         uint32_t p = pred_corner(k); /* edge p -> x is edge pred_corner of the face */
         if (!c->paired[p]) cand_add(c, corner_vertex(c, p)); /* L: open u -> x */
     }
+    border_walk(c, x, y);
     cand_neighbours(c, y);
     cand_neighbours(c, x);
     uint32_t excl[3] = {x, y, z};
@@ -221,38 +262,36 @@ static uint32_t code_vertex(trav *c, unsigned role, sac_rc_bit *new_ctx, uint32_
     trav_models *m = c->m;
     const char *bad = NULL;
     uint32_t v = NONE;
-    c->last_new = 0;
-    cur_cat = role==ROLE_GATE?1:5;
+    c->last_class = 3;
     if (new_ctx && bit(c, new_ctx, want == NONE)) {
         if (c->next_id >= c->nverts) {
             bad = "a new vertex beyond the vertex count";
         } else {
             v = c->next_id++;
-            c->last_new = 1;
+            c->last_class = 0;
         }
         goto done;
     }
-    cur_cat = role==ROLE_GATE?2:5;
     if (c->ncand) {
         unsigned idx = 0;
         if (c->e)
             while (idx < c->ncand && c->cand[idx] != want) idx++;
         if (bit(c, &m->in_cand[role], idx < c->ncand)) {
-            unsigned w = width(c->ncand); cur_cat = role==ROLE_GATE?3:5;
-            idx = tree(c, m->cand[role][w], w, idx);
+            unsigned w = width(c->ncand);
+            idx = tree(c, m->cand[role][role == ROLE_GATE ? c->hist % 4 : 0][w], w, idx);
             if (idx >= c->ncand) bad = "candidate index out of range";
             else v = c->cand[idx];
+            c->last_class = idx < 2 ? 1 + idx : 3;
             goto done;
         }
     }
-    int slot = c->e ? cache_find(c, want) : -1; cur_cat = role==ROLE_GATE?4:5;
+    int slot = c->e ? cache_find(c, want) : -1;
     if (bit(c, &m->is_cached[role], slot >= 0)) {
-        unsigned s = tree(c, m->slot[role], SLOT_BITS, (unsigned)slot); if (c->e && role==ROLE_GATE) st_n[7]++;
+        unsigned s = tree(c, m->slot[role], SLOT_BITS, (unsigned)slot);
         if (s >= c->cache_count) bad = "vertex cache slot out of range";
         else v = c->cache[cache_pos(c, s)];
     } else {
         /* range check before the difference, which could otherwise wrap */
-        if (c->e && role==ROLE_GATE) { st_n[6]++; st_cost[6]+= log2((double)(c->next_id - want)); }
         uint64_t back = eg(c, &m->back[role], c->e ? (uint64_t)c->next_id - 1 - want : 0);
         if (back >= c->next_id) bad = "vertex not yet seen";
         else v = (uint32_t)(c->next_id - 1 - back);
@@ -389,7 +428,7 @@ static sac_error code_mesh(trav *c)
             uint32_t x = c->out[gate], y = c->out[succ_corner(gate)], z = c->out[pred_corner(gate)];
             uint32_t gf = NONE;
             if (c->e) gf = find_face(c, c->oldid[y], c->oldid[x]);
-            cur_cat = 0; unsigned follows = bit(c, &m->follows[c->prev_follows], gf != NONE);
+            unsigned follows = bit(c, &m->follows[c->prev_follows], gf != NONE);
             c->prev_follows = follows;
             if (follows) {
                 uint32_t want = 0, wi = 0;
@@ -402,13 +441,13 @@ static sac_error code_mesh(trav *c)
                     c->visited[gf] = 1;
                 }
                 gate_candidates(c, x, y, z);
-                uint32_t w = code_vertex(c, ROLE_GATE, &m->gate_new[c->prev_new][c->ncorner[y]][c->ncorner[x]], want, t);
+                uint32_t w = code_vertex(c, ROLE_GATE, &m->gate_new[c->hist][c->ncorner[y]][c->ncorner[x]], want, t);
                 if (w == NONE) goto fail;
                 if (w == x || w == y) {
                     sac__fail(c->msg, SAC_ERROR_CORRUPT_STREAM, "mesh traversal: face %zu: a repeated vertex", t);
                     goto fail;
                 }
-                c->prev_new = c->last_new;
+                c->hist = (c->hist * 4 + c->last_class) % HIST;
                 if (c->e) enc_seen(c, wi, w);
                 add_face(c, y, x, w, gate);
                 uint32_t base = 3 * (uint32_t)t;
@@ -422,8 +461,6 @@ static sac_error code_mesh(trav *c)
             return sac__fail(c->msg, SAC_ERROR_TRUNCATED_STREAM, "mesh traversal: the stream ends inside face %zu of %zu",
                              c->nout, c->ntris);
     }
-    if (c->e && getenv("TRAV_STATS")) { const char *nm[]={"follows","gnew","gincand","gidx","gesc","seed","egesc(log2)","cachehit"}; for(int k=0;k<8;k++) fprintf(stderr,"%s %ld %.0f  ",nm[k],st_n[k],st_cost[k]); fprintf(stderr,"\n"); }
-    for(int k=0;k<8;k++){st_cost[k]=0;st_n[k]=0;}
     return SAC_OK;
 fail:
     /* zeros fed past the end decode as garbage: name the real cause */
@@ -483,10 +520,10 @@ static sac_error run(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e
     }
     trav_models *m = c.m;
     sac__rc_bits_init(m->follows, 2);
-    sac__rc_bits_init(&m->gate_new[0][0][0], 2 * DEG_CTX * DEG_CTX);
+    sac__rc_bits_init(&m->gate_new[0][0][0], HIST * DEG_CTX * DEG_CTX);
     sac__rc_bits_init(m->seed_new, ROLES);
     sac__rc_bits_init(m->in_cand, ROLES);
-    sac__rc_bits_init(&m->cand[0][0][0], sizeof m->cand / sizeof(sac_rc_bit));
+    sac__rc_bits_init(&m->cand[0][0][0][0], sizeof m->cand / sizeof(sac_rc_bit));
     sac__rc_bits_init(m->is_cached, ROLES);
     sac__rc_bits_init(&m->slot[0][0], sizeof m->slot / sizeof(sac_rc_bit));
     for (int r = 0; r < ROLES; r++) sac__eg_model_init(&m->back[r]);
