@@ -67,6 +67,7 @@ def streams():
         yield "predictive-p-only", sac.encode(f, p, mode="predictive", gop=1)
         f3, p3 = grid(4, 9)
         yield "predictive-gop4-iframes", sac.encode(f3, p3, mode="predictive", gop=4, iframe_period=6)
+        yield "predictive-reorder-traversal", sac.encode(f2, p2, mode="predictive", reorder=True, iframe_period=2)
 
 
 ROUNDTRIP = {

@@ -51,13 +51,18 @@ def grid(quick=False):
 _MAPS = {}
 
 
-def encode(faces, frames, **options):
+def encode_any(faces, frames, **options):
+    """sac.encode; for a reorder run it keeps the vertex map for match()."""
     import sac
     if not options.get("reorder"):
-        return sac.encode(faces, frames, mode=MODE, backend=BACKEND, **options)
-    res = sac.encode_with_details(faces, frames, mode=MODE, backend=BACKEND, **options)
+        return sac.encode(faces, frames, backend=BACKEND, **options)
+    res = sac.encode_with_details(faces, frames, backend=BACKEND, **options)
     _MAPS[hash(res.data)] = res.stats["vertex_map"]
     return res.data
+
+
+def encode(faces, frames, **options):
+    return encode_any(faces, frames, mode=MODE, **options)
 
 
 def decode(data):

@@ -38,7 +38,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 3
+#define SAC_VERSION_MINOR 4
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -208,9 +208,11 @@ typedef struct sac_encode_options {
     double target_kg;
     double target_sted;
     double target_bpvf;
-    /* Predictive mode: frames per group (1..64; 0 = the default, 8). Every gop-th frame is a
-     * P-frame (or an I-frame); the frames between are B-frames, predicted from both sides.
-     * 1 gives the P-only structure of format 1.0. */
+    /* Predictive mode: frames per group (1..64; 0 = the default: the encoder chooses, 8 below
+     * a step of 0.2 mean edge lengths and 16 from there, where the longer group costs up to 13 %
+     * fewer bits at the same STED). Every gop-th frame is a P-frame (or an I-frame); the frames
+     * between are B-frames, predicted from both sides. 1 gives the P-only structure of format
+     * 1.0. sac_stream_info.gop says which the stream has. */
     unsigned gop;
     /* Predictive mode: how many local fits the encoder tries per inter-coded frame, keeping
      * the one that codes it smallest (1..4; 0 = the default, all 4). 1 is the rigid fit alone

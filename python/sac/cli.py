@@ -40,8 +40,9 @@ def _encode_args(p):
     p.add_argument("--bits", type=int, default=18, help="descriptor quantization bits (default 18)")
     p.add_argument("--frame0-bits", type=int, default=16, help="I-frame position bits (default 16)")
     p.add_argument("--iframe-period", type=int, default=0, help="an I-frame every K frames (default 0: none)")
-    p.add_argument("--gop", type=int, default=8,
-                   help="predictive mode: frames per group; those between are B-frames (default 8; 1: P-frames only)")
+    p.add_argument("--gop", type=int, default=0,
+                   help="predictive mode: frames per group; those between are B-frames (default 0: the encoder "
+                        "chooses, 8 at fine steps, 16 at coarse ones; 1: P-frames only)")
     p.add_argument("--fits", type=int, default=0,
                    help="predictive mode: local fits tried per frame, 1..4 (default 0: all; 1: rigid only, fastest)")
     p.add_argument("--drift-max", type=float, default=0.0,

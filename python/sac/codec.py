@@ -44,7 +44,7 @@ def _frames_array(frames):
 
 
 def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
-             target_sted=0.0, target_bpvf=0.0, gop=8, fits=0, drift_max=0.0):
+             target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0):
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
@@ -74,7 +74,7 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=8, fits=0, reorder=False, drift_max=None, progress=None, context=None,
+                        target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, progress=None, context=None,
                         backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
@@ -127,7 +127,8 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
 
     mode="predictive" (the default): every frame on one grid, each vertex predicted from its
     decoded neighbourhood; step (grid step in mean edge lengths, default 0.02) or one of
-    target_kg (percent), target_sted, target_bpvf sets the quality; gop (8) frames per group:
+    target_kg (percent), target_sted, target_bpvf sets the quality; gop (0: the encoder chooses 8 or
+    16 by the step) frames per group:
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
     smallest kept (1: the rigid fit alone, about 4 times faster to encode); drift_max (3

@@ -98,3 +98,20 @@ def test_random_access_frames_from_frame_0_are_chosen_when_smaller(sample):
         d.seek(f)
         assert np.array_equal(d.next_frame(), res.reconstruction[f]), f
     d.close()
+
+
+def test_the_encoder_chooses_the_group_size_by_the_step(sample):
+    """gop 0 (the default): 8 at fine steps, 16 from 0.2 mean edge lengths (sac.h), where the
+    longer group is cheaper at the same STED; an explicit gop is kept."""
+    faces, frames = sample
+    x = frames[::3]
+    fine = sac.encode_with_details(faces, x, step=0.19, backend="cpu")
+    coarse = sac.encode_with_details(faces, x, step=0.2, backend="cpu")
+    kept = sac.encode(faces, x, step=0.2, gop=8, backend="cpu")
+    assert sac.info(fine.data)["gop"] == 8 and sac.info(coarse.data)["gop"] == 16
+    assert sac.info(kept)["gop"] == 8
+    _, dec = sac.decode(coarse.data, backend="cpu")
+    assert np.array_equal(dec, coarse.reconstruction)
+    # under rate control the group follows the step each pass tries
+    loose = sac.encode_with_details(faces, x, target_sted=0.1, backend="cpu")
+    assert sac.info(loose.data)["gop"] == (16 if loose.stats["step"] >= 0.2 else 8)

@@ -27,6 +27,24 @@
 #ifndef SAC_PRED_B_DEADZONE_SCALE /* bench/ablations_predictive.py builds with -DSAC_PRED_B_DEADZONE_SCALE=... */
 #define SAC_PRED_B_DEADZONE_SCALE 2.5
 #endif
+/* gop 0: the encoder chooses the group size by the step (in mean edge lengths). Longer groups
+ * spend fewer bits on anchors and more error in the B-frames between them: at loose targets
+ * the bits win, at tight ones the error. Measured under rate control with reorder (bpvf, gop 8
+ * against 16): at STED 0.02 pjump 1.659 / 1.756, samba 1.294 / 1.345, horse_collapse 2.046 /
+ * 2.166, chickencrossing 1.384 / 1.422; at STED 0.05 (gop 8's step 0.10-0.11) pjump 0.718 /
+ * 0.727, samba 0.606 / 0.609, horse_collapse 1.048 / 1.151; at STED 0.1 (no drift cap) pjump
+ * 0.384 / 0.342 (steps 0.24 / 0.22), samba 0.333 / 0.302 (0.25 / 0.24), pdance 0.325 / 0.284
+ * (0.22 / 0.21), chickencrossing 0.613 / 0.614 (0.16), horse_collapse 0.601 / 0.616 (0.20 /
+ * 0.18). gop 32 gains nothing more (pjump at STED 0.1: 0.345). */
+#define SAC_AUTO_GOP_STEP 0.2
+#define SAC_AUTO_GOP_FINE 8
+#define SAC_AUTO_GOP_COARSE 16
+
+static unsigned pass_gop(const sac_encode_options *o, double s)
+{
+    return o->gop ? o->gop : s >= SAC_AUTO_GOP_STEP ? SAC_AUTO_GOP_COARSE : SAC_AUTO_GOP_FINE;
+}
+
 #define MAX_PASSES 24
 /* Rate control stops at a pass within 3 % below the target, or after SAC_RATE_PASSES passes
  * at one within 10 %: closer to the target is fewer bits for the same promise (at STED 0.02 a
@@ -101,7 +119,8 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
  * (t) each inter-coded frame's fit, chosen in this pass if choose, else read. */
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomponents, double step,
-                             uint8_t *fits, int choose, double *recon, pass_result *res, sac_encode_stats *st)
+                             unsigned gop, uint8_t *fits, int choose, double *recon, pass_result *res,
+                             sac_encode_stats *st)
 {
     memset(res, 0, sizeof *res);
     double origin[3] = {INFINITY, INFINITY, INFINITY};
@@ -124,7 +143,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     size_t sec = sac__section_begin(&w, SAC_SECTION_GRID);
     for (int k = 0; k < 3; k++) sac__put_f64(&w, origin[k]);
     sac__put_f64(&w, step);
-    const unsigned gop = o->gop ? o->gop : SAC_DEFAULT_GOP, choices = o->fits ? o->fits : SAC_PRED_FITS;
+    const unsigned choices = o->fits ? o->fits : SAC_PRED_FITS;
     sac__put_u8(&w, (uint8_t)gop);
     sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
     sac__put_u8(&w, SAC_PRED_INTRA_SHIFT); /* format 1.3: frame 0 and I-frames on a finer grid */
@@ -270,7 +289,8 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     pass_result best = {0}, cur;
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
-        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, fits, 1, recon, &best, st);
+        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, recon,
+                          &best, st);
         st->rate_iterations = 1;
     } else {
         /* Errors grow with the step, the rate falls: the side that meets the target is the
@@ -278,14 +298,17 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
          * step nearest the other side that still meets it. */
         const int err_target = o->target_bpvf <= 0;
         double s_ok = 0, s_bad = 0, best_s = 0, s_chosen = 0;
+        unsigned gop_chosen = 0;
         unsigned passes = 0;
         while (passes < MAX_PASSES) {
             /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
              * choices of an earlier one within a factor 2 of its step (the best fit depends on
              * the motion far more than on the step). */
-            const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2);
-            if (choose) s_chosen = s;
-            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, fits, choose, recon, &cur, st);
+            const unsigned gop = pass_gop(o, s);
+            const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
+            if (choose) s_chosen = s, gop_chosen = gop;
+            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, recon,
+                              &cur, st);
             if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
             passes++;
             if (err != SAC_OK) {

@@ -36,8 +36,6 @@ void sac__gop_plan(size_t t, unsigned gop, unsigned iframe_period, sac_gop_entry
 /* Whether frame f is coded on its own (frame 0, and the I-frames). */
 int sac__gop_is_intra(unsigned iframe_period, size_t f);
 
-/* The group size an encoder uses when the options leave it 0. */
-#define SAC_DEFAULT_GOP 8
 
 /* Whether frame f (0 <= f < t) is an anchor. */
 int sac__gop_is_anchor(size_t t, unsigned gop, unsigned iframe_period, size_t f);
