@@ -287,6 +287,10 @@ typedef struct sac_stream_info {
     size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
     double grid_step;         /* predictive mode: the grid step (absolute units) */
     unsigned gop;             /* predictive mode: frames per group (1: P-frames only) */
+    /* predictive mode, format 1.3: 1 if the faces are coded by the traversal coder, so the
+     * decoded vertex and face order is the coder's (the encoder's reorder option), else 0 */
+    int order_free;
+    unsigned intra_shift;     /* predictive mode, format 1.3: frame 0 and I-frames on grid_step / 2^intra_shift */
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

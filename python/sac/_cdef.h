@@ -140,6 +140,8 @@ typedef struct sac_stream_info {
     size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
     double grid_step;
     unsigned gop;
+    int order_free;
+    unsigned intra_shift;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

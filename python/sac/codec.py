@@ -17,7 +17,7 @@ _STAT_FIELDS = ("t_frame0", "t_basis", "t_gradient", "t_polar", "t_project", "t_
                 "flipped", "degenerate", "step", "rate_iterations", "kg", "sted")
 _INFO_FIELDS = ("version_major", "version_minor", "nverts", "ntris", "nframes", "ncomponents", "bases",
                 "bases_requested", "bits", "frame0_bits", "iframe_period", "bytes_header", "bytes_mesh",
-                "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop")
+                "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop", "intra_shift")
 
 
 def _frames_array(frames):
@@ -164,6 +164,7 @@ def info(data):
     d["mode"] = {v: k for k, v in _MODES.items()}.get(out.mode, int(out.mode))
     d["polar"] = bool(out.polar)
     d["entropy_coding"] = bool(out.entropy_coding)
+    d["order_free"] = bool(out.order_free)
     n_t = d["nverts"] * d["nframes"]
     d["bpvf"] = 8.0 * d["bytes_total"] / n_t
     pf = d["nverts"] * max(d["nframes"] - 1, 1)

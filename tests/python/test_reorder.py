@@ -87,6 +87,8 @@ def test_a_reordered_predictive_stream_codes_its_faces_as_a_traversal():
     res = sac.encode_with_details(faces, frames, step=50.0, reorder=True, backend="cpu")
     paper = sac.encode(faces, frames, mode="paper", bases=8, bits=8, frame0_bits=1, reorder=True, backend="cpu")
     assert grid_byte(kept, 35) == 0 and grid_byte(res.data, 35) == 1
+    assert not sac.info(kept)["order_free"] and sac.info(res.data)["order_free"]
+    assert sac.info(res.data)["intra_shift"] == 1
     dec_faces, _ = sac.decode(res.data, backend="cpu")
     assert np.array_equal(canonical(dec_faces), canonical(res.stats["vertex_map"][faces]))
     # at a step of 50 edge lengths the positions cost next to nothing: MESH is the connectivity.

@@ -226,6 +226,8 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.bytes_total = res->bytes[5];
     i.grid_step = res->grid_step;
     i.gop = res->h.mode == SAC_MODE_PREDICTIVE ? res->gop : 0;
+    i.order_free = res->h.mode == SAC_MODE_PREDICTIVE && res->conn == SAC_PRED_CONN_TRAVERSAL;
+    i.intra_shift = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->intra_shift : 0;
     memcpy(info, &i, keep);
 }
 
