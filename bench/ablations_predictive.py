@@ -2,7 +2,10 @@
 and the 0.1.0 and 0.2.0 encoders, as the bpvf where STED reaches 0.02 (log-log interpolation
 of a step sweep; KG at that point beside it).
 
-    python3 bench/ablations_predictive.py [--animations a,b] [--out FILE] [--jobs N]
+    python3 bench/ablations_predictive.py [--animations a,b] [--out FILE] [--jobs N] [--sted 0.1]
+
+--sted sets the STED the rates are read at (default 0.02, the Pareto table's target; 0.1 is the
+loosest level of the quality ladder, where the step sweep is scaled up 5 times).
 
 The encoder-only techniques are compile-time constants (libsac/src/codec/predictive.c,
 encode_predictive.c), so each variant is a real build of the library, with -D overrides, in
@@ -22,30 +25,34 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
 STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 
-#: name, -D overrides, gop, fits, what it shows
+#: name, -D overrides, gop, fits, what it shows[, reorder]
 VARIANTS = [
-    ("default", {}, 8, 0, "the default encoder (format 1.2)"),
+    ("default", {}, 8, 0, "the default encoder (format 1.3, gop 8, the order kept)"),
+    ("order-free", {}, 8, 0, "reorder: the traversal connectivity coder (format 1.3)", 1),
+    ("frame 0 on the inter grid", {"SAC_PRED_INTRA_SHIFT": 0}, 8, 0, "intra shift 0: frame 0 as in format 1.2"),
+    ("gop 16", {}, 16, 0, "the group the encoder takes from a step of 0.2 on"),
     ("rigid fit only", {}, 8, 1, "fits 1: the rigid local fit alone, the predictor (and encoder) of libsac 0.2.0"),
     ("no B-frames", {}, 1, 0, "gop 1: P-frames only"),
     ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0}, 8, 0, "B-frames with the P-frames' dead zone"),
     ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, 0, "the encoder aims at the input itself"),
     ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, 0, "drift following without its 3-step cap"),
-    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75}, 1, 1,
+    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75, "SAC_PRED_INTRA_SHIFT": 0}, 1, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 
 CHILD = r'''
 import json, sys, numpy as np, sac
 name, gop, steps = sys.argv[1], int(sys.argv[2]), [float(s) for s in sys.argv[3].split(",")]
-fits = int(sys.argv[5])
+fits, reorder = int(sys.argv[5]), bool(int(sys.argv[6]))
 d = np.load(sys.argv[4]); F, X = d["faces"], d["frames"]
 t, n, _ = X.shape
 out = []
 for s in steps:
-    r = sac.encode_with_details(F, X, step=s, gop=gop, fits=fits, backend="cpu")
+    r = sac.encode_with_details(F, X, step=s, gop=gop, fits=fits, reorder=reorder, backend="cpu")
     _, dec = sac.decode(r.data, backend="cpu")
     assert np.array_equal(dec, r.reconstruction)
-    out.append((s, len(r.data) * 8 / (t * n), sac.kg_error(X, r.reconstruction), sac.sted(F, X, r.reconstruction)))
+    rec = r.reconstruction[:, r.stats["vertex_map"]] if reorder else r.reconstruction  # the input's order
+    out.append((s, len(r.data) * 8 / (t * n), sac.kg_error(X, rec), sac.sted(F, X, rec)))
 print(json.dumps(out))
 '''
 
@@ -79,7 +86,9 @@ def main():
     ap.add_argument("--out", default=None, help="also write the table (markdown) here")
     ap.add_argument("--variants", default=None, help="only these variants (names separated by semicolons)")
     ap.add_argument("--jobs", type=int, default=1, help="sweeps run at once (default 1)")
+    ap.add_argument("--sted", type=float, default=0.02, help="the STED the rates are read at (default 0.02)")
     a = ap.parse_args()
+    steps = [s * a.sted / 0.02 for s in STEPS]
     names = a.animations.split(",")
     global VARIANTS
     if a.variants:
@@ -88,20 +97,21 @@ def main():
     res = {}
 
     def sweep(job):
-        anim, vname, gop, fits = job
+        anim, vname, gop, fits, reorder = job
         env = dict(os.environ, SAC_LIBRARY=str(libs[vname]), PYTHONPATH=str(ROOT / "python"))
-        p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, STEPS)),
-                            str(DATA / (anim + ".npz")), str(fits)], env=env, capture_output=True, text=True, check=True)
-        res[(anim, vname)] = b, kg = at_sted(json.loads(p.stdout))
-        print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED 0.02 outside the sweep"),
-              flush=True)
+        p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, steps)),
+                            str(DATA / (anim + ".npz")), str(fits), str(reorder)], env=env, capture_output=True,
+                           text=True, check=True)
+        res[(anim, vname)] = b, kg = at_sted(json.loads(p.stdout), a.sted)
+        print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED %g outside the sweep"
+                                  % a.sted), flush=True)
 
-    jobs = [(anim, v[0], v[2], v[3]) for anim in names for v in VARIANTS]
+    jobs = [(anim, v[0], v[2], v[3], v[5] if len(v) > 5 else 0) for anim in names for v in VARIANTS]
     with concurrent.futures.ThreadPoolExecutor(max(1, a.jobs)) as pool:
         list(pool.map(sweep, jobs))
-    lines = ["bpvf at STED 0.02 (KG % there), each technique removed on its own from the default encoder:", "",
+    lines = ["bpvf at STED %g (KG %% there), each technique removed on its own from the default encoder:" % a.sted, "",
              "| variant | what | " + " | ".join(names) + " |", "|---|---" + "|---" * len(names) + "|"]
-    for vname, _, _, _, what in VARIANTS:
+    for vname, _, _, _, what, *_ in VARIANTS:
         cells = []
         for anim in names:
             b, kg = res[(anim, vname)]

@@ -47,7 +47,9 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
  * pjump 0.566 -> 0.545, samba 0.577 -> 0.532; at STED 0.02 samba 1.486 -> 1.451, pjump
  * 1.756 -> 1.764 (shift 2 at STED 0.1: pjump 0.534). The decoder reads it from the stream
  * (0..SAC_PRED_INTRA_SHIFT_MAX). */
+#ifndef SAC_PRED_INTRA_SHIFT /* bench/ablations_predictive.py builds with -DSAC_PRED_INTRA_SHIFT=... */
 #define SAC_PRED_INTRA_SHIFT 1
+#endif
 #define SAC_PRED_INTRA_SHIFT_MAX 8
 
 /* The encoder's drift cap: how far, in steps, it may follow its decoded neighbours' shared
