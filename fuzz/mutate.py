@@ -163,6 +163,8 @@ def base_streams(quick):
                                                                 backend="cpu")))
     out.append(("sheet-paper-fixedwidth", sac.encode(f, p, mode="paper", bases=6, bits=9, entropy_coding=False,
                                                      frame0_bits=12, backend="cpu")))
+    out.append(("two-components-predictive-order-free", sac.encode(f2, p2, mode="predictive", reorder=True,
+                                                                   backend="cpu")))
     if not quick:
         faces, frames = sac.load(SAMPLE)
         out.append(("cloth-predictive", sac.encode(faces, frames[:10], mode="predictive", iframe_period=4,
