@@ -74,10 +74,6 @@
  * bits than none and cuts KG from 0.35 % to 0.22 % (2 costs 6 %); with it the error has a
  * hard bound. At loose targets KG has room to spare: at STED 0.1 no cap codes pjump in 0.519
  * bpvf against 0.566 (KG 2.8 % against 1.6 %), samba in 0.538 against 0.577. */
-#ifdef SAC_PRED_DRIFT_MAX /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_MAX=... */
-#undef SAC_PRED_DRIFT_MAX_DEFAULT
-#define SAC_PRED_DRIFT_MAX_DEFAULT SAC_PRED_DRIFT_MAX
-#endif
 #define SAC_PRED_MOVED_WEIGHT 3.0
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
 #define SAC_MESH_MAX_GRID_BITS 30

@@ -55,7 +55,11 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
 /* The encoder's drift cap: how far, in steps, it may follow its decoded neighbours' shared
  * error (aim() in predictive.c; the default 3, sac_encode_options.drift_max). Encoder only. */
 void sac__pred_set_drift_max(sac_pred *p, double steps);
+#ifdef SAC_PRED_DRIFT_MAX /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_MAX=... */
+#define SAC_PRED_DRIFT_MAX_DEFAULT SAC_PRED_DRIFT_MAX
+#else
 #define SAC_PRED_DRIFT_MAX_DEFAULT 3.0
+#endif
 
 /* What an inter-coded frame is predicted from (all decoded frames, n x 3; see codec/gop.h). */
 typedef struct sac_pred_refs {
