@@ -18,6 +18,7 @@
 #include "coding/quantize.h"
 #include "coding/rangecoder.h"
 #include "coding/symbols.h"
+#include "test_rng.h"
 
 static int failures = 0;
 
@@ -31,21 +32,6 @@ static int failures = 0;
         }                                                                                  \
     } while (0)
 
-/* splitmix64: a fixed-seed generator, so every run tests the same data */
-typedef struct rng { uint64_t s; } rng;
-static uint64_t rng_next(rng *r)
-{
-    uint64_t z = (r->s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-static double rng_unit(rng *r) { return (double)(rng_next(r) >> 11) * (1.0 / 9007199254740992.0); }
-static double rng_gauss(rng *r)
-{
-    double u = rng_unit(r), v = rng_unit(r);
-    return sqrt(-2.0 * log(u + 1e-300)) * cos(6.283185307179586 * v);
-}
 
 /* ------------------------------------------------------------------ CRC */
 static void test_crc32(void)

@@ -17,16 +17,8 @@
 #include "coding/mesh_traversal.h"
 #include "coding/rangecoder.h"
 #include "mesh/reorder.h"
+#include "test_rng.h"
 
-/* splitmix64: a fixed-seed generator, so every run tests the same data */
-typedef struct rng { uint64_t s; } rng;
-static uint64_t rng_next(rng *r)
-{
-    uint64_t z = (r->s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
 
 typedef struct mesh {
     size_t nverts, ntris, cap;

@@ -24,6 +24,7 @@
 #include "mesh_connectivity.h"
 
 #include "common/alloc.h"
+#include "coding/rc_dual.h"
 #include "coding/symbols.h"
 
 #define CACHE 16 /* power of two: slots are 4-bit symbols */
@@ -51,8 +52,7 @@ typedef struct nb_entry {
 } nb_entry;
 
 typedef struct conn {
-    sac_rc_encoder *e; /* exactly one of e, d */
-    sac_rc_decoder *d;
+    sac_rc_dual rc; /* exactly one of rc.e, rc.d */
     sac_message *msg;
     size_t nverts;
     conn_models *m;
@@ -72,32 +72,6 @@ typedef struct conn {
     uint32_t cand[CAND_MAX];
     unsigned ncand;
 } conn;
-
-/* ---- one call site for both directions */
-static unsigned bit(conn *c, sac_rc_bit *ctx, unsigned b)
-{
-    if (c->e) {
-        sac__rc_enc_bit(c->e, ctx, b);
-        return b;
-    }
-    return sac__rc_dec_bit(c->d, ctx);
-}
-
-static unsigned tree(conn *c, sac_rc_bit *ctx, unsigned nbits, unsigned v)
-{
-    unsigned node = 1;
-    for (unsigned i = nbits; i-- > 0;) node = (node << 1) | bit(c, &ctx[node], (v >> i) & 1u);
-    return node - (1u << nbits);
-}
-
-static int64_t signed_delta(conn *c, sac_eg_model *m, int64_t v)
-{
-    if (c->e) {
-        sac__eg_encode_signed(c->e, m, v);
-        return v;
-    }
-    return sac__eg_decode_signed(c->d, m);
-}
 
 /* ---- caches */
 static unsigned edge_pos(const conn *c, unsigned slot) { return (c->edge_head - slot) & (CACHE - 1); }
@@ -194,33 +168,33 @@ static unsigned width(unsigned n) /* bits for an index < n */
 static int code_vertex(conn *c, unsigned role, uint32_t a, uint32_t b, uint32_t ref, uint32_t *v, size_t t)
 {
     conn_models *m = c->m;
-    uint64_t x = c->e ? *v : 0;
+    uint64_t x = c->rc.e ? *v : 0;
     const char *bad = NULL;
     c->ncand = 0;
     if (a != NONE) candidates(c, a, b);
     int done = 0;
     if (c->ncand) {
         unsigned idx = 0;
-        if (c->e)
+        if (c->rc.e)
             while (idx < c->ncand && c->cand[idx] != *v) idx++;
-        if (bit(c, &m->in_cand[role], idx < c->ncand)) {
+        if (sac__dual_bit(&c->rc, &m->in_cand[role], idx < c->ncand)) {
             unsigned w = width(c->ncand);
-            idx = tree(c, m->cand[role][w], w, idx);
+            idx = sac__dual_tree(&c->rc, m->cand[role][w], w, idx);
             if (idx >= c->ncand) bad = "candidate index out of range";
             else x = c->cand[idx];
             done = 1;
         }
     }
     if (!done) {
-        int slot = c->e ? find_vert(c, *v) : -1;
-        if (bit(c, &m->is_next[role], c->e && x == c->next)) {
+        int slot = c->rc.e ? find_vert(c, *v) : -1;
+        if (sac__dual_bit(&c->rc, &m->is_next[role], c->rc.e && x == c->next)) {
             x = c->next;
-        } else if (bit(c, &m->is_cached[role], slot >= 0)) {
-            unsigned s = tree(c, m->vert_slot, SLOT_BITS, (unsigned)slot);
+        } else if (sac__dual_bit(&c->rc, &m->is_cached[role], slot >= 0)) {
+            unsigned s = sac__dual_tree(&c->rc, m->vert_slot, SLOT_BITS, (unsigned)slot);
             if (s >= c->vert_count) bad = "vertex cache slot out of range";
             else x = c->vert[vert_pos(c, s)];
         } else {
-            int64_t delta = signed_delta(c, &m->delta[role], (int64_t)x - (int64_t)ref);
+            int64_t delta = sac__dual_eg_signed(&c->rc, &m->delta[role], (int64_t)x - (int64_t)ref);
             /* range check before the sum, which could otherwise overflow */
             if (delta < -(int64_t)ref || delta >= (int64_t)c->nverts) bad = "vertex delta out of range";
             else x = (uint64_t)((int64_t)ref + delta);
@@ -231,7 +205,7 @@ static int code_vertex(conn *c, unsigned role, uint32_t a, uint32_t b, uint32_t 
         sac__fail(c->msg, SAC_ERROR_CORRUPT_STREAM, "mesh connectivity: triangle %zu: %s", t, bad);
         return 0;
     }
-    if (c->d) *v = (uint32_t)x; /* the encoder never writes the caller's faces */
+    if (c->rc.d) *v = (uint32_t)x; /* the encoder never writes the caller's faces */
     if (x >= c->next) c->next = x + 1;
     return 1;
 }
@@ -242,7 +216,7 @@ static sac_error code_faces(conn *c, size_t ntris, uint32_t *faces)
     for (size_t t = 0; t < ntris; t++) {
         uint32_t *f = faces + 3 * t;
         int hit_slot = -1, hit_rot = -1, ok = 1;
-        if (c->e) {
+        if (c->rc.e) {
             for (unsigned i = 0; i < c->edge_count && hit_slot < 0; i++) {
                 const uint32_t *ed = c->edge[edge_pos(c, i)];
                 for (int r = 0; r < 3; r++)
@@ -253,19 +227,19 @@ static sac_error code_faces(conn *c, size_t ntris, uint32_t *faces)
                     }
             }
         }
-        if (bit(c, &m->hit[c->prev_hit], hit_slot >= 0)) {
-            unsigned slot = tree(c, m->edge_slot, SLOT_BITS, (unsigned)hit_slot);
+        if (sac__dual_bit(&c->rc, &m->hit[c->prev_hit], hit_slot >= 0)) {
+            unsigned slot = sac__dual_tree(&c->rc, m->edge_slot, SLOT_BITS, (unsigned)hit_slot);
             if (slot >= c->edge_count) {
                 sac__fail(c->msg, SAC_ERROR_CORRUPT_STREAM, "mesh connectivity: triangle %zu: edge cache slot %u of %u",
                           t, slot, c->edge_count);
                 ok = 0;
             } else {
                 /* in the decoder the values passed to bit() are ignored */
-                int rot = bit(c, &m->rot[0], hit_rot > 0) ? 1 + (int)bit(c, &m->rot[1], hit_rot == 2) : 0;
+                int rot = sac__dual_bit(&c->rc, &m->rot[0], hit_rot > 0) ? 1 + (int)sac__dual_bit(&c->rc, &m->rot[1], hit_rot == 2) : 0;
                 hit_rot = rot;
                 const uint32_t *ed = c->edge[edge_pos(c, slot)];
                 uint32_t x = ed[0], y = ed[1];
-                if (c->d) {
+                if (c->rc.d) {
                     f[rot] = x;
                     f[(rot + 1) % 3] = y;
                 }
@@ -277,7 +251,7 @@ static sac_error code_faces(conn *c, size_t ntris, uint32_t *faces)
         }
         if (!ok) {
             /* zeros fed past the end decode as garbage: name the real cause */
-            if (c->d && sac__reader_failed(c->d->in))
+            if (c->rc.d && sac__reader_failed(c->rc.d->in))
                 return sac__fail(c->msg, SAC_ERROR_TRUNCATED_STREAM,
                                  "mesh connectivity: the stream ends inside triangle %zu of %zu", t, ntris);
             return SAC_ERROR_CORRUPT_STREAM;
@@ -285,7 +259,7 @@ static sac_error code_faces(conn *c, size_t ntris, uint32_t *faces)
         update(c, f, hit_rot);
         /* a valid block is never read past its end: stop at once, not after ntris garbage
          * triangles (the count comes from the header) */
-        if (c->d && sac__reader_failed(c->d->in))
+        if (c->rc.d && sac__reader_failed(c->rc.d->in))
             return sac__fail(c->msg, SAC_ERROR_TRUNCATED_STREAM,
                              "mesh connectivity: the stream ends inside triangle %zu of %zu", t, ntris);
     }
@@ -296,8 +270,8 @@ static sac_error run(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e
                      size_t nverts, size_t ntris, uint32_t *faces)
 {
     conn c;
-    c.e = e;
-    c.d = d;
+    c.rc.e = e;
+    c.rc.d = d;
     c.msg = msg;
     c.nverts = nverts;
     c.edge_head = c.edge_count = c.vert_head = c.vert_count = 0;

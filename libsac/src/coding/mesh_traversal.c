@@ -72,6 +72,7 @@
 #include <stdlib.h>
 
 #include "common/alloc.h"
+#include "coding/rc_dual.h"
 #include "coding/symbols.h"
 
 #define NONE UINT32_MAX
@@ -102,8 +103,7 @@ typedef struct dir_edge {
 } dir_edge;
 
 typedef struct trav {
-    sac_rc_encoder *e; /* exactly one of e, d */
-    sac_rc_decoder *d;
+    sac_rc_dual rc; /* exactly one of rc.e, rc.d */
     sac_message *msg;
     size_t nverts, ntris;
     trav_models *m;
@@ -133,32 +133,6 @@ typedef struct trav {
     uint32_t *cursor;   /* 3 ntris: at a group's first entry, the first entry maybe unvisited */
     size_t seed;        /* input faces below are all visited */
 } trav;
-
-/* ---- one call site for both directions */
-static unsigned bit(trav *c, sac_rc_bit *ctx, unsigned b)
-{
-    if (c->e) {
-        sac__rc_enc_bit(c->e, ctx, b);
-        return b;
-    }
-    return sac__rc_dec_bit(c->d, ctx);
-}
-
-static unsigned tree(trav *c, sac_rc_bit *ctx, unsigned nbits, unsigned v)
-{
-    unsigned node = 1;
-    for (unsigned i = nbits; i-- > 0;) node = (node << 1) | bit(c, &ctx[node], (v >> i) & 1u);
-    return node - (1u << nbits);
-}
-
-static uint64_t eg(trav *c, sac_eg_model *m, uint64_t v)
-{
-    if (c->e) {
-        sac__eg_encode_unsigned(c->e, m, v);
-        return v;
-    }
-    return sac__eg_decode_unsigned(c->d, m);
-}
 
 static unsigned width(unsigned n) /* bits for an index < n */
 {
@@ -263,7 +237,7 @@ static uint32_t code_vertex(trav *c, unsigned role, sac_rc_bit *new_ctx, uint32_
     const char *bad = NULL;
     uint32_t v = NONE;
     c->last_class = 3;
-    if (new_ctx && bit(c, new_ctx, want == NONE)) {
+    if (new_ctx && sac__dual_bit(&c->rc, new_ctx, want == NONE)) {
         if (c->next_id >= c->nverts) {
             bad = "a new vertex beyond the vertex count";
         } else {
@@ -274,25 +248,25 @@ static uint32_t code_vertex(trav *c, unsigned role, sac_rc_bit *new_ctx, uint32_
     }
     if (c->ncand) {
         unsigned idx = 0;
-        if (c->e)
+        if (c->rc.e)
             while (idx < c->ncand && c->cand[idx] != want) idx++;
-        if (bit(c, &m->in_cand[role], idx < c->ncand)) {
+        if (sac__dual_bit(&c->rc, &m->in_cand[role], idx < c->ncand)) {
             unsigned w = width(c->ncand);
-            idx = tree(c, m->cand[role][role == ROLE_GATE ? c->hist % 4 : 0][w], w, idx);
+            idx = sac__dual_tree(&c->rc, m->cand[role][role == ROLE_GATE ? c->hist % 4 : 0][w], w, idx);
             if (idx >= c->ncand) bad = "candidate index out of range";
             else v = c->cand[idx];
             c->last_class = idx < 2 ? 1 + idx : 3;
             goto done;
         }
     }
-    int slot = c->e ? cache_find(c, want) : -1;
-    if (bit(c, &m->is_cached[role], slot >= 0)) {
-        unsigned s = tree(c, m->slot[role], SLOT_BITS, (unsigned)slot);
+    int slot = c->rc.e ? cache_find(c, want) : -1;
+    if (sac__dual_bit(&c->rc, &m->is_cached[role], slot >= 0)) {
+        unsigned s = sac__dual_tree(&c->rc, m->slot[role], SLOT_BITS, (unsigned)slot);
         if (s >= c->cache_count) bad = "vertex cache slot out of range";
         else v = c->cache[cache_pos(c, s)];
     } else {
         /* range check before the difference, which could otherwise wrap */
-        uint64_t back = eg(c, &m->back[role], c->e ? (uint64_t)c->next_id - 1 - want : 0);
+        uint64_t back = sac__dual_eg_unsigned(&c->rc, &m->back[role], c->rc.e ? (uint64_t)c->next_id - 1 - want : 0);
         if (back >= c->next_id) bad = "vertex not yet seen";
         else v = (uint32_t)(c->next_id - 1 - back);
     }
@@ -391,7 +365,7 @@ static sac_error code_mesh(trav *c)
         if (c->top == 0) {
             /* a seed face */
             const uint32_t *g = NULL;
-            if (c->e) {
+            if (c->rc.e) {
                 while (c->visited[c->seed]) c->seed++;
                 g = c->in + 3 * c->seed;
                 c->visited[c->seed] = 1;
@@ -410,14 +384,14 @@ static sac_error code_mesh(trav *c)
                     cand_neighbours(c, v[0]);
                     cand_unmark(c, excl, 2);
                 }
-                uint32_t want = c->e ? enc_want(c, g[k]) : 0;
+                uint32_t want = c->rc.e ? enc_want(c, g[k]) : 0;
                 v[k] = code_vertex(c, ROLE_SEED0 + (unsigned)k, &m->seed_new[ROLE_SEED0 + k], want, t);
                 if (v[k] == NONE) goto fail;
                 if ((k >= 1 && v[k] == v[0]) || (k == 2 && v[k] == v[1])) {
                     sac__fail(c->msg, SAC_ERROR_CORRUPT_STREAM, "mesh traversal: face %zu: a repeated vertex", t);
                     goto fail;
                 }
-                if (c->e) enc_seen(c, g[k], v[k]);
+                if (c->rc.e) enc_seen(c, g[k], v[k]);
             }
             add_face(c, v[0], v[1], v[2], NONE);
             uint32_t base = 3 * (uint32_t)t;
@@ -427,12 +401,12 @@ static sac_error code_mesh(trav *c)
             if (c->paired[gate]) continue; /* the face across is decoded already */
             uint32_t x = c->out[gate], y = c->out[succ_corner(gate)], z = c->out[pred_corner(gate)];
             uint32_t gf = NONE;
-            if (c->e) gf = find_face(c, c->oldid[y], c->oldid[x]);
-            unsigned follows = bit(c, &m->follows[c->prev_follows], gf != NONE);
+            if (c->rc.e) gf = find_face(c, c->oldid[y], c->oldid[x]);
+            unsigned follows = sac__dual_bit(&c->rc, &m->follows[c->prev_follows], gf != NONE);
             c->prev_follows = follows;
             if (follows) {
                 uint32_t want = 0, wi = 0;
-                if (c->e) {
+                if (c->rc.e) {
                     const uint32_t *g = c->in + 3 * (size_t)gf;
                     int j = 0;
                     while (g[j] != c->oldid[y]) j++; /* g[j] -> g[j+1] is y -> x */
@@ -448,7 +422,7 @@ static sac_error code_mesh(trav *c)
                     goto fail;
                 }
                 c->hist = (c->hist * 4 + c->last_class) % HIST;
-                if (c->e) enc_seen(c, wi, w);
+                if (c->rc.e) enc_seen(c, wi, w);
                 add_face(c, y, x, w, gate);
                 uint32_t base = 3 * (uint32_t)t;
                 push(c, base + 1); /* x -> w */
@@ -457,14 +431,14 @@ static sac_error code_mesh(trav *c)
         }
         /* a valid block is never read past its end: stop at once, not after ntris
          * garbage faces (the count comes from the header) */
-        if (c->d && sac__reader_failed(c->d->in))
+        if (c->rc.d && sac__reader_failed(c->rc.d->in))
             return sac__fail(c->msg, SAC_ERROR_TRUNCATED_STREAM, "mesh traversal: the stream ends inside face %zu of %zu",
                              c->nout, c->ntris);
     }
     return SAC_OK;
 fail:
     /* zeros fed past the end decode as garbage: name the real cause */
-    if (c->d && sac__reader_failed(c->d->in))
+    if (c->rc.d && sac__reader_failed(c->rc.d->in))
         return sac__fail(c->msg, SAC_ERROR_TRUNCATED_STREAM, "mesh traversal: the stream ends inside face %zu of %zu",
                          c->nout, c->ntris);
     return SAC_ERROR_CORRUPT_STREAM;
@@ -474,8 +448,8 @@ static sac_error run(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e
                      size_t ntris, const uint32_t *in, uint32_t *out, uint32_t *newid)
 {
     trav c = {0};
-    c.e = e;
-    c.d = d;
+    c.rc.e = e;
+    c.rc.d = d;
     c.msg = msg;
     c.nverts = nverts;
     c.ntris = ntris;
