@@ -199,8 +199,9 @@ typedef struct sac_encode_options {
      * Every decoded vertex lies within 4.2 steps of its input in P-frames and 5.9 in
      * B-frames (3 steps the encoder may follow its neighbours' shared error, which STED does
      * not see (drift_max), plus the dead zone: 0.6 step per tangent axis of the vertex's local
-     * frame and 0.75 along its normal, 2.5 times that in B-frames: 1.14 and 2.84 steps), and within a quarter step per coordinate in frame 0 and I-frames
-     * (coded on a grid twice as fine); errors never accumulate;
+     * frame and 0.75 along its normal, 2.5 times that in B-frames: 1.14 and 2.84 steps),
+     * and within a quarter step per coordinate in frame 0 and in random-access frames coded
+     * on their own (on a grid twice as fine); errors never accumulate;
      * or a rate target: at most one of target_kg (percent), target_sted, target_bpvf may be
      * non-zero, and the encoder then searches the step that meets it from below (within 3 %
      * where ten passes reach it, within 10 % always). */
@@ -222,21 +223,21 @@ typedef struct sac_encode_options {
     unsigned fits;
     /* Both modes. 0 (default): the stream keeps the input's vertex and face order exactly.
      * 1: the encoder renumbers the vertices and reorders (and rotates) the faces into a
-     * traversal order, which the connectivity coder codes far more cheaply (on the shared
-     * animations 9 to 22 bits per vertex less, once per stream); the decoder, and
+     * traversal order whose connectivity costs far less, once per stream; the decoder, and
      * reconstruction, then give that order, and vertex_map (nverts entries, caller-owned, may
      * be NULL) receives the new index of each input vertex. The orientation of every face is
-     * kept. In the predictive mode the connectivity is then coded by a traversal coder
-     * (format 1.3) that rebuilds the faces in its own order and costs 2 to 4 bits per vertex
-     * on the shared animations. */
+     * kept. The predictive mode then codes the faces with its traversal coder (format 1.3:
+     * 0.65 to 3.0 bits per vertex on the shared animations, against 15 to 33 in the input's
+     * order); the paper mode, whose format is unchanged, as a triangle list in a depth-first
+     * order (6 to 10). */
     int reorder;
     uint32_t *vertex_map;
     /* Predictive mode: how far, in steps, the encoder may follow the error its decoded
      * neighbours share (STED hardly sees a shared error, and following it saves bits; KG sees
      * it). 0 = the default, 3 steps; INFINITY = no cap. The error bounds above grow with it:
      * drift_max + 1.14 steps in P-frames, drift_max + 2.84 in B-frames. At loose targets a
-     * larger cap is cheaper: with no cap, STED 0.1 costs 8 % fewer bits on pjump, for a KG of
-     * 2.8 % instead of 1.6 %. */
+     * larger cap is cheaper: with no cap, STED 0.1 costs 2 to 15 % fewer bits on the shared
+     * animations, KG growing by 0.1 to 1.2 points (to at most 3.3 %). */
     double drift_max;
 } sac_encode_options;
 
