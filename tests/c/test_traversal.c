@@ -257,25 +257,34 @@ static size_t roundtrip(const mesh *m, const char *name)
     return size;
 }
 
+/* Decodes a damaged stream (copy: len bytes, freed here): the only acceptable outcomes are a
+ * stream error or valid faces. what and i name the case in a failure. */
+static sac_error decode_damaged(const mesh *m, const char *name, const char *what, size_t i, uint8_t *copy,
+                                size_t len, uint32_t *dec)
+{
+    sac_message msg;
+    sac_error err = decode(copy, len, m->nverts, m->ntris, dec, &msg);
+    CHECK(err == SAC_OK || err == SAC_ERROR_TRUNCATED_STREAM || err == SAC_ERROR_CORRUPT_STREAM, "%s: %s %zu: %d",
+          name, what, i, err);
+    CHECK(err || valid_faces(dec, m->ntris, m->nverts), "%s: %s %zu: invalid faces", name, what, i);
+    free(copy);
+    return err;
+}
+
 /* Prefixes, tries random byte strings and tries bit-flipped copies: an error or valid
  * faces, never a crash. */
 static void hostile(const mesh *m, const char *name, int tries)
 {
     coded c = encode(m);
     uint32_t *dec = malloc((3 * m->ntris + 1) * sizeof *dec);
-    sac_message msg;
     int trunc = 0, corrupt = 0, ok = 0;
     for (size_t len = 0; len < c.size; len++) {
         uint8_t *copy = malloc(len ? len : 1);
         memcpy(copy, c.data, len);
-        sac_error err = decode(copy, len, m->nverts, m->ntris, dec, &msg);
+        sac_error err = decode_damaged(m, name, "prefix", len, copy, len, dec);
         trunc += err == SAC_ERROR_TRUNCATED_STREAM;
         corrupt += err == SAC_ERROR_CORRUPT_STREAM;
         ok += err == SAC_OK;
-        CHECK(err == SAC_OK || err == SAC_ERROR_TRUNCATED_STREAM || err == SAC_ERROR_CORRUPT_STREAM, "%s: prefix %zu: %d",
-              name, len, err);
-        CHECK(err || valid_faces(dec, m->ntris, m->nverts), "%s: prefix %zu: invalid faces", name, len);
-        free(copy);
     }
     printf("traversal: %s: %zu prefixes: %d truncated, %d corrupt, %d ok\n", name, c.size, trunc, corrupt, ok);
     rng r = {1234};
@@ -284,12 +293,7 @@ static void hostile(const mesh *m, const char *name, int tries)
         size_t len = 1 + rng_next(&r) % (2 * c.size + 8);
         uint8_t *copy = malloc(len);
         for (size_t i = 0; i < len; i++) copy[i] = (uint8_t)rng_next(&r);
-        sac_error err = decode(copy, len, m->nverts, m->ntris, dec, &msg);
-        flagged += err != SAC_OK;
-        CHECK(err == SAC_OK || err == SAC_ERROR_TRUNCATED_STREAM || err == SAC_ERROR_CORRUPT_STREAM, "%s: random: %d",
-              name, err);
-        CHECK(err || valid_faces(dec, m->ntris, m->nverts), "%s: random bytes: invalid faces", name);
-        free(copy);
+        flagged += decode_damaged(m, name, "random string", (size_t)t, copy, len, dec) != SAC_OK;
     }
     printf("traversal: %s: %d random streams, %d flagged\n", name, tries, flagged);
     flagged = 0;
@@ -298,12 +302,7 @@ static void hostile(const mesh *m, const char *name, int tries)
         memcpy(copy, c.data, c.size);
         int nflip = 1 + (int)(rng_next(&r) % 3);
         for (int i = 0; i < nflip; i++) copy[rng_next(&r) % c.size] ^= (uint8_t)(1u << (rng_next(&r) % 8));
-        sac_error err = decode(copy, c.size, m->nverts, m->ntris, dec, &msg);
-        flagged += err != SAC_OK;
-        CHECK(err == SAC_OK || err == SAC_ERROR_TRUNCATED_STREAM || err == SAC_ERROR_CORRUPT_STREAM, "%s: flips: %d",
-              name, err);
-        CHECK(err || valid_faces(dec, m->ntris, m->nverts), "%s: bit flips: invalid faces", name);
-        free(copy);
+        flagged += decode_damaged(m, name, "bit-flipped copy", (size_t)t, copy, c.size, dec) != SAC_OK;
     }
     printf("traversal: %s: %d damaged copies, %d flagged\n", name, tries, flagged);
     free(dec);
