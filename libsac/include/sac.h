@@ -38,7 +38,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 4
+#define SAC_VERSION_MINOR 5
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -292,6 +292,9 @@ typedef struct sac_stream_info {
      * decoded vertex and face order is the coder's (the encoder's reorder option), else 0 */
     int order_free;
     unsigned intra_shift;     /* predictive mode, format 1.3: frame 0 and I-frames on grid_step / 2^intra_shift */
+    /* predictive mode, format 1.4: the residual coder; 0 that of formats 1.0 to 1.3, 1 models
+     * carried between frames and sign contexts (libsac 0.5.0 writes 1) */
+    unsigned residual_coder;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

@@ -142,6 +142,7 @@ typedef struct sac_stream_info {
     unsigned gop;
     int order_free;
     unsigned intra_shift;
+    unsigned residual_coder;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

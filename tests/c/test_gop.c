@@ -1,7 +1,8 @@
 /* test_gop.c - the predictive mode's coding plan (codec/gop.c): every frame coded once,
  * frame 0 first, every reference decoded before the frames that use it, B-frames bracketed
  * by their references, each segment contiguous and led by its anchor; gop 1 is format 1.0's
- * P-only order (frame order, each frame from the one before). */
+ * P-only order (frame order, each frame from the one before); where the residual models start
+ * afresh (format 1.4). */
 #include <stdlib.h>
 #include <string.h>
 
@@ -34,6 +35,12 @@ static void check_plan(size_t t, unsigned gop, unsigned K)
             CHECK(e->ref_a2 == SAC_GOP_NONE || (e->ref_a2 < e->ref_a && !sac__gop_is_intra(K, e->ref_a)),
                   "frame %u: ref a2 %u", e->frame, e->ref_a2);
         }
+        /* format 1.4: a seeking decoder reaches every frame with the encoder's models: a P
+         * set starts afresh after each frame coded on its own, a B set at each segment's first
+         * B-frame in coding order (the one right after the anchor) and nowhere else */
+        const int fresh = sac__gop_fresh_models(e, K);
+        if (e->kind == SAC_GOP_P) CHECK(fresh == sac__gop_is_intra(K, e->ref_a), "frame %u: P fresh %d", e->frame, fresh);
+        if (e->kind == SAC_GOP_B) CHECK(fresh == (i == pos[e->seg_b] + 1), "frame %u: B fresh %d", e->frame, fresh);
         if (i > 0) {
             CHECK(e->seg_a < e->frame && e->frame <= e->seg_b && e->seg_b - e->seg_a <= gop, "frame %u: segment", e->frame);
             /* contiguous: the segment's entries follow its anchor */

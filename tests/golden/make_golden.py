@@ -14,7 +14,9 @@ streams.
 
 Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only), those named
 *-v1.1-* by libsac 0.2.0 (format 1.1: B-frames, the rigid fit only), those named *-v1.2-* by
-libsac 0.3.0 (format 1.2: local fits; frame 0 on the inter grid); all are frozen: this
+libsac 0.3.0 (format 1.2: local fits; frame 0 on the inter grid), those named *-v1.3-* by
+libsac 0.4.0 (format 1.3: a finer frame 0, the traversal connectivity coder; the residual
+coder of 1.0 to 1.3); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -114,12 +116,12 @@ def valid_streams():
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-*, *-v1.1-*, *-v1.2-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.3-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-"))]
 
 
 def damaged_predictive(base):
@@ -137,6 +139,9 @@ def damaged_predictive(base):
     b = bytearray(base)
     b[grid[2] + 35] = 2  # format 1.3: a connectivity coder that does not exist
     yield "grid-unknown-connectivity-coder", recrc(bytes(b))
+    b = bytearray(base)
+    b[grid[2] + 36] = 2  # format 1.4: a residual coder that does not exist
+    yield "grid-unknown-residual-coder", recrc(bytes(b))
 
 
 def damaged(base):

@@ -19,7 +19,7 @@ DZ = (2 * 0.6 ** 2 + 0.75 ** 2) ** 0.5
 
 def grid(data):
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 36, "GRID: 36 bytes in format 1.3"
+    assert typ == 5 and length == 37, "GRID: 37 bytes in format 1.4"
     return at, length
 
 
@@ -55,10 +55,10 @@ def test_a_grid_section_of_35_bytes_is_refused(sample):
     faces, frames = sample
     data = sac.encode(faces, frames[:3], backend="cpu")
     at, length = grid(data)
-    # drop GRID's last byte (35 bytes is no format's length), its framing and crc made right
-    body = bytearray(data[:at + 8 + length - 1] + b"\0\0\0\0" + data[at + 12 + length:])
-    body[at + 4:at + 8] = (length - 1).to_bytes(4, "little")
-    stream_recrc(body, at, length - 1)
+    # cut GRID to 35 bytes (no format's length), its framing and crc made right
+    body = bytearray(data[:at + 8 + 35] + b"\0\0\0\0" + data[at + 12 + length:])
+    body[at + 4:at + 8] = (35).to_bytes(4, "little")
+    stream_recrc(body, at, 35)
     with pytest.raises(sac.CorruptStreamError, match="GRID"):
         sac.decode(bytes(body), backend="cpu")
 

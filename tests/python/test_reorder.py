@@ -75,9 +75,9 @@ def test_reorder_keeps_an_isolated_vertex_and_every_component():
 # ---------------------------------------------------------------- the traversal coder (format 1.3)
 
 def grid_byte(data, offset):
-    """A byte of the GRID section's payload (doc/format.md: 34 is intra_shift, 35 connectivity)."""
+    """A byte of the GRID section's payload (doc/format.md: 34 is intra_shift, 35 connectivity, 36 coder)."""
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 36
+    assert typ == 5 and length == 37
     return data[at + 8 + offset]
 
 

@@ -69,6 +69,7 @@ typedef struct scan_result {
     int fits;           /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
     int intra_shift;    /* predictive mode, format 1.3: frame 0 and I-frames on step / 2^intra_shift */
     int conn;           /* predictive mode, format 1.3: sac_pred_conn of the MESH section */
+    int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -100,13 +101,14 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->bytes[2] = r.pos - at;
         /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift, connectivity) */
         const size_t gs = payload.size;
-        const int known = gs >= 32 && gs <= 36 && gs != 35;
+        const int known = gs >= 32 && gs <= 37 && gs != 35;
         if (known) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
         res->gop = known && gs >= 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
         res->v11 = known && gs >= 33;
         res->fits = known && gs >= 34 ? payload.data[33] : 0;
         res->intra_shift = known && gs >= 36 ? payload.data[34] : 0;
         res->conn = known && gs >= 36 ? payload.data[35] : SAC_PRED_CONN_LIST;
+        res->coder = known && gs >= 37 ? payload.data[36] : 0;
         if (res->fits > 1)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's fits byte is %d (0 or 1)", res->fits);
         if (res->intra_shift > SAC_PRED_INTRA_SHIFT_MAX)
@@ -114,6 +116,9 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
                              SAC_PRED_INTRA_SHIFT_MAX);
         if (res->conn != SAC_PRED_CONN_LIST && res->conn != SAC_PRED_CONN_TRAVERSAL)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's connectivity byte is %d (0 or 1)", res->conn);
+        if (res->coder > SAC_PRED_CODER_MAX)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's residual coder is %d (0..%d)", res->coder,
+                             SAC_PRED_CODER_MAX);
         if (res->gop < 1 || res->gop > SAC_GOP_MAX)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section declares %u frames per group (1..%d)", res->gop, SAC_GOP_MAX);
         at = r.pos;
@@ -228,6 +233,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.gop = res->h.mode == SAC_MODE_PREDICTIVE ? res->gop : 0;
     i.order_free = res->h.mode == SAC_MODE_PREDICTIVE && res->conn == SAC_PRED_CONN_TRAVERSAL;
     i.intra_shift = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->intra_shift : 0;
+    i.residual_coder = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->coder : 0;
     memcpy(info, &i, keep);
 }
 
@@ -324,6 +330,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (res->basis_len >= 33) (void)sac__get_u8(&gr); /* gop, read by scan */
     if (res->basis_len >= 34) (void)sac__get_u8(&gr); /* fits, read by scan */
     if (res->basis_len >= 36) (void)sac__get_u16(&gr); /* intra shift and connectivity, read by scan */
+    if (res->basis_len >= 37) (void)sac__get_u8(&gr); /* coder, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -352,7 +359,9 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (!d->plan || !d->plan_pos || !d->slot || !d->a2 || !d->slot_rabs || !d->slot_done)
         return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for %zu decoded frames of %zu vertices", slots + 1, n);
     sac__gop_plan(t, d->gop, d->h.iframe_period, d->plan, d->plan_pos);
-    return sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step, &d->pred);
+    err = sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step, &d->pred);
+    if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
+    return err;
 }
 
 sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size, sac_decoder **out)
@@ -446,7 +455,7 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
             return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: local fit %u (0..%d)", f, fit, SAC_PRED_FITS - 1);
     }
     if (!refs && type == SAC_SECTION_RFRAME) { /* a random-access frame from frame 0 */
-        const sac_pred_refs r0 = {d->pos0, NULL, NULL, NULL, 0.0, fit};
+        const sac_pred_refs r0 = {d->pos0, NULL, NULL, NULL, 0.0, fit, 1};
         err = sac__pred_inter_decode(d->pred, &d->msg, &r0, &payload, dst, rabs);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else if (!refs) {
@@ -474,7 +483,7 @@ static sac_error pred_decode_entry(sac_decoder *d, const sac_gop_entry *e, size_
     if (e->ref_a2 != SAC_GOP_NONE && !d->a2_valid)
         return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its second reference is not decoded", (unsigned)e->frame);
     sac_pred_refs r = {slot_pos(d, ia), sac__gop_is_intra(d->h.iframe_period, e->ref_a) ? NULL : slot_rabs(d, ia),
-                       e->ref_a2 != SAC_GOP_NONE ? d->a2 : NULL, NULL, 0.0, 0};
+                       e->ref_a2 != SAC_GOP_NONE ? d->a2 : NULL, NULL, 0.0, 0, sac__gop_fresh_models(e, d->h.iframe_period)};
     if (e->kind == SAC_GOP_B) {
         r.b = slot_pos(d, e->ref_b - a);
         r.alpha = (double)(e->frame - e->ref_a) / (double)(e->ref_b - e->ref_a);

@@ -58,11 +58,13 @@ typedef struct pass_result {
     double kg, sted;
 } pass_result;
 
-/* Scratch for choosing a frame's fit: the best candidate so far. */
+/* Scratch for choosing a frame's fit: the best candidate so far, and the models' state
+ * (format 1.4) before the frame and after the best candidate. */
 typedef struct fit_trial {
     sac_writer w;
     double *out;
     uint32_t *rabs;
+    void *models_before, *models_best;
 } fit_trial;
 
 /* Codes one inter-coded frame's fit byte and residuals into w: with choose, with each fit in
@@ -75,10 +77,13 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
     sac_error err = SAC_OK;
     if (choose && choices > 1) {
         size_t best_size = SIZE_MAX;
+        const int bframe = r->b != NULL;
+        sac__pred_models_save(p, bframe, best->models_before);
         for (unsigned c = 0; c < choices && err == SAC_OK; c++) {
             sac_writer *tw = best_size == SIZE_MAX ? &best->w : w; /* w is scratch until the end */
             size_t start = tw->size;
             r->fit = c;
+            sac__pred_models_load(p, bframe, best->models_before);
             err = sac__pred_inter_encode(p, msg, r, target, dz_scale, tw, out, rabs);
             if (err == SAC_ERROR_NUMERICAL && c > 0) { /* a fit that cannot code this frame is no candidate */
                 err = SAC_OK;
@@ -96,6 +101,7 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
                 *fit = (uint8_t)c;
                 memcpy(best->out, out, 3 * n * sizeof(double));
                 memcpy(best->rabs, rabs, n * sizeof(uint32_t));
+                sac__pred_models_save(p, bframe, best->models_best);
             }
             if (tw == w) w->size = start;
         }
@@ -104,6 +110,7 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
             sac__put_bytes(w, best->w.data, best->w.size);
             memcpy(out, best->out, 3 * n * sizeof(double));
             memcpy(rabs, best->rabs, n * sizeof(uint32_t));
+            sac__pred_models_load(p, bframe, best->models_best);
         }
         best->w.size = 0;
         if (err == SAC_OK && sac__writer_error(&best->w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -149,6 +156,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, SAC_PRED_INTRA_SHIFT); /* format 1.3: frame 0 and I-frames on a finer grid */
     const sac_pred_conn conn = o->reorder ? SAC_PRED_CONN_TRAVERSAL : SAC_PRED_CONN_LIST;
     sac__put_u8(&w, (uint8_t)conn); /* format 1.3: how MESH holds the faces */
+    sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
@@ -160,6 +168,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->t_frame0 = sac__now() - t0;
     if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, &p);
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
+    if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
     double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
@@ -167,7 +176,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__writer_init(&trial.w, a);
     trial.out = sac__alloc(a, 3 * n, sizeof(double));
     trial.rabs = sac__alloc(a, n, sizeof(uint32_t));
-    if (err == SAC_OK && (!plan || !rabs || !alt || !trial.out || !trial.rabs))
+    trial.models_before = sac__alloc(a, 1, sac__pred_models_bytes());
+    trial.models_best = sac__alloc(a, 1, sac__pred_models_bytes());
+    if (err == SAC_OK && (!plan || !rabs || !alt || !trial.out || !trial.rabs || !trial.models_before || !trial.models_best))
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, NULL);
     st->bytes_pframes = st->bytes_iframes = 0;
@@ -187,7 +198,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__put_u32(&wr, (uint32_t)f);
             err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE,
                                          &wi, out);
-            sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0};
+            sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0, 1};
             if (err == SAC_OK)
                 err = code_inter(p, msg, &r0, frames + f * 3 * n, 1.0, choices, choose, fits + f, &trial, n, &wr, alt,
                                  rabs + f * n);
@@ -210,7 +221,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac_pred_refs r = {recon + (size_t)e->ref_a * 3 * n, sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
                                e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
                                e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
-                               e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0, 0};
+                               e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0, 0,
+                               sac__gop_fresh_models(e, o->iframe_period)};
             err = code_inter(p, msg, &r, frames + f * 3 * n, e->kind == SAC_GOP_B ? SAC_PRED_B_DEADZONE_SCALE : 1.0, choices,
                              choose, fits + f, &trial, n, &w, out, rabs + f * n);
             sac__section_end(&w, sec);
@@ -224,6 +236,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__writer_free(&trial.w);
     sac__free(a, trial.out);
     sac__free(a, trial.rabs);
+    sac__free(a, trial.models_before);
+    sac__free(a, trial.models_best);
     st->t_code = sac__now() - t0;
     sec = sac__section_begin(&w, SAC_SECTION_END);
     sac__put_u32(&w, (uint32_t)t);

@@ -8,6 +8,13 @@ int sac__gop_is_anchor(size_t t, unsigned gop, unsigned iframe_period, size_t f)
 
 int sac__gop_is_intra(unsigned iframe_period, size_t f) { return f == 0 || (iframe_period && f % iframe_period == 0); }
 
+int sac__gop_fresh_models(const sac_gop_entry *e, unsigned iframe_period)
+{
+    if (e->kind == SAC_GOP_P) return sac__gop_is_intra(iframe_period, e->ref_a);
+    if (e->kind == SAC_GOP_B) return e->ref_a == e->seg_a && e->ref_b == e->seg_b;
+    return 1;
+}
+
 void sac__gop_plan(size_t t, unsigned gop, unsigned iframe_period, sac_gop_entry *plan, uint32_t *pos)
 {
     if (gop < 1) gop = 1;

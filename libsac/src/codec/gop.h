@@ -37,6 +37,12 @@ void sac__gop_plan(size_t t, unsigned gop, unsigned iframe_period, sac_gop_entry
 int sac__gop_is_intra(unsigned iframe_period, size_t f);
 
 
+/* Format 1.4: whether the residual coder's models start afresh at entry e (P-frames whose
+ * reference is coded on its own, and each segment's first B-frame, the one between its two
+ * anchors), so that a decoder that seeks decodes every frame from the same model state as
+ * the encoder: it walks the anchor chain from an I-frame and a segment's entries in order. */
+int sac__gop_fresh_models(const sac_gop_entry *e, unsigned iframe_period);
+
 /* Whether frame f (0 <= f < t) is an anchor. */
 int sac__gop_is_anchor(size_t t, unsigned gop, unsigned iframe_period, size_t f);
 

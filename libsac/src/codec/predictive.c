@@ -92,7 +92,10 @@ struct sac_pred {
     double *normal;              /* n x 3: area-weighted vertex normals of refs->a (unnormalized) */
     uint32_t *rabs;              /* n: |residual| summed over axes, this frame */
     const sac_pred_refs *refs;   /* what the frame being coded is predicted from */
-    sac_eg_model model[NCTX][3];
+    int coder;                   /* the residual coder (format 1.4: GRID's coder byte) */
+    sac_eg_model model[2][NCTX][3]; /* [0]: P-frames and RFRAMEs, [1]: B-frames */
+    sac_rc_bit sign[2][3][5];    /* coder 1: [set][axis][the decoded neighbours' residuals] */
+    int8_t *qs;                  /* n x 3: each residual clamped to -2..2, this frame */
 };
 
 double sac__mean_edge_length(size_t ntris, const uint32_t *faces, const double *pos)
@@ -111,7 +114,7 @@ void sac__pred_destroy(sac_pred *p)
     if (!p) return;
     const sac_allocator *a = p->a;
     void *arrays[] = {p->faces, p->order, p->cand_start, p->cand, p->nb_start, p->nb, p->ring_start, p->ring,
-                      p->cur, p->rabs, p->normal};
+                      p->cur, p->rabs, p->normal, p->qs};
     for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; i++) sac__free(a, arrays[i]);
     sac__free(a, p);
 }
@@ -262,12 +265,19 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     p->cur = sac__alloc(a, 3 * nverts, sizeof(double));
     p->normal = sac__alloc(a, 3 * nverts, sizeof(double));
     p->rabs = sac__calloc(a, nverts, sizeof *p->rabs);
+    p->qs = sac__calloc(a, 3 * nverts + 1, 1);
     sac_error err = SAC_OK;
-    if (!p->faces || !p->cur || !p->rabs || !p->normal)
+    if (!p->faces || !p->cur || !p->rabs || !p->normal || !p->qs)
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) {
         memcpy(p->faces, faces, 3 * ntris * sizeof *faces);
         err = build_plan(p, msg);
+    }
+    /* valid models from the start, whatever order the frames come in */
+    for (int set = 0; set < 2; set++) {
+        for (int c = 0; c < NCTX; c++)
+            for (int r = 0; r < 3; r++) sac__eg_model_init(&p->model[set][c][r]);
+        sac__rc_bits_init(&p->sign[set][0][0], sizeof p->sign[set] / sizeof(sac_rc_bit));
     }
     if (err != SAC_OK) {
         sac__pred_destroy(p);
@@ -278,6 +288,22 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
 }
 
 void sac__pred_set_drift_max(sac_pred *p, double steps) { p->drift_max = steps; }
+
+void sac__pred_set_coder(sac_pred *p, int coder) { p->coder = coder; }
+
+size_t sac__pred_models_bytes(void) { return sizeof ((sac_pred *)0)->model[0] + sizeof ((sac_pred *)0)->sign[0]; }
+
+void sac__pred_models_save(const sac_pred *p, int bframe, void *buf)
+{
+    memcpy(buf, p->model[bframe != 0], sizeof p->model[0]);
+    memcpy((char *)buf + sizeof p->model[0], p->sign[bframe != 0], sizeof p->sign[0]);
+}
+
+void sac__pred_models_load(sac_pred *p, int bframe, const void *buf)
+{
+    memcpy(p->model[bframe != 0], buf, sizeof p->model[0]);
+    memcpy(p->sign[bframe != 0], (const char *)buf + sizeof p->model[0], sizeof p->sign[0]);
+}
 
 static unsigned bucket_nb(uint32_t sum, uint32_t count)
 {
@@ -439,8 +465,14 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
 {
     const double *ref = p->refs->a;
     const uint32_t *rabs_ref = p->refs->rabs_a;
-    for (int c = 0; c < NCTX; c++)
-        for (int r = 0; r < 3; r++) sac__eg_model_init(&p->model[c][r]);
+    sac_eg_model(*model)[3] = p->model[p->refs->b != NULL];
+    sac_rc_bit(*sign)[5] = p->sign[p->refs->b != NULL];
+    const int v14 = p->coder >= 1;
+    if (!v14 || p->refs->fresh) {
+        for (int c = 0; c < NCTX; c++)
+            for (int r = 0; r < 3; r++) sac__eg_model_init(&model[c][r]);
+        sac__rc_bits_init(&sign[0][0], sizeof p->sign[0] / sizeof(sac_rc_bit));
+    }
     memset(p->normal, 0, 3 * p->n * sizeof(double));
     for (size_t j = 0; j < p->m; j++) {
         const uint32_t *f = p->faces + 3 * j;
@@ -462,6 +494,17 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         unsigned ctx = bucket_nb(sum, cnt) * PREV_BUCKETS + bucket_prev(rabs_ref ? rabs_ref[v] : 0);
         uint32_t rsum = 0;
         int64_t q[3];
+        /* coder 1: a residual's sign is coded in the context of the sum of its decoded
+         * neighbours' on the same axis (clamped): the prediction's error is smooth over
+         * the surface, and the signs of neighbouring residuals agree (measured at step 0.02
+         * with carried models: 0.5 % fewer bits on horse_collapse and chickencrossing, 2.5 %
+         * on samba, 3 % on pdance, 4 % on pjump) */
+        sac_rc_bit *sg[3];
+        for (int c = 0; c < 3; c++) {
+            int ss = 0;
+            for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++) ss += p->qs[3 * (size_t)p->nb[i] + (size_t)c];
+            sg[c] = v14 ? &sign[c][ss <= -2 ? 0 : ss == -1 ? 1 : ss == 0 ? 2 : ss == 1 ? 3 : 4] : &model[ctx][c].sign;
+        }
         if (enc) {
             double goal[3], d[3];
             aim(p, k, target, goal);
@@ -473,11 +516,11 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
                 if (!(rq > -(double)Q_LIMIT && rq < (double)Q_LIMIT))
                     return sac__fail(msg, SAC_ERROR_NUMERICAL, "vertex %u: prediction left the position grid", (unsigned)v);
                 q[c] = (int64_t)rq;
-                sac__eg_encode_signed(enc, &p->model[ctx][c], q[c]);
+                sac__eg_encode_signed_ctx(enc, &model[ctx][c], sg[c], q[c]);
             }
         } else {
             for (int c = 0; c < 3; c++) {
-                q[c] = sac__eg_decode_signed(dec, &p->model[ctx][c]);
+                q[c] = sac__eg_decode_signed_ctx(dec, &model[ctx][c], sg[c]);
                 if (q[c] > Q_LIMIT || q[c] < -Q_LIMIT)
                     return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "vertex %u: residual out of range", (unsigned)v);
             }
@@ -488,6 +531,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
             int64_t ad = q[r] < 0 ? -q[r] : q[r];
             rsum += ad > 1000000 ? 1000000u : (uint32_t)ad;
             p->cur[3 * (size_t)v + (size_t)r] = x;
+            p->qs[3 * (size_t)v + (size_t)r] = (int8_t)(q[r] > 1 ? 2 : q[r] < -1 ? -2 : q[r]);
         }
         p->rabs[v] = rsum;
     }

@@ -61,6 +61,23 @@ void sac__pred_set_drift_max(sac_pred *p, double steps);
 #define SAC_PRED_DRIFT_MAX_DEFAULT 3.0
 #endif
 
+/* The residual coder (format 1.4: GRID's coder byte). 0: formats 1.0 to 1.3, every
+ * inter-coded frame's adaptive models start afresh. 1: the models carry on from one
+ * inter-coded frame to the next in coding order, one set for P-frames (along the anchor
+ * chain) and one for B-frames (within a segment), refs->fresh saying where a set starts
+ * afresh (codec/gop.h); and each residual's sign has a context of its own, the decoded
+ * neighbours' residuals on its axis (predictive.c). */
+void sac__pred_set_coder(sac_pred *p, int coder);
+#define SAC_PRED_CODER_MAX 1
+#ifndef SAC_PRED_CODER /* bench/ablations_predictive.py builds with -DSAC_PRED_CODER=0 */
+#define SAC_PRED_CODER SAC_PRED_CODER_MAX
+#endif
+/* The encoder tries several fits per frame from one state: coder 1's model set of P-frames
+ * (bframe 0) or B-frames (1) saved and loaded through a buffer of sac__pred_models_bytes(). */
+size_t sac__pred_models_bytes(void);
+void sac__pred_models_save(const sac_pred *p, int bframe, void *buf);
+void sac__pred_models_load(sac_pred *p, int bframe, const void *buf);
+
 /* What an inter-coded frame is predicted from (all decoded frames, n x 3; see codec/gop.h). */
 typedef struct sac_pred_refs {
     const double *a;         /* P: the anchor before; B: the reference before */
@@ -70,6 +87,8 @@ typedef struct sac_pred_refs {
     const double *b;         /* B: the reference after, else NULL */
     double alpha;            /* B: (f - f_a) / (f_b - f_a) */
     unsigned fit;            /* the local fit, 0 .. SAC_PRED_FITS - 1 (format 1.2: the frame's fit byte) */
+    int fresh;               /* format 1.4: the frame's entropy models start afresh
+                                (sac__gop_fresh_models; RFRAMEs: always) */
 } sac_pred_refs;
 
 /* The local fits a vertex's prediction may use (format 1.2; one per inter-coded frame, chosen

@@ -102,20 +102,24 @@ uint64_t sac__eg_decode_unsigned(sac_rc_decoder *d, sac_eg_model *m)
     return dec_magnitude(d, m);
 }
 
-void sac__eg_encode_signed(sac_rc_encoder *e, sac_eg_model *m, int64_t v)
+void sac__eg_encode_signed(sac_rc_encoder *e, sac_eg_model *m, int64_t v) { sac__eg_encode_signed_ctx(e, m, &m->sign, v); }
+
+int64_t sac__eg_decode_signed(sac_rc_decoder *d, sac_eg_model *m) { return sac__eg_decode_signed_ctx(d, m, &m->sign); }
+
+void sac__eg_encode_signed_ctx(sac_rc_encoder *e, sac_eg_model *m, sac_rc_bit *sign, int64_t v)
 {
     sac__rc_enc_bit(e, &m->zero, v != 0);
     if (!v) return;
-    sac__rc_enc_bit(e, &m->sign, v < 0);
+    sac__rc_enc_bit(e, sign, v < 0);
     /* |INT64_MIN| = 2^63 is representable as uint64 */
     uint64_t mag = v < 0 ? (uint64_t)0 - (uint64_t)v : (uint64_t)v;
     enc_magnitude(e, m, mag);
 }
 
-int64_t sac__eg_decode_signed(sac_rc_decoder *d, sac_eg_model *m)
+int64_t sac__eg_decode_signed_ctx(sac_rc_decoder *d, sac_eg_model *m, sac_rc_bit *sign)
 {
     if (!sac__rc_dec_bit(d, &m->zero)) return 0;
-    unsigned neg = sac__rc_dec_bit(d, &m->sign);
+    unsigned neg = sac__rc_dec_bit(d, sign);
     uint64_t mag = dec_magnitude(d, m);
     if (mag > (uint64_t)INT64_MAX + (neg ? 1u : 0u)) {
         d->corrupt = 1;

@@ -45,6 +45,9 @@ void sac__eg_model_init(sac_eg_model *m);
 void sac__eg_encode_signed(sac_rc_encoder *e, sac_eg_model *m, int64_t v);
 /* A magnitude beyond int64 (only in a corrupt stream) sets d->corrupt and gives 0. */
 int64_t sac__eg_decode_signed(sac_rc_decoder *d, sac_eg_model *m);
+/* As sac__eg_encode_signed, with the sign coded in the context sign (not m->sign). */
+void sac__eg_encode_signed_ctx(sac_rc_encoder *e, sac_eg_model *m, sac_rc_bit *sign, int64_t v);
+int64_t sac__eg_decode_signed_ctx(sac_rc_decoder *d, sac_eg_model *m, sac_rc_bit *sign);
 /* Any uint64 value; the sign context is unused. */
 void sac__eg_encode_unsigned(sac_rc_encoder *e, sac_eg_model *m, uint64_t v);
 uint64_t sac__eg_decode_unsigned(sac_rc_decoder *d, sac_eg_model *m);
