@@ -3,9 +3,13 @@ and the 0.1.0 and 0.2.0 encoders, as the bpvf where STED reaches 0.02 (log-log i
 of a step sweep; KG at that point beside it).
 
     python3 bench/ablations_predictive.py [--animations a,b] [--out FILE] [--jobs N] [--sted 0.1]
+    python3 bench/ablations_predictive.py --steps 0.02,0.1 --variants "default;1.3 residual coder"
 
 --sted sets the STED the rates are read at (default 0.02, the Pareto table's target; 0.1 is the
-loosest level of the quality ladder, where the step sweep is scaled up 5 times).
+loosest level of the quality ladder, where the step sweep is scaled up 5 times). --steps gives
+each variant's runs at those steps (in mean edge lengths) instead: bpvf, KG and STED per run, no
+interpolation; for entropy-coder variants, which decode to the same frames at the same step,
+the bpvf ratio at one step is the whole comparison.
 
 The encoder-only techniques are compile-time constants (libsac/src/codec/predictive.c,
 encode_predictive.c), so each variant is a real build of the library, with -D overrides, in
@@ -29,6 +33,8 @@ STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 VARIANTS = [
     ("default", {}, 8, 0, "the default encoder (format 1.3, gop 8, the order kept)"),
     ("order-free", {}, 8, 0, "reorder: the traversal connectivity coder (format 1.3)", 1),
+    ("1.3 residual coder", {"SAC_PRED_CODER": 0}, 8, 0,
+     "format 1.3's residual coder: the models start afresh in every frame, no sign contexts"),
     ("frame 0 on the inter grid", {"SAC_PRED_INTRA_SHIFT": 0}, 8, 0, "intra shift 0: frame 0 as in format 1.2"),
     ("gop 16", {}, 16, 0, "the group the encoder takes from a step of 0.2 on"),
     ("rigid fit only", {}, 8, 1, "fits 1: the rigid local fit alone, the predictor (and encoder) of libsac 0.2.0"),
@@ -87,8 +93,9 @@ def main():
     ap.add_argument("--variants", default=None, help="only these variants (names separated by semicolons)")
     ap.add_argument("--jobs", type=int, default=1, help="sweeps run at once (default 1)")
     ap.add_argument("--sted", type=float, default=0.02, help="the STED the rates are read at (default 0.02)")
+    ap.add_argument("--steps", default=None, help="runs at these steps only (comma-separated), no interpolation")
     a = ap.parse_args()
-    steps = [s * a.sted / 0.02 for s in STEPS]
+    steps = [float(s) for s in a.steps.split(",")] if a.steps else [s * a.sted / 0.02 for s in STEPS]
     names = a.animations.split(",")
     global VARIANTS
     if a.variants:
@@ -102,6 +109,9 @@ def main():
         p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, steps)),
                             str(DATA / (anim + ".npz")), str(fits), str(reorder)], env=env, capture_output=True,
                            text=True, check=True)
+        if a.steps:
+            res[(anim, vname)] = json.loads(p.stdout)
+            return
         res[(anim, vname)] = b, kg = at_sted(json.loads(p.stdout), a.sted)
         print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED %g outside the sweep"
                                   % a.sted), flush=True)
@@ -109,6 +119,17 @@ def main():
     jobs = [(anim, v[0], v[2], v[3], v[5] if len(v) > 5 else 0) for anim in names for v in VARIANTS]
     with concurrent.futures.ThreadPoolExecutor(max(1, a.jobs)) as pool:
         list(pool.map(sweep, jobs))
+    if a.steps:
+        lines = ["bpvf (KG %, STED) at each step:", "",
+                 "| variant | step | " + " | ".join(names) + " |", "|---|---" + "|---" * len(names) + "|"]
+        for vname, *_ in VARIANTS:
+            for i, s in enumerate(steps):
+                cells = ["%.4f (%.3f, %.5f)" % tuple(res[(anim, vname)][i][1:]) for anim in names]
+                lines.append("| %s | %g | %s |" % (vname, s, " | ".join(cells)))
+        print("\n".join(lines))
+        if a.out:
+            pathlib.Path(a.out).write_text("\n".join(lines) + "\n")
+        return
     lines = ["bpvf at STED %g (KG %% there), each technique removed on its own from the default encoder:" % a.sted, "",
              "| variant | what | " + " | ".join(names) + " |", "|---|---" + "|---" * len(names) + "|"]
     for vname, _, _, _, what, *_ in VARIANTS:

@@ -16,7 +16,9 @@
  * Coding: DPCM. The residual x - prediction, expressed in the vertex's local frame (two
  * tangents and the normal of the reference frame), is quantized to a multiple of the step
  * with a dead zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size
- * of the decoded neighbours' residuals in this frame and of v's own in the reference frame.
+ * of the decoded neighbours' residuals in this frame and of v's own in the reference frame;
+ * with residual coder 1 (format 1.4) the sign has contexts of its own and the models carry on
+ * from frame to frame (predictive.h).
  * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
  * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
  * Error bound: |decoded - input| <= drift_max + |dead zone| steps, where the dead
