@@ -280,7 +280,7 @@ SAC_API sac_error sac_encode(sac_context *ctx, const sac_encode_options *options
 
 typedef struct sac_stream_info {
     size_t struct_size;
-    unsigned version_major, version_minor;
+    unsigned version_major, version_minor; /* the stream's format version (libsac 0.5.0 writes 1.4) */
     size_t nverts, ntris, nframes, ncomponents;
     sac_mode mode;
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;

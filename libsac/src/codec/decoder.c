@@ -210,7 +210,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     memset(&i, 0, sizeof i);
     i.struct_size = keep;
     i.version_major = SAC_FORMAT_MAJOR;
-    i.version_minor = SAC_FORMAT_MINOR;
+    i.version_minor = res->h.version_minor; /* the stream's format version, not this decoder's */
     i.nverts = res->h.nverts;
     i.ntris = res->h.ntris;
     i.nframes = res->h.nframes;

@@ -40,6 +40,7 @@ sac_error sac__header_read(sac_reader *r, sac_message *msg, sac_header *h)
     if (major != SAC_FORMAT_MAJOR)
         return sac__fail(msg, SAC_ERROR_UNSUPPORTED_VERSION,
                          "stream format %u.%u; this decoder reads %d.x", major, minor, SAC_FORMAT_MAJOR);
+    h->version_minor = (uint16_t)minor;
     const uint8_t *body = sac__get_span(r, SAC_HEADER_SIZE + 4);
     if (!body) return sac__fail(msg, SAC_ERROR_TRUNCATED_STREAM, "stream ends inside the header");
     uint32_t crc = sac__crc32_update(sac__crc32(pre, SAC_PREAMBLE_SIZE), body, SAC_HEADER_SIZE);

@@ -38,6 +38,7 @@ typedef struct sac_header {
     uint16_t bases_requested, bases;
     uint32_t iframe_period;
     uint32_t ncomponents;
+    uint16_t version_minor; /* read: the stream's (the writer writes SAC_FORMAT_MINOR) */
 } sac_header;
 
 /* Writes preamble + header + crc. */
