@@ -469,8 +469,8 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
     const uint32_t *rabs_ref = p->refs->rabs_a;
     sac_eg_model(*model)[3] = p->model[p->refs->b != NULL];
     sac_rc_bit(*sign)[5] = p->sign[p->refs->b != NULL];
-    const int v14 = p->coder >= 1;
-    if (!v14 || p->refs->fresh) {
+    const int coder1 = p->coder >= 1;
+    if (!coder1 || p->refs->fresh) {
         for (int c = 0; c < NCTX; c++)
             for (int r = 0; r < 3; r++) sac__eg_model_init(&model[c][r]);
         sac__rc_bits_init(&sign[0][0], sizeof p->sign[0] / sizeof(sac_rc_bit));
@@ -505,7 +505,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         for (int c = 0; c < 3; c++) {
             int ss = 0;
             for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++) ss += p->qs[3 * (size_t)p->nb[i] + (size_t)c];
-            sg[c] = v14 ? &sign[c][ss <= -2 ? 0 : ss == -1 ? 1 : ss == 0 ? 2 : ss == 1 ? 3 : 4] : &model[ctx][c].sign;
+            sg[c] = coder1 ? &sign[c][ss <= -2 ? 0 : ss == -1 ? 1 : ss == 0 ? 2 : ss == 1 ? 3 : 4] : &model[ctx][c].sign;
         }
         if (enc) {
             double goal[3], d[3];
