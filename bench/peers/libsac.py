@@ -43,6 +43,9 @@ def grid(quick=False):
     runs += [{"target_sted": s, "reorder": True} for s in LADDER_STED]
     runs += [{"target_sted": s, "drift_max": float("inf")} for s in LADDER_STED[3:]]
     runs += [{"target_sted": s, "reorder": True, "drift_max": float("inf")} for s in LADDER_STED[3:]]
+    # format 1.4: the vertex order kept, only the faces in the traversal coder's order
+    runs += [{"target_sted": s, "reorder": "faces"} for s in LADDER_STED]
+    runs += [{"target_sted": s, "reorder": "faces", "drift_max": float("inf")} for s in LADDER_STED[3:]]
     return runs
 
 
@@ -54,7 +57,7 @@ _MAPS = {}
 def encode_any(faces, frames, **options):
     """sac.encode; for a reorder run it keeps the vertex map for match()."""
     import sac
-    if not options.get("reorder"):
+    if options.get("reorder") is not True:  # "faces" keeps the vertex order: no map
         return sac.encode(faces, frames, backend=BACKEND, **options)
     res = sac.encode_with_details(faces, frames, backend=BACKEND, **options)
     _MAPS[hash(res.data)] = res.stats["vertex_map"]

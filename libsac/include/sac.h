@@ -229,7 +229,11 @@ typedef struct sac_encode_options {
      * kept. The predictive mode then codes the faces with its traversal coder (format 1.3:
      * 0.65 to 3.0 bits per vertex on the shared animations, against 15 to 33 in the input's
      * order); the paper mode, whose format is unchanged, as a triangle list in a depth-first
-     * order (6 to 10). */
+     * order (6 to 10).
+     * 2 (predictive mode, format 1.4): the vertex order is kept and only the faces are
+     * reordered and rotated (orientation kept): the stream codes the faces as with 1 and then
+     * each vertex's input index (4 to 9 bits per vertex on the shared animations); the decoder
+     * and reconstruction give the input's vertex order, vertex_map receives the identity. */
     int reorder;
     uint32_t *vertex_map;
     /* Predictive mode: how far, in steps, the encoder may follow the error its decoded
@@ -289,7 +293,8 @@ typedef struct sac_stream_info {
     double grid_step;         /* predictive mode: the grid step (absolute units) */
     unsigned gop;             /* predictive mode: frames per group (1: P-frames only) */
     /* predictive mode, format 1.3: 1 if the faces are coded by the traversal coder, so the
-     * decoded vertex and face order is the coder's (the encoder's reorder option), else 0 */
+     * decoded vertex and face order is the coder's (the encoder's reorder option); 2 (format
+     * 1.4, reorder 2) the face order is the coder's and the vertex order the input's; else 0 */
     int order_free;
     unsigned intra_shift;     /* predictive mode, format 1.3: frame 0 and I-frames on grid_step / 2^intra_shift */
     /* predictive mode, format 1.4: the residual coder; 0 that of formats 1.0 to 1.3, 1 models

@@ -51,6 +51,9 @@ def _encode_args(p):
     p.add_argument("--reorder", action="store_true",
                    help="renumber vertices and reorder faces into a traversal order: cheaper connectivity; the "
                         "decoded mesh then has that order")
+    p.add_argument("--reorder-faces", action="store_true",
+                   help="predictive: keep the vertex order, reorder only the faces into the traversal coder's order "
+                        "(4-9 bits per vertex more than --reorder)")
     p.add_argument("--no-polar", action="store_true", help="code J directly (the paper's Fig 5 ablation)")
     p.add_argument("--no-entropy", action="store_true", help="fixed-width descriptors (Fig 9 ablation)")
     p.add_argument("--mode", default="predictive", choices=["predictive", "paper"],
@@ -66,7 +69,7 @@ def _encode_args(p):
 
 def _encode_kwargs(a):
     return dict(bases=a.bases, bits=a.bits, frame0_bits=a.frame0_bits, iframe_period=a.iframe_period, gop=a.gop, fits=a.fits,
-                reorder=a.reorder, drift_max=a.drift_max,
+                reorder="faces" if a.reorder_faces else a.reorder, drift_max=a.drift_max,
                 polar=not a.no_polar, entropy_coding=not a.no_entropy, mode=a.mode, backend=a.backend, step=a.step,
                 target_kg=a.target_kg, target_sted=a.target_sted, target_bpvf=a.target_bpvf)
 

@@ -81,7 +81,8 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
 
     Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict). With
     reorder=True, reconstruction is in the decoder's vertex order and stats["vertex_map"]
-    ((n,) uint32) gives the new index of each input vertex.
+    ((n,) uint32) gives the new index of each input vertex; with reorder="faces" the vertex
+    order is the input's (no map).
     """
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
@@ -89,7 +90,11 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
                     target_sted, target_bpvf, gop, fits, drift_max)
     keep = []
     vertex_map = None
-    if reorder:
+    if reorder not in (False, True, "faces"):
+        raise ValueError("reorder must be False, True or \"faces\", not %r" % (reorder,))
+    if reorder == "faces":
+        opts.reorder = 2
+    elif reorder:
         vertex_map = np.empty(frames.shape[1], dtype=np.uint32)
         buf = ffi.from_buffer("uint32_t[]", vertex_map, require_writable=True)
         opts.reorder = 1
@@ -137,7 +142,10 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     shared error: a larger cap is cheaper at loose STED targets and lets KG grow.
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
-    that order (encode_with_details gives the map).
+    that order (encode_with_details gives the map). reorder="faces" (predictive mode): the
+    vertex order is kept and only the faces come back in the coder's order, for 4 to 9 bits
+    per vertex more than reorder=True and far fewer than the triangle list in the input's
+    order.
     mode="paper": the method of the paper, faithfully: bases (l, 100), bits (18), frame0_bits
     (16), polar (True), entropy_coding (True).
     Both: iframe_period (0: frame 0 only), progress (callable(done, total), or True for a
@@ -165,7 +173,8 @@ def info(data):
     d["mode"] = {v: k for k, v in _MODES.items()}.get(out.mode, int(out.mode))
     d["polar"] = bool(out.polar)
     d["entropy_coding"] = bool(out.entropy_coding)
-    d["order_free"] = bool(out.order_free)
+    d["order_free"] = out.order_free == 1        # vertices and faces in the coder's order
+    d["face_order_free"] = out.order_free in (1, 2)  # 2: the vertex order is the input's
     n_t = d["nverts"] * d["nframes"]
     d["bpvf"] = 8.0 * d["bytes_total"] / n_t
     pf = d["nverts"] * max(d["nframes"] - 1, 1)

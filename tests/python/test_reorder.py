@@ -1,11 +1,15 @@
 """Order-free streams (sac_encode_options.reorder, libsac/src/mesh/reorder.c): the encoder
 renumbers the vertices and reorders the faces into a traversal order; the decoder gives that
 order and the encoder the map."""
+import pathlib
+
 import numpy as np
 import pytest
 
 import sac
-from conftest import grid_sheet, stream_sections
+from conftest import grid_sheet, stream_recrc, stream_sections
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def scrambled_sheet(g=16, t=6, seed=3):
@@ -138,3 +142,68 @@ def test_every_prefix_and_a_wrong_coder_byte_fail_cleanly():
     except sac.SacError:
         return
     assert f.min() >= 0 and f.max() < frames.shape[1] and np.isfinite(x).all()
+
+
+# ---------------------------------------------------------------- the vertex order kept (format 1.4)
+
+def test_reorder_faces_keeps_the_vertex_order_and_the_faces_as_oriented_sets():
+    faces, frames = scrambled_sheet(g=24, t=4)
+    f0, x0 = faces.copy(), frames.copy()
+    kept = sac.encode_with_details(faces, frames, step=0.01, backend="cpu")
+    res = sac.encode_with_details(faces, frames, step=0.01, reorder="faces", backend="cpu")
+    assert np.array_equal(faces, f0) and np.array_equal(frames, x0), "the caller's arrays are left alone"
+    assert "vertex_map" not in res.stats, "the vertex order is the input's"
+    info = sac.info(res.data)
+    assert info["order_free"] is False and info["face_order_free"] is True
+    assert grid_byte(res.data, 35) == 2
+    dec_faces, dec = sac.decode(res.data, backend="cpu")
+    assert np.array_equal(dec, res.reconstruction)
+    # the input's vertex order: the same error as the order-kept stream, vertex by vertex
+    step = sac.info(res.data)["grid_step"]
+    assert np.abs(dec - frames).max() <= 5.9 * step
+    assert np.abs(dec - kept.reconstruction).max() <= 2 * 5.9 * step
+    assert np.array_equal(canonical(dec_faces), canonical(faces))
+    assert not np.array_equal(dec_faces, faces), "the faces come in the coder's order"
+    # even a random numbering (about log2(n) bits per vertex) costs less than the triangle
+    # list in a random order
+    assert mesh_bytes(res.data) < mesh_bytes(kept.data)
+    d = sac.Decoder(res.data, backend="cpu")
+    for f in (3, 0, 2):
+        d.seek(f)
+        assert np.array_equal(d.next_frame(), res.reconstruction[f])
+    d.close()
+
+
+def test_reorder_faces_on_the_sample_costs_between_the_two_orders():
+    faces, frames = sac.load(ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz")
+    sizes = [len(sac.encode(faces, frames[:10], step=0.05, reorder=r, backend="cpu")) for r in (False, "faces", True)]
+    assert sizes[2] < sizes[1] < sizes[0], sizes
+
+
+def test_reorder_faces_is_the_predictive_modes_and_other_values_are_refused():
+    faces, frames = scrambled_sheet(g=8, t=2)
+    with pytest.raises(sac.InvalidArgumentError, match="reorder 2"):
+        sac.encode(faces, frames, mode="paper", bases=8, reorder="faces", backend="cpu")
+    with pytest.raises(ValueError, match="reorder"):
+        sac.encode(faces, frames, reorder="vertices", backend="cpu")
+
+
+def test_a_damaged_vertex_numbering_is_refused_cleanly():
+    # every byte of the MESH block's tail (where the numbering lies) changed, crcs made right:
+    # the decoder either refuses the stream with a stream error or decodes some mesh, and the
+    # numbering it gives is a permutation
+    faces, frames = scrambled_sheet(g=8, t=2)
+    data = sac.encode(faces, frames, step=0.05, reorder="faces", backend="cpu")
+    at, typ, length = [s for s in stream_sections(data) if s[1] == 1][0]
+    refused = 0
+    for off in range(max(0, length - 48), length):
+        b = bytearray(data)
+        b[at + 8 + off] ^= 0x5A
+        stream_recrc(b, at, length)
+        try:
+            dec_faces, _ = sac.decode(bytes(b), backend="cpu")
+        except (sac.CorruptStreamError, sac.TruncatedStreamError):
+            refused += 1
+            continue
+        assert dec_faces.min() >= 0 and dec_faces.max() < frames.shape[1]
+    assert refused > 0

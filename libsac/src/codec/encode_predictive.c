@@ -126,8 +126,8 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
  * (t) each inter-coded frame's fit, chosen in this pass if choose, else read. */
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomponents, double step,
-                             unsigned gop, uint8_t *fits, int choose, double *recon, pass_result *res,
-                             sac_encode_stats *st)
+                             unsigned gop, uint8_t *fits, int choose, const uint32_t *ids, double *recon,
+                             pass_result *res, sac_encode_stats *st)
 {
     memset(res, 0, sizeof *res);
     double origin[3] = {INFINITY, INFINITY, INFINITY};
@@ -154,7 +154,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, (uint8_t)gop);
     sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
     sac__put_u8(&w, SAC_PRED_INTRA_SHIFT); /* format 1.3: frame 0 and I-frames on a finer grid */
-    const sac_pred_conn conn = o->reorder ? SAC_PRED_CONN_TRAVERSAL : SAC_PRED_CONN_LIST;
+    const sac_pred_conn conn = ids ? SAC_PRED_CONN_TRAVERSAL_IDS : o->reorder ? SAC_PRED_CONN_TRAVERSAL : SAC_PRED_CONN_LIST;
     sac__put_u8(&w, (uint8_t)conn); /* format 1.3: how MESH holds the faces */
     sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
     sac__section_end(&w, sec);
@@ -162,7 +162,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
     sec = sac__section_begin(&w, SAC_SECTION_MESH);
-    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, &w, recon);
+    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, &w, recon);
     sac__section_end(&w, sec);
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
@@ -196,7 +196,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__writer_init(&wr, a);
             sac__put_u32(&wi, (uint32_t)f);
             sac__put_u32(&wr, (uint32_t)f);
-            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE,
+            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE, NULL,
                                          &wi, out);
             sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0, 1};
             if (err == SAC_OK)
@@ -287,9 +287,19 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));
     double *best_recon = targets ? sac__alloc(a, t * 3 * n, sizeof(double)) : NULL;
     uint8_t *fits = sac__calloc(a, t, 1);
+    /* reorder 2 (format 1.4): sac_encode has put the mesh in the traversal coder's order and
+     * o->vertex_map holds each input vertex's coded index; the stream carries the inverse */
+    uint32_t *ids = o->reorder == 2 ? sac__alloc(a, n + 1, sizeof *ids) : NULL;
     sac_topology *topo = NULL;
     sac_error err = SAC_OK;
-    if (!frames || !recon || !fits || (targets && !best_recon)) {
+    if (o->reorder == 2 && ids) {
+        if (!o->vertex_map) {
+            err = sac__fail(msg, SAC_ERROR_INTERNAL, "reorder 2 without the traversal's vertex map");
+            goto done;
+        }
+        for (size_t j = 0; j < n; j++) ids[o->vertex_map[j]] = (uint32_t)j;
+    }
+    if (!frames || !recon || !fits || (targets && !best_recon) || (o->reorder == 2 && !ids)) {
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }
@@ -303,7 +313,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     pass_result best = {0}, cur;
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
-        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, recon,
+        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, ids, recon,
                           &best, st);
         st->rate_iterations = 1;
     } else {
@@ -321,7 +331,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
             const unsigned gop = pass_gop(o, s);
             const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
             if (choose) s_chosen = s, gop_chosen = gop;
-            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, recon,
+            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, ids, recon,
                               &cur, st);
             if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
             passes++;
@@ -376,12 +386,16 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     st->flipped = st->degenerate = 0;
     st->bases = 0;
     if (reconstruction)
-        for (size_t i = 0; i < t * 3 * n; i++) reconstruction[i] = (float)recon[i];
+        for (size_t f = 0; f < t; f++) /* in the input's vertex order where the stream keeps it */
+            for (size_t i = 0; i < n; i++)
+                for (int k = 0; k < 3; k++)
+                    reconstruction[(f * n + (ids ? ids[i] : i)) * 3 + (size_t)k] = (float)recon[(f * n + i) * 3 + (size_t)k];
     *out_data = best.data;
     *out_size = best.size;
 done:
     sac__topology_free(topo);
     sac__free(a, fits);
+    sac__free(a, ids);
     sac__free(a, frames);
     sac__free(a, recon);
     sac__free(a, best_recon);

@@ -97,6 +97,10 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: stats.struct_size is not set");
     sac_error err = check_input(ctx, &o, nverts, ntris, nframes, faces, frames);
     if (err != SAC_OK) return err;
+    if (o.reorder < 0 || o.reorder > 2)
+        return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: reorder %d is not 0, 1 or 2", o.reorder);
+    if (o.reorder == 2 && o.mode != SAC_MODE_PREDICTIVE)
+        return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: reorder 2 (the vertex order kept) is the predictive mode's");
     if (!o.reorder)
         return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, out_data, out_size, reconstruction, stats);
     /* an order-free stream: the mesh in its traversal order (the predictive mode's traversal
@@ -114,8 +118,15 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
             for (size_t i = 0; i < nverts; i++)
                 for (int k = 0; k < 3; k++)
                     frames2[(f * nverts + newid[i]) * 3 + (size_t)k] = frames[(f * nverts + i) * 3 + (size_t)k];
+        uint32_t *user_map = o.vertex_map;
+        if (o.reorder == 2) o.vertex_map = newid; /* the stream carries it; reconstruction comes in the input's order */
         err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, out_data, out_size, reconstruction, stats);
-        if (err == SAC_OK && o.vertex_map) memcpy(o.vertex_map, newid, nverts * sizeof *newid);
+        if (err == SAC_OK && user_map) {
+            if (o.reorder == 2)
+                for (size_t i = 0; i < nverts; i++) user_map[i] = (uint32_t)i;
+            else
+                memcpy(user_map, newid, nverts * sizeof *newid);
+        }
     } else {
         sac__ctx_take(ctx, err, &msg);
     }

@@ -585,9 +585,46 @@ static sac_error traversal_encode(const sac_allocator *a, sac_message *msg, sac_
     return err;
 }
 
+/* Format 1.4, connectivity 2: each coded vertex's input index, as the signed difference from
+ * the one before (the input's numbering follows the surface in most meshes: on the shared
+ * animations 4 to 9 bits per vertex, bench/permutation_cost.py), adaptive Exp-Golomb. */
+static void ids_encode(sac_rc_encoder *e, size_t n, const uint32_t *ids)
+{
+    sac_eg_model m;
+    sac__eg_model_init(&m);
+    int64_t prev = 0;
+    for (size_t i = 0; i < n; i++) {
+        sac__eg_encode_signed(e, &m, (int64_t)ids[i] - prev);
+        prev = ids[i];
+    }
+}
+
+static sac_error ids_decode(const sac_allocator *a, sac_message *msg, sac_rc_decoder *d, size_t n, uint32_t *ids)
+{
+    unsigned char *seen = sac__calloc(a, n + 1, 1);
+    if (!seen) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    sac_eg_model m;
+    sac__eg_model_init(&m);
+    int64_t prev = 0;
+    sac_error err = SAC_OK;
+    for (size_t i = 0; i < n && err == SAC_OK; i++) {
+        int64_t delta = sac__eg_decode_signed(d, &m);
+        /* |delta| < 2^40 keeps the sum in range; the index must be new and below n */
+        if (delta > Q_LIMIT || delta < -Q_LIMIT || prev + delta < 0 || prev + delta >= (int64_t)n || seen[prev + delta]) {
+            err = sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the vertex numbering is not a permutation (vertex %zu)", i);
+            break;
+        }
+        prev += delta;
+        seen[prev] = 1;
+        ids[i] = (uint32_t)prev;
+    }
+    sac__free(a, seen);
+    return err;
+}
+
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 sac_pred_conn conn, sac_writer *w, double *out)
+                                 sac_pred_conn conn, const uint32_t *ids, sac_writer *w, double *out)
 {
     int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
     for (size_t i = 0; i < nverts; i++)
@@ -618,8 +655,10 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
     sac__rc_enc_init(&e, w);
     sac_error err = SAC_OK;
     if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_encode(a, msg, &e, nverts, ntris, faces);
-    else if (conn == SAC_PRED_CONN_TRAVERSAL) err = traversal_encode(a, msg, &e, nverts, ntris, faces);
+    else if (conn == SAC_PRED_CONN_TRAVERSAL || conn == SAC_PRED_CONN_TRAVERSAL_IDS)
+        err = traversal_encode(a, msg, &e, nverts, ntris, faces);
     if (err == SAC_OK) err = sac__grid_positions_encode(a, msg, &e, nverts, ntris, faces, bits, q);
+    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) ids_encode(&e, nverts, ids);
     sac__rc_enc_finish(&e);
     sac__free(a, q);
     if (err == SAC_OK && sac__writer_error(w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -628,7 +667,7 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
 
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 sac_pred_conn conn, double *out)
+                                 sac_pred_conn conn, uint32_t *ids, double *out)
 {
     unsigned bits = sac__get_u8(r);
     int64_t lo[3];
@@ -643,8 +682,10 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
     sac__rc_dec_init(&d, r);
     sac_error err = SAC_OK;
     if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_decode(a, msg, &d, nverts, ntris, faces);
-    else if (conn == SAC_PRED_CONN_TRAVERSAL) err = sac__traversal_decode(a, msg, &d, nverts, ntris, faces);
+    else if (conn == SAC_PRED_CONN_TRAVERSAL || conn == SAC_PRED_CONN_TRAVERSAL_IDS)
+        err = sac__traversal_decode(a, msg, &d, nverts, ntris, faces);
     if (err == SAC_OK) err = sac__grid_positions_decode(a, msg, &d, nverts, ntris, faces, bits, q);
+    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) err = ids_decode(a, msg, &d, nverts, ids);
     if (err == SAC_OK && (err = sac__rc_dec_status(&d)) != SAC_OK)
         sac__fail(msg, err, "positions block is %s", err == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");
     if (err == SAC_OK)
