@@ -68,6 +68,7 @@ def streams():
         f3, p3 = grid(4, 9)
         yield "predictive-gop4-iframes", sac.encode(f3, p3, mode="predictive", gop=4, iframe_period=6)
         yield "predictive-reorder-traversal", sac.encode(f2, p2, mode="predictive", reorder=True, iframe_period=2)
+        yield "predictive-reorder-faces", sac.encode(f2, p2, mode="predictive", reorder="faces", gop=2)
 
 
 ROUNDTRIP = {

@@ -113,6 +113,8 @@ def valid_streams():
         yield "predictive-gop4-iframes", f3, p3, dict(mode="predictive", gop=4, iframe_period=6)
         # format 1.3: an order-free stream, its faces rebuilt by the traversal coder
         yield "predictive-reorder-traversal", f2, p2, dict(mode="predictive", reorder=True)
+        # format 1.4: the vertex order kept, the faces rebuilt by the traversal coder
+        yield "predictive-reorder-faces", f2, p2, dict(mode="predictive", reorder="faces")
 
 
 def frozen_lines():
