@@ -150,6 +150,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     uint32_t vmap[MAXV];
     o.reorder = (o.frame0_bits & 1) != 0; /* both modes: an order-free stream, half the time */
+    if (o.reorder && o.mode == SAC_MODE_PREDICTIVE && (o.frame0_bits & 2)) o.reorder = 2; /* the vertex order kept */
     o.vertex_map = vmap;
     const double amp = 0.3 * next_byte(&b) / 255.0 * (fl & 4 ? 3 : 1);
     /* with bit 6, the whole animation scaled by 10^(-32..31): the size limits of the
