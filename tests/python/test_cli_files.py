@@ -176,3 +176,12 @@ def test_the_command_line_process_refuses_and_keeps(work):
                        text=True, timeout=120)
     assert r.returncode == 1 and "SAC_ERROR_UNSUPPORTED_VERSION" in r.stderr and "Traceback" not in r.stderr
     assert out.read_bytes() == PRECIOUS
+
+
+def test_reorder_faces_from_the_command_line_keeps_the_vertex_order(work, capsys):
+    tmp, inp, _ = work
+    out = tmp / "faces.sac"
+    code, err = _run(["encode", inp, out, "--reorder-faces"], capsys)
+    assert code == 0, err
+    info = sac.info(out.read_bytes())
+    assert info["face_order_free"] and not info["order_free"]
