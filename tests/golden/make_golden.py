@@ -139,7 +139,7 @@ def damaged_predictive(base):
     b[grid[2] + 34] = 9  # format 1.3: an intra shift beyond 8
     yield "grid-intra-shift-out-of-range", recrc(bytes(b))
     b = bytearray(base)
-    b[grid[2] + 35] = 2  # format 1.3: a connectivity coder that does not exist
+    b[grid[2] + 35] = 3  # a connectivity coder that does not exist (2 is format 1.4's)
     yield "grid-unknown-connectivity-coder", recrc(bytes(b))
     b = bytearray(base)
     b[grid[2] + 36] = 2  # format 1.4: a residual coder that does not exist
