@@ -269,8 +269,8 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
 }
 
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
-                                 size_t t, const uint32_t *faces, const float *frames_f, void **out_data,
-                                 size_t *out_size, float *reconstruction, sac_encode_stats *st)
+                                 size_t t, const uint32_t *faces, const float *frames_f, const uint32_t *newid,
+                                 void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *st)
 {
     const sac_allocator *a = ctx->alloc;
     int targets = (o->target_kg > 0) + (o->target_sted > 0) + (o->target_bpvf > 0);
@@ -287,19 +287,13 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));
     double *best_recon = targets ? sac__alloc(a, t * 3 * n, sizeof(double)) : NULL;
     uint8_t *fits = sac__calloc(a, t, 1);
-    /* reorder 2 (format 1.4): sac_encode has put the mesh in the traversal coder's order and
-     * o->vertex_map holds each input vertex's coded index; the stream carries the inverse */
-    uint32_t *ids = o->reorder == 2 ? sac__alloc(a, n + 1, sizeof *ids) : NULL;
+    /* reorder 2 (format 1.4): the stream carries each coded vertex's input index */
+    uint32_t *ids = newid ? sac__alloc(a, n + 1, sizeof *ids) : NULL;
     sac_topology *topo = NULL;
     sac_error err = SAC_OK;
-    if (o->reorder == 2 && ids) {
-        if (!o->vertex_map) {
-            err = sac__fail(msg, SAC_ERROR_INTERNAL, "reorder 2 without the traversal's vertex map");
-            goto done;
-        }
-        for (size_t j = 0; j < n; j++) ids[o->vertex_map[j]] = (uint32_t)j;
-    }
-    if (!frames || !recon || !fits || (targets && !best_recon) || (o->reorder == 2 && !ids)) {
+    if (ids)
+        for (size_t j = 0; j < n; j++) ids[newid[j]] = (uint32_t)j;
+    if (!frames || !recon || !fits || (targets && !best_recon) || (newid && !ids)) {
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }

@@ -6,9 +6,12 @@
 #include "common/error.h"
 
 /* Inputs already validated by sac_encode. On success *out_data is allocated with the
- * context's allocator. st is always filled (zeros where a field does not apply). */
+ * context's allocator. st is always filled (zeros where a field does not apply). newid
+ * (reorder 2, else NULL): the coded index of each input vertex, the mesh already in that
+ * order; the stream then carries the input's numbering (GRID connectivity 2) and
+ * reconstruction is in the input's vertex order. */
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
-                                 size_t t, const uint32_t *faces, const float *frames, void **out_data,
-                                 size_t *out_size, float *reconstruction, sac_encode_stats *st);
+                                 size_t t, const uint32_t *faces, const float *frames, const uint32_t *newid,
+                                 void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *st);
 
 #endif

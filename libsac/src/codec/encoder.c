@@ -60,8 +60,8 @@ static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size
 }
 
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
-                                size_t nframes, const uint32_t *faces, const float *frames, void **out_data,
-                                size_t *out_size, float *reconstruction, sac_encode_stats *stats);
+                                size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
+                                void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *stats);
 
 /* The order in which the predictive mode's traversal coder (coding/mesh_traversal.c) rebuilds
  * the mesh: it codes once into scratch, for the order alone. */
@@ -102,7 +102,7 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
     if (o.reorder == 2 && o.mode != SAC_MODE_PREDICTIVE)
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: reorder 2 (the vertex order kept) is the predictive mode's");
     if (!o.reorder)
-        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, out_data, out_size, reconstruction, stats);
+        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, NULL, out_data, out_size, reconstruction, stats);
     /* an order-free stream: the mesh in its traversal order (the predictive mode's traversal
      * coder's, the paper mode's mesh/reorder.c), the caller's arrays left as they are */
     const sac_allocator *a = ctx->alloc;
@@ -118,14 +118,14 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
             for (size_t i = 0; i < nverts; i++)
                 for (int k = 0; k < 3; k++)
                     frames2[(f * nverts + newid[i]) * 3 + (size_t)k] = frames[(f * nverts + i) * 3 + (size_t)k];
-        uint32_t *user_map = o.vertex_map;
-        if (o.reorder == 2) o.vertex_map = newid; /* the stream carries it; reconstruction comes in the input's order */
-        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, out_data, out_size, reconstruction, stats);
-        if (err == SAC_OK && user_map) {
+        /* reorder 2: the stream carries the numbering, and reconstruction comes in the input's order */
+        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, o.reorder == 2 ? newid : NULL, out_data,
+                             out_size, reconstruction, stats);
+        if (err == SAC_OK && o.vertex_map) {
             if (o.reorder == 2)
-                for (size_t i = 0; i < nverts; i++) user_map[i] = (uint32_t)i;
+                for (size_t i = 0; i < nverts; i++) o.vertex_map[i] = (uint32_t)i;
             else
-                memcpy(user_map, newid, nverts * sizeof *newid);
+                memcpy(o.vertex_map, newid, nverts * sizeof *newid);
         }
     } else {
         sac__ctx_take(ctx, err, &msg);
@@ -138,8 +138,8 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
 
 /* sac_encode after its checks, on the faces and frames as they will be coded. */
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
-                                size_t nframes, const uint32_t *faces, const float *frames, void **out_data,
-                                size_t *out_size, float *reconstruction, sac_encode_stats *stats)
+                                size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
+                                void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *stats)
 {
     sac_encode_options o = *opt;
     sac_error err = SAC_OK;
@@ -149,7 +149,7 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
     sac_encode_stats st;
     memset(&st, 0, sizeof st);
     if (o.mode == SAC_MODE_PREDICTIVE) {
-        err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, out_data, out_size,
+        err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, newid, out_data, out_size,
                                      reconstruction, &st);
         if (err == SAC_OK && stats) {
             size_t keep = stats->struct_size;
