@@ -250,6 +250,14 @@ done:
     return err;
 }
 
+/* Model set 0 (P-frames, RFRAMEs) or 1 (B-frames) as an adaptive coder starts. */
+static void models_init(sac_pred *p, int set)
+{
+    for (int c = 0; c < NCTX; c++)
+        for (int r = 0; r < 3; r++) sac__eg_model_init(&p->model[set][c][r]);
+    sac__rc_bits_init(&p->sign[set][0][0], sizeof p->sign[set] / sizeof(sac_rc_bit));
+}
+
 sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                            const uint32_t *faces, const double origin[3], double step, sac_pred **out)
 {
@@ -276,11 +284,8 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
         err = build_plan(p, msg);
     }
     /* valid models from the start, whatever order the frames come in */
-    for (int set = 0; set < 2; set++) {
-        for (int c = 0; c < NCTX; c++)
-            for (int r = 0; r < 3; r++) sac__eg_model_init(&p->model[set][c][r]);
-        sac__rc_bits_init(&p->sign[set][0][0], sizeof p->sign[set] / sizeof(sac_rc_bit));
-    }
+    models_init(p, 0);
+    models_init(p, 1);
     if (err != SAC_OK) {
         sac__pred_destroy(p);
         return err;
@@ -467,14 +472,10 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
 {
     const double *ref = p->refs->a;
     const uint32_t *rabs_ref = p->refs->rabs_a;
-    sac_eg_model(*model)[3] = p->model[p->refs->b != NULL];
-    sac_rc_bit(*sign)[5] = p->sign[p->refs->b != NULL];
-    const int coder1 = p->coder >= 1;
-    if (!coder1 || p->refs->fresh) {
-        for (int c = 0; c < NCTX; c++)
-            for (int r = 0; r < 3; r++) sac__eg_model_init(&model[c][r]);
-        sac__rc_bits_init(&sign[0][0], sizeof p->sign[0] / sizeof(sac_rc_bit));
-    }
+    const int set = p->refs->b != NULL, coder1 = p->coder >= 1;
+    sac_eg_model(*model)[3] = p->model[set];
+    sac_rc_bit(*sign)[5] = p->sign[set];
+    if (!coder1 || p->refs->fresh) models_init(p, set);
     memset(p->normal, 0, 3 * p->n * sizeof(double));
     for (size_t j = 0; j < p->m; j++) {
         const uint32_t *f = p->faces + 3 * j;
@@ -504,7 +505,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         sac_rc_bit *sg[3];
         for (int c = 0; c < 3; c++) {
             int ss = 0;
-            for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++) ss += p->qs[3 * (size_t)p->nb[i] + (size_t)c];
+            for (uint32_t i = p->nb_start[k]; coder1 && i < p->nb_start[k + 1]; i++) ss += p->qs[3 * (size_t)p->nb[i] + (size_t)c];
             sg[c] = coder1 ? &sign[c][ss <= -2 ? 0 : ss == -1 ? 1 : ss == 0 ? 2 : ss == 1 ? 3 : 4] : &model[ctx][c].sign;
         }
         if (enc) {
