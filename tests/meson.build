@@ -3,6 +3,7 @@ c_tests = {
   'api': 'c/test_api.c',
   'coding': 'c/test_coding.c',
   'codec': 'c/test_codec.c',
+  'face_order': 'c/test_face_order.c',
   'opencl_stages': 'c/test_opencl_stages.c',
   'opencl_rhs': 'c/test_opencl_rhs.c',
   'geometry': 'c/test_geometry.c',

@@ -38,7 +38,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 5
+#define SAC_VERSION_MINOR 6
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -221,7 +221,11 @@ typedef struct sac_encode_options {
      * bits at the same STED on skinned characters (pjump, pdance, samba), 6 to 9 % on
      * horse_collapse and chickencrossing. */
     unsigned fits;
-    /* Both modes. 0 (default): the stream keeps the input's vertex and face order exactly.
+    /* Both modes. 0 (default): the stream keeps the input's vertex and face order exactly
+     * (and each face's first corner). The predictive mode codes them as the triangle list in
+     * its order, or (format 1.5) as the faces of 2 below followed by the input's face order,
+     * whichever is smaller: the latter needs 4 to 11 fewer bits per vertex on the shared
+     * animations whose vertex numbering does not follow the face order.
      * 1: the encoder renumbers the vertices and reorders (and rotates) the faces into a
      * traversal order whose connectivity costs far less, once per stream; the decoder, and
      * reconstruction, then give that order, and vertex_map (nverts entries, caller-owned, may
@@ -284,7 +288,7 @@ SAC_API sac_error sac_encode(sac_context *ctx, const sac_encode_options *options
 
 typedef struct sac_stream_info {
     size_t struct_size;
-    unsigned version_major, version_minor; /* the stream's format version (libsac 0.5.0 writes 1.4) */
+    unsigned version_major, version_minor; /* the stream's format version (libsac 0.6.0 writes 1.5) */
     size_t nverts, ntris, nframes, ncomponents;
     sac_mode mode;
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;
@@ -300,6 +304,10 @@ typedef struct sac_stream_info {
     /* predictive mode, format 1.4: the residual coder; 0 that of formats 1.0 to 1.3, 1 models
      * carried between frames and sign contexts (libsac 0.5.0 writes 1) */
     unsigned residual_coder;
+    /* predictive mode: how frame 0 holds the faces (doc/format.md, GRID): 0 the triangle
+     * list in its order, 1 the traversal coder's order, 2 (format 1.4) that and the vertex
+     * numbering, 3 (format 1.5) those and the input's face order; 0 in the paper mode */
+    unsigned connectivity;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

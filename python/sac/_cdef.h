@@ -143,6 +143,7 @@ typedef struct sac_stream_info {
     int order_free;
     unsigned intra_shift;
     unsigned residual_coder;
+    unsigned connectivity;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -40,7 +40,7 @@ def test_frame_0_and_iframes_lie_on_a_grid_twice_as_fine(sample):
     assert err[4].max() <= step * (3 + DZ) + slack
 
 
-@pytest.mark.parametrize("offset,value,what", [(34, 9, "intra shift"), (35, 3, "connectivity byte")])
+@pytest.mark.parametrize("offset,value,what", [(34, 9, "intra shift"), (35, 4, "connectivity byte")])
 def test_grid_bytes_out_of_range_are_refused(sample, offset, value, what):
     faces, frames = sample
     data = bytearray(sac.encode(faces, frames[:3], backend="cpu"))

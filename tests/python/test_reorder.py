@@ -90,7 +90,9 @@ def test_a_reordered_predictive_stream_codes_its_faces_as_a_traversal():
     kept = sac.encode(faces, frames, step=50.0, backend="cpu")
     res = sac.encode_with_details(faces, frames, step=50.0, reorder=True, backend="cpu")
     paper = sac.encode(faces, frames, mode="paper", bases=8, bits=8, frame0_bits=1, reorder=True, backend="cpu")
-    assert grid_byte(kept, 35) == 0 and grid_byte(res.data, 35) == 1
+    # the scrambled numbering defeats the triangle list: reorder 0 keeps the orders as
+    # connectivity 3 (traversal, numbering, face order; format 1.5)
+    assert grid_byte(kept, 35) == 3 and grid_byte(res.data, 35) == 1
     assert not sac.info(kept)["order_free"] and sac.info(res.data)["order_free"]
     assert sac.info(res.data)["intra_shift"] == 1
     dec_faces, _ = sac.decode(res.data, backend="cpu")

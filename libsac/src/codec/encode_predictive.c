@@ -126,8 +126,8 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
  * (t) each inter-coded frame's fit, chosen in this pass if choose, else read. */
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomponents, double step,
-                             unsigned gop, uint8_t *fits, int choose, const uint32_t *ids, double *recon,
-                             pass_result *res, sac_encode_stats *st)
+                             unsigned gop, uint8_t *fits, int choose, const uint32_t *ids, const uint32_t *in_faces,
+                             double *recon, pass_result *res, sac_encode_stats *st)
 {
     memset(res, 0, sizeof *res);
     double origin[3] = {INFINITY, INFINITY, INFINITY};
@@ -154,7 +154,10 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, (uint8_t)gop);
     sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
     sac__put_u8(&w, SAC_PRED_INTRA_SHIFT); /* format 1.3: frame 0 and I-frames on a finer grid */
-    const sac_pred_conn conn = ids ? SAC_PRED_CONN_TRAVERSAL_IDS : o->reorder ? SAC_PRED_CONN_TRAVERSAL : SAC_PRED_CONN_LIST;
+    const sac_pred_conn conn = in_faces ? SAC_PRED_CONN_TRAVERSAL_ORDER
+                               : ids    ? SAC_PRED_CONN_TRAVERSAL_IDS
+                               : o->reorder ? SAC_PRED_CONN_TRAVERSAL
+                                            : SAC_PRED_CONN_LIST;
     sac__put_u8(&w, (uint8_t)conn); /* format 1.3: how MESH holds the faces */
     sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
     sac__section_end(&w, sec);
@@ -162,7 +165,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
     sec = sac__section_begin(&w, SAC_SECTION_MESH);
-    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, &w, recon);
+    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, in_faces, &w, recon);
     sac__section_end(&w, sec);
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
@@ -196,7 +199,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__writer_init(&wr, a);
             sac__put_u32(&wi, (uint32_t)f);
             sac__put_u32(&wr, (uint32_t)f);
-            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE, NULL,
+            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE, NULL, NULL,
                                          &wi, out);
             sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0, 1};
             if (err == SAC_OK)
@@ -270,6 +273,7 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
 
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                                  size_t t, const uint32_t *faces, const float *frames_f, const uint32_t *newid,
+                                 const uint32_t *in_faces,
                                  void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *st)
 {
     const sac_allocator *a = ctx->alloc;
@@ -307,7 +311,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     pass_result best = {0}, cur;
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
-        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, ids, recon,
+        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, ids, in_faces, recon,
                           &best, st);
         st->rate_iterations = 1;
     } else {
@@ -325,7 +329,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
             const unsigned gop = pass_gop(o, s);
             const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
             if (choose) s_chosen = s, gop_chosen = gop;
-            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, ids, recon,
+            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, ids, in_faces, recon,
                               &cur, st);
             if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
             passes++;

@@ -8,6 +8,7 @@
 
 #include "backend/context.h"
 #include "codec/encode_predictive.h"
+#include "codec/predictive.h"
 #include "codec/session.h"
 #include "coding/meshcoder.h"
 #include "coding/mesh_traversal.h"
@@ -61,7 +62,8 @@ static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size
 
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
                                 size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
-                                void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *stats);
+                                const uint32_t *in_faces, void **out_data, size_t *out_size, float *reconstruction,
+                                sac_encode_stats *stats);
 
 /* The order in which the predictive mode's traversal coder (coding/mesh_traversal.c) rebuilds
  * the mesh: it codes once into scratch, for the order alone. */
@@ -76,6 +78,32 @@ static sac_error traversal_coder_order(const sac_allocator *a, sac_message *msg,
     sac__rc_enc_finish(&e);
     sac__writer_free(&w);
     return err;
+}
+
+/* Reorder 0, predictive mode: whether the triangle list coder (connectivity 0) keeps the
+ * input's orders in fewer bytes than the traversal coder with the vertex numbering and the
+ * face order (connectivity 3, format 1.5). The list coder wins where the numbering follows
+ * the face order (vertices numbered by first use); elsewhere connectivity 3 needs 4 to 11
+ * fewer bits per vertex on the shared animations (bench/README.md). */
+static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
+                                    const uint32_t *faces, const uint32_t *faces2, const uint32_t *newid, int *keep)
+{
+    *keep = 1;
+#if SAC_PRED_FACE_ORDER
+    uint32_t *ids = sac__alloc(a, nverts, sizeof *ids);
+    if (!ids) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory");
+    for (size_t j = 0; j < nverts; j++) ids[newid[j]] = (uint32_t)j;
+    size_t list = 0, order = 0;
+    sac_error err = sac__pred_conn_bytes(a, msg, nverts, ntris, faces, SAC_PRED_CONN_LIST, NULL, NULL, &list);
+    if (err == SAC_OK)
+        err = sac__pred_conn_bytes(a, msg, nverts, ntris, faces2, SAC_PRED_CONN_TRAVERSAL_ORDER, ids, faces, &order);
+    sac__free(a, ids);
+    if (err == SAC_OK) *keep = list <= order;
+    return err;
+#else
+    (void)a, (void)msg, (void)nverts, (void)ntris, (void)faces, (void)faces2, (void)newid;
+    return SAC_OK;
+#endif
 }
 
 sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t nverts, size_t ntris, size_t nframes,
@@ -101,27 +129,42 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: reorder %d is not 0, 1 or 2", o.reorder);
     if (o.reorder == 2 && o.mode != SAC_MODE_PREDICTIVE)
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: reorder 2 (the vertex order kept) is the predictive mode's");
-    if (!o.reorder)
-        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, NULL, out_data, out_size, reconstruction, stats);
-    /* an order-free stream: the mesh in its traversal order (the predictive mode's traversal
-     * coder's, the paper mode's mesh/reorder.c), the caller's arrays left as they are */
+    if (!o.reorder && o.mode != SAC_MODE_PREDICTIVE)
+        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, NULL, NULL, out_data, out_size,
+                              reconstruction, stats);
+    /* the mesh in its traversal order (the predictive mode's traversal coder's, the paper
+     * mode's mesh/reorder.c), the caller's arrays left as they are. Reorder 0 in the
+     * predictive mode: the stream keeps the input's orders either as the triangle list or as
+     * the traversal's faces plus the numbering and the face order, whichever is smaller */
     const sac_allocator *a = ctx->alloc;
     uint32_t *faces2 = sac__alloc(a, 3 * ntris, sizeof *faces2), *newid = sac__alloc(a, nverts, sizeof *newid);
-    float *frames2 = nframes <= SIZE_MAX / (3 * nverts * sizeof(float)) ? sac__alloc(a, nframes * 3 * nverts, sizeof(float)) : NULL;
     sac_message msg;
     msg.text[0] = 0;
-    if (!faces2 || !newid || !frames2) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
+    int keep_list = 0;
+    if (!faces2 || !newid) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
     else if (o.mode == SAC_MODE_PREDICTIVE) err = traversal_coder_order(a, &msg, nverts, ntris, faces, faces2, newid);
     else err = sac__mesh_traversal_order(a, &msg, nverts, ntris, faces, faces2, newid);
+    if (err == SAC_OK && !o.reorder) err = keep_triangle_list(a, &msg, nverts, ntris, faces, faces2, newid, &keep_list);
+    float *frames2 = NULL;
+    if (err == SAC_OK && !keep_list) {
+        frames2 = nframes <= SIZE_MAX / (3 * nverts * sizeof(float)) ? sac__alloc(a, nframes * 3 * nverts, sizeof(float)) : NULL;
+        if (!frames2) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
+    }
+    if (err == SAC_OK && keep_list) {
+        sac__free(a, faces2);
+        sac__free(a, newid);
+        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, NULL, NULL, out_data, out_size,
+                              reconstruction, stats);
+    }
     if (err == SAC_OK) {
         for (size_t f = 0; f < nframes; f++)
             for (size_t i = 0; i < nverts; i++)
                 for (int k = 0; k < 3; k++)
                     frames2[(f * nverts + newid[i]) * 3 + (size_t)k] = frames[(f * nverts + i) * 3 + (size_t)k];
         /* reorder 2: the stream carries the numbering, and reconstruction comes in the input's order */
-        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, o.reorder == 2 ? newid : NULL, out_data,
-                             out_size, reconstruction, stats);
-        if (err == SAC_OK && o.vertex_map) {
+        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, o.reorder != 1 ? newid : NULL,
+                             o.reorder ? NULL : faces, out_data, out_size, reconstruction, stats);
+        if (err == SAC_OK && o.vertex_map && o.reorder) {
             if (o.reorder == 2)
                 for (size_t i = 0; i < nverts; i++) o.vertex_map[i] = (uint32_t)i;
             else
@@ -139,7 +182,8 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
 /* sac_encode after its checks, on the faces and frames as they will be coded. */
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
                                 size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
-                                void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *stats)
+                                const uint32_t *in_faces, void **out_data, size_t *out_size, float *reconstruction,
+                                sac_encode_stats *stats)
 {
     sac_encode_options o = *opt;
     sac_error err = SAC_OK;
@@ -149,7 +193,7 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
     sac_encode_stats st;
     memset(&st, 0, sizeof st);
     if (o.mode == SAC_MODE_PREDICTIVE) {
-        err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, newid, out_data, out_size,
+        err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, newid, in_faces, out_data, out_size,
                                      reconstruction, &st);
         if (err == SAC_OK && stats) {
             size_t keep = stats->struct_size;

@@ -32,6 +32,7 @@
 #include <string.h>
 
 #include "coding/mesh_connectivity.h"
+#include "coding/face_order.h"
 #include "coding/mesh_positions.h"
 #include "coding/mesh_traversal.h"
 #include "coding/rangecoder.h"
@@ -623,9 +624,59 @@ static sac_error ids_decode(const sac_allocator *a, sac_message *msg, sac_rc_dec
     return err;
 }
 
+/* Format 1.5, connectivity 3: the known faces (the traversal coder's, renumbered by ids)
+ * against which face_order.c codes the input's. */
+static uint32_t *known_faces(const sac_allocator *a, size_t ntris, const uint32_t *faces, const uint32_t *ids)
+{
+    uint32_t *k = sac__alloc(a, 3 * ntris + 1, sizeof *k);
+    if (k)
+        for (size_t j = 0; j < 3 * ntris; j++) k[j] = ids[faces[j]];
+    return k;
+}
+
+static sac_error conn_encode(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e, size_t nverts, size_t ntris,
+                             const uint32_t *faces, sac_pred_conn conn)
+{
+    if (conn == SAC_PRED_CONN_LIST) return sac__connectivity_encode(a, msg, e, nverts, ntris, faces);
+    if (conn == SAC_PRED_CONN_NONE) return SAC_OK;
+    return traversal_encode(a, msg, e, nverts, ntris, faces);
+}
+
+/* After the positions: the vertex numbering (connectivity 2 and 3), the face order (3). */
+static sac_error order_encode(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e, size_t nverts, size_t ntris,
+                              const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids, const uint32_t *in_faces)
+{
+    if (conn != SAC_PRED_CONN_TRAVERSAL_IDS && conn != SAC_PRED_CONN_TRAVERSAL_ORDER) return SAC_OK;
+    ids_encode(e, nverts, ids);
+    if (conn != SAC_PRED_CONN_TRAVERSAL_ORDER) return SAC_OK;
+    uint32_t *k = known_faces(a, ntris, faces, ids);
+    if (!k) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    sac_error err = sac__face_order_encode(a, msg, e, nverts, ntris, k, in_faces);
+    sac__free(a, k);
+    return err;
+}
+
+sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
+                               const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids,
+                               const uint32_t *in_faces, size_t *bytes)
+{
+    sac_writer w;
+    sac__writer_init(&w, a);
+    sac_rc_encoder e;
+    sac__rc_enc_init(&e, &w);
+    sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn);
+    if (err == SAC_OK) err = order_encode(a, msg, &e, nverts, ntris, faces, conn, ids, in_faces);
+    sac__rc_enc_finish(&e);
+    if (err == SAC_OK && sac__writer_error(&w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    *bytes = w.size;
+    sac__writer_free(&w);
+    return err;
+}
+
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 sac_pred_conn conn, const uint32_t *ids, sac_writer *w, double *out)
+                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *in_faces, sac_writer *w,
+                                 double *out)
 {
     int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
     for (size_t i = 0; i < nverts; i++)
@@ -654,12 +705,9 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
     for (int k = 0; k < 3; k++) sac__put_u64(w, (uint64_t)lo[k]);
     sac_rc_encoder e;
     sac__rc_enc_init(&e, w);
-    sac_error err = SAC_OK;
-    if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_encode(a, msg, &e, nverts, ntris, faces);
-    else if (conn == SAC_PRED_CONN_TRAVERSAL || conn == SAC_PRED_CONN_TRAVERSAL_IDS)
-        err = traversal_encode(a, msg, &e, nverts, ntris, faces);
+    sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn);
     if (err == SAC_OK) err = sac__grid_positions_encode(a, msg, &e, nverts, ntris, faces, bits, q);
-    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) ids_encode(&e, nverts, ids);
+    if (err == SAC_OK) err = order_encode(a, msg, &e, nverts, ntris, faces, conn, ids, in_faces);
     sac__rc_enc_finish(&e);
     sac__free(a, q);
     if (err == SAC_OK && sac__writer_error(w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -668,7 +716,7 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
 
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 sac_pred_conn conn, uint32_t *ids, double *out)
+                                 sac_pred_conn conn, uint32_t *ids, uint32_t *in_faces, double *out)
 {
     unsigned bits = sac__get_u8(r);
     int64_t lo[3];
@@ -682,11 +730,16 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
     sac_rc_decoder d;
     sac__rc_dec_init(&d, r);
     sac_error err = SAC_OK;
+    const int with_ids = conn == SAC_PRED_CONN_TRAVERSAL_IDS || conn == SAC_PRED_CONN_TRAVERSAL_ORDER;
     if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_decode(a, msg, &d, nverts, ntris, faces);
-    else if (conn == SAC_PRED_CONN_TRAVERSAL || conn == SAC_PRED_CONN_TRAVERSAL_IDS)
-        err = sac__traversal_decode(a, msg, &d, nverts, ntris, faces);
+    else if (conn != SAC_PRED_CONN_NONE) err = sac__traversal_decode(a, msg, &d, nverts, ntris, faces);
     if (err == SAC_OK) err = sac__grid_positions_decode(a, msg, &d, nverts, ntris, faces, bits, q);
-    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) err = ids_decode(a, msg, &d, nverts, ids);
+    if (err == SAC_OK && with_ids) err = ids_decode(a, msg, &d, nverts, ids);
+    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_ORDER) {
+        uint32_t *k = known_faces(a, ntris, faces, ids);
+        err = k ? sac__face_order_decode(a, msg, &d, nverts, ntris, k, in_faces) : sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+        sac__free(a, k);
+    }
     if (err == SAC_OK && (err = sac__rc_dec_status(&d)) != SAC_OK)
         sac__fail(msg, err, "positions block is %s", err == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");
     if (err == SAC_OK)

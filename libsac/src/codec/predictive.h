@@ -27,23 +27,41 @@ typedef enum sac_pred_conn {
     SAC_PRED_CONN_LIST = 0,      /* the triangle list in its order (coding/mesh_connectivity.c) */
     SAC_PRED_CONN_TRAVERSAL = 1, /* rebuilt in traversal order (coding/mesh_traversal.c): the
                                     encoder's faces must already be in that order */
-    SAC_PRED_CONN_TRAVERSAL_IDS = 2 /* format 1.4: as 1, then each coded vertex's input index
+    SAC_PRED_CONN_TRAVERSAL_IDS = 2, /* format 1.4: as 1, then each coded vertex's input index
                                        (the vertex order kept, the faces in the coder's) */
+    SAC_PRED_CONN_TRAVERSAL_ORDER = 3 /* format 1.5: as 2, then the input's face order and
+                                         rotation (coding/face_order.c): both orders kept */
 } sac_pred_conn;
+
+/* Format 1.5: reorder 0 may keep the input's orders as connectivity 3 when that is smaller
+ * than the triangle list (encoder.c); 0 builds an encoder that always keeps the list (the
+ * ablation of bench/ablations_predictive.py). */
+#ifndef SAC_PRED_FACE_ORDER
+#define SAC_PRED_FACE_ORDER 1
+#endif
 
 /* Frame 0 and I-frames: positions on the grid (origin, step: the intra step, format 1.3's
  * GRID step / 2^intra_shift), coded spatially with the mesh coder's predictor; with conn
  * other than SAC_PRED_CONN_NONE frame 0's payload also holds the faces (decoded into faces,
  * which must hold ntris x 3; else faces is input). out: decoded positions. */
-/* ids (nverts; SAC_PRED_CONN_TRAVERSAL_IDS only, else NULL): the input index of each coded
- * vertex, a permutation: input to the encoder, output of the decoder, which refuses one that
- * is not a permutation. */
+/* ids (nverts; SAC_PRED_CONN_TRAVERSAL_IDS and _ORDER only, else NULL): the input index of
+ * each coded vertex, a permutation: input to the encoder, output of the decoder, which
+ * refuses one that is not a permutation. in_faces (ntris x 3; SAC_PRED_CONN_TRAVERSAL_ORDER
+ * only, else NULL): the input's faces, in the input's numbering, order and rotation: input
+ * to the encoder (faces, renumbered by ids, permuted and rotated), output of the decoder. */
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 sac_pred_conn conn, const uint32_t *ids, sac_writer *w, double *out);
+                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *in_faces, sac_writer *w,
+                                 double *out);
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 sac_pred_conn conn, uint32_t *ids, double *out);
+                                 sac_pred_conn conn, uint32_t *ids, uint32_t *in_faces, double *out);
+/* The bytes frame 0's payload spends on the faces (and the numbering and face order) under
+ * conn, arguments as for sac__pred_intra_encode: how sac_encode picks the connectivity of a
+ * stream that keeps both orders. */
+sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
+                               const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids,
+                               const uint32_t *in_faces, size_t *bytes);
 
 /* Format 1.3: frame 0 and I-frames lie on a grid 2^SAC_PRED_INTRA_SHIFT times finer than the
  * inter-coded frames'. Their error reaches every frame predicted from them, and it is white

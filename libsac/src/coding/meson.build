@@ -6,6 +6,7 @@ sac_sources += files(
   'bitpack.c',
   'quantize.c',
   'mesh_connectivity.c',
+  'face_order.c',
   'mesh_traversal.c',
   'mesh_positions.c',
   'meshcoder.c',
