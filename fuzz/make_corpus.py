@@ -7,7 +7,8 @@ OUT (default fuzz/corpus) gets decode/: small real streams, one per coding optio
 modes, I-frames, polar off, entropy coding off, two components, one frame, coarse
 quantization), and roundtrip/: a few byte strings that choose a grid, a fan and two
 components for fuzz_roundtrip.c. Seeds are named seed-*, so they never clash with the
-regression inputs (crash-*, named by libFuzzer) committed next to them.
+regression inputs (crash-*, named by libFuzzer) committed next to them. The seed-v1.3-* and
+seed-v1.4-* streams were written by libsac 0.4.0 and 0.5.0 and are kept as they are.
 """
 import os
 import sys
@@ -69,6 +70,14 @@ def streams():
         yield "predictive-gop4-iframes", sac.encode(f3, p3, mode="predictive", gop=4, iframe_period=6)
         yield "predictive-reorder-traversal", sac.encode(f2, p2, mode="predictive", reorder=True, iframe_period=2)
         yield "predictive-reorder-faces", sac.encode(f2, p2, mode="predictive", reorder="faces", gop=2)
+        # format 1.5: both orders kept as connectivity 3 (numbering and face order scrambled)
+        rng = np.random.default_rng(1)
+        perm = rng.permutation(p2.shape[1])
+        f4 = perm[f2][rng.permutation(len(f2))][:, [1, 2, 0]].astype(np.int32)
+        p4 = np.ascontiguousarray(p2[:, np.argsort(perm)])
+        data = sac.encode(f4, p4, mode="predictive", gop=2)
+        assert sac.info(data)["connectivity"] == 3
+        yield "predictive-keep-orders", data
 
 
 ROUNDTRIP = {

@@ -16,7 +16,8 @@ Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only),
 *-v1.1-* by libsac 0.2.0 (format 1.1: B-frames, the rigid fit only), those named *-v1.2-* by
 libsac 0.3.0 (format 1.2: local fits; frame 0 on the inter grid), those named *-v1.3-* by
 libsac 0.4.0 (format 1.3: a finer frame 0, the traversal connectivity coder; the residual
-coder of 1.0 to 1.3); all are frozen: this
+coder of 1.0 to 1.3), those named *-v1.4-* by libsac 0.5.0 (format 1.4: the residual coder
+that carries its models, the vertex numbering of reorder="faces"); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -115,15 +116,30 @@ def valid_streams():
         yield "predictive-reorder-traversal", f2, p2, dict(mode="predictive", reorder=True)
         # format 1.4: the vertex order kept, the faces rebuilt by the traversal coder
         yield "predictive-reorder-faces", f2, p2, dict(mode="predictive", reorder="faces")
+        # format 1.5: both orders kept as connectivity 3 (the numbering and the face order
+        # scrambled, so that the triangle list costs more)
+        f4, p4 = scrambled(f2, p2)
+        yield "predictive-keep-orders", f4, p4, dict(mode="predictive")
+
+
+def scrambled(faces, frames, seed=3):
+    """The same animation with the vertices renumbered and the faces shuffled and rotated."""
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(frames.shape[1])  # new index of each vertex
+    inv = np.argsort(perm)
+    f = perm[faces][rng.permutation(len(faces))]
+    rot = rng.integers(0, 3, len(f))
+    f = np.stack([f[np.arange(len(f)), (rot + k) % 3] for k in range(3)], axis=1).astype(np.int32)
+    return f, np.ascontiguousarray(frames[:, inv])
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.3-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.4-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-"))]
 
 
 def damaged_predictive(base):
@@ -139,11 +155,19 @@ def damaged_predictive(base):
     b[grid[2] + 34] = 9  # format 1.3: an intra shift beyond 8
     yield "grid-intra-shift-out-of-range", recrc(bytes(b))
     b = bytearray(base)
-    b[grid[2] + 35] = 3  # a connectivity coder that does not exist (2 is format 1.4's)
+    b[grid[2] + 35] = 4  # a connectivity coder that does not exist (3 is format 1.5's)
     yield "grid-unknown-connectivity-coder", recrc(bytes(b))
+
     b = bytearray(base)
     b[grid[2] + 36] = 2  # format 1.4: a residual coder that does not exist
     yield "grid-unknown-residual-coder", recrc(bytes(b))
+
+
+def damaged_keep_orders(base):
+    """A valid connectivity-3 stream that says it is format 1.4, which has no connectivity 3."""
+    b = bytearray(base)
+    struct.pack_into("<H", b, 10, 4)
+    yield "connectivity-3-in-format-1.4", recrc(bytes(b))
 
 
 def damaged(base):
@@ -218,7 +242,7 @@ def main():
              "# the last frame); sha256 of the decoded float32 frames (little-endian, frame-major)."]
     base = None
     lines += frozen_lines()
-    grouped = None
+    grouped = keep = None
     for name, faces, frames, opts in valid_streams():
         res = sac.encode_with_details(faces, frames, backend="cpu", **opts)
         _, dec = sac.decode(res.data, backend="cpu")
@@ -234,7 +258,13 @@ def main():
             base = res.data
         if name == "predictive-gop4-iframes":
             grouped = res.data
-    for name, data in list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else []):
+        if name == "predictive-keep-orders":
+            assert sac.info(res.data)["connectivity"] == 3, name
+            assert np.array_equal(sac.decode(res.data, backend="cpu")[0], faces), name
+            keep = res.data
+    bad = list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else [])
+    bad += list(damaged_keep_orders(keep)) if keep else []
+    for name, data in bad:
         code, nok, _ = outcome(data)
         assert code != "ok", name
         fn = "bad-" + name + ".sac"

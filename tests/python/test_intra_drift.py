@@ -23,18 +23,23 @@ def grid(data):
     return at, length
 
 
-def test_frame_0_and_iframes_lie_on_a_grid_twice_as_fine(sample):
+@pytest.mark.parametrize("rel_step,shift", [(0.05, 1), (0.2, 2)])
+def test_frame_0_and_iframes_lie_on_a_finer_grid(sample, rel_step, shift):
+    """Frame 0 on a grid 2^shift finer than the step: twice as fine below 0.15 mean edge
+    lengths, four times above (encode_predictive.c, pass_intra_shift)."""
     faces, frames = sample
-    res = sac.encode_with_details(faces, frames[:7], step=0.2, iframe_period=4, backend="cpu")
+    res = sac.encode_with_details(faces, frames[:7], step=rel_step, iframe_period=4, backend="cpu")
     at, _ = grid(res.data)
-    assert res.data[at + 8 + 34] == 1, "intra_shift"
+    assert res.data[at + 8 + 34] == shift, "intra_shift"
+    assert sac.info(res.data)["intra_shift"] == shift
     step = sac.info(res.data)["grid_step"]
     _, dec = sac.decode(res.data, backend="cpu")
     err = np.abs(dec.astype(np.float64) - frames[:7])
     slack = 8 * np.finfo(np.float32).eps * np.abs(frames).max()
-    # frame 0 is snapped to step / 2: within a quarter step per coordinate (half a step before 1.3)
-    assert err[0].max() <= step / 4 * (1 + 1e-9) + slack
-    assert err[0].max() > step / 8, "the quarter-step bound is not trivially loose"
+    # frame 0 is snapped to step / 2^shift: within half of that per coordinate
+    fine = step / 2 ** shift
+    assert err[0].max() <= fine / 2 * (1 + 1e-9) + slack
+    assert err[0].max() > fine / 4, "the bound is not trivially loose"
     # an I-frame coded on its own lies on the same finer grid; one coded from frame 0 is an
     # inter-coded frame (the RFRAME choice is the encoder's): either way within the P bound
     assert err[4].max() <= step * (3 + DZ) + slack

@@ -94,7 +94,7 @@ def test_a_reordered_predictive_stream_codes_its_faces_as_a_traversal():
     # connectivity 3 (traversal, numbering, face order; format 1.5)
     assert grid_byte(kept, 35) == 3 and grid_byte(res.data, 35) == 1
     assert not sac.info(kept)["order_free"] and sac.info(res.data)["order_free"]
-    assert sac.info(res.data)["intra_shift"] == 1
+    assert sac.info(res.data)["intra_shift"] == 2  # a coarse step: frame 0 four times finer
     dec_faces, _ = sac.decode(res.data, backend="cpu")
     assert np.array_equal(canonical(dec_faces), canonical(res.stats["vertex_map"][faces]))
     # at a step of 50 edge lengths the positions cost next to nothing: MESH is the connectivity.
