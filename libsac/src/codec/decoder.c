@@ -27,8 +27,7 @@ struct sac_decoder {
     sac_header h;
     sac_stream_info info;
     uint32_t *faces;
-    uint32_t *ids;         /* predictive mode, connectivity 2 and 3: each decoded vertex's input index (else NULL) */
-    uint32_t *in_faces;    /* predictive mode, connectivity 3: the input's faces, order and numbering (else NULL) */
+    uint32_t *ids;         /* predictive mode, connectivity 2: each decoded vertex's input index (else NULL) */
     double *pos0;          /* M'_0 */
     double *prev, *cur;    /* the last decoded frame, and scratch */
     size_t *offset;        /* nframes: where frame i's section starts (i >= 1) */
@@ -276,7 +275,6 @@ void sac_decoder_destroy(sac_decoder *d)
     sac__free(a, d->data);
     sac__free(a, d->faces);
     sac__free(a, d->ids);
-    sac__free(a, d->in_faces);
     sac__free(a, d->pos0);
     sac__free(a, d->prev);
     sac__free(a, d->cur);
@@ -350,13 +348,11 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (!(d->intra_step > 0)) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the intra grid step underflows");
     sac_reader mr;
     sac__reader_init(&mr, d->data + res->mesh_at, res->mesh_len);
-    const int conn_ids = res->conn == SAC_PRED_CONN_TRAVERSAL_IDS || res->conn == SAC_PRED_CONN_TRAVERSAL_ORDER;
-    if (conn_ids && !(d->ids = sac__alloc(d->a, (size_t)d->h.nverts + 1, sizeof *d->ids)))
+    if (res->conn == SAC_PRED_CONN_TRAVERSAL_IDS && !(d->ids = sac__alloc(d->a, (size_t)d->h.nverts + 1, sizeof *d->ids)))
         return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    if (res->conn == SAC_PRED_CONN_TRAVERSAL_ORDER && !(d->in_faces = sac__alloc(d->a, 3 * (size_t)d->h.ntris, sizeof *d->in_faces)))
-        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    /* connectivity 3 decodes to the input's faces: from here on a stream like connectivity 0 */
     sac_error err = sac__pred_intra_decode(d->a, msg, &mr, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                           d->intra_step, (sac_pred_conn)res->conn, d->ids, d->in_faces, d->pos0);
+                                           d->intra_step, (sac_pred_conn)res->conn, d->ids, d->pos0);
     if (err != SAC_OK) return err;
     if (sac__reader_left(&mr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu unexpected bytes at the end of the MESH section", sac__reader_left(&mr));
@@ -443,10 +439,6 @@ sac_error sac_decoder_faces(sac_decoder *d, uint32_t *faces, size_t capacity)
     if (!d || !faces) return SAC_ERROR_INVALID_ARGUMENT;
     if (capacity < 3 * (size_t)d->h.ntris)
         return sac__fail(&d->msg, SAC_ERROR_BUFFER_TOO_SMALL, "faces needs %zu entries, got %zu", 3 * (size_t)d->h.ntris, capacity);
-    if (d->in_faces) { /* the input's faces as given */
-        memcpy(faces, d->in_faces, 3 * (size_t)d->h.ntris * sizeof *faces);
-        return SAC_OK;
-    }
     memcpy(faces, d->faces, 3 * (size_t)d->h.ntris * sizeof *faces);
     if (d->ids) /* the input's vertex numbering */
         for (size_t j = 0; j < 3 * (size_t)d->h.ntris; j++) faces[j] = d->ids[faces[j]];
@@ -479,7 +471,7 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else if (!refs) {
         err = sac__pred_intra_decode(d->a, &d->msg, &payload, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                     d->intra_step, SAC_PRED_CONN_NONE, NULL, NULL, dst);
+                                     d->intra_step, SAC_PRED_CONN_NONE, NULL, dst);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else {
         sac_pred_refs rf = *refs;

@@ -143,7 +143,7 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomponents, double step,
                              unsigned gop, unsigned intra_shift, uint8_t *fits, int choose, const uint32_t *ids,
-                             const uint32_t *in_faces,
+                             const uint32_t *trav,
                              double *recon, pass_result *res, sac_encode_stats *st)
 {
     memset(res, 0, sizeof *res);
@@ -171,7 +171,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, (uint8_t)gop);
     sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
     sac__put_u8(&w, (uint8_t)intra_shift); /* format 1.3: frame 0 and I-frames on a finer grid */
-    const sac_pred_conn conn = in_faces ? SAC_PRED_CONN_TRAVERSAL_ORDER
+    const sac_pred_conn conn = trav ? SAC_PRED_CONN_TRAVERSAL_ORDER
                                : ids    ? SAC_PRED_CONN_TRAVERSAL_IDS
                                : o->reorder ? SAC_PRED_CONN_TRAVERSAL
                                             : SAC_PRED_CONN_LIST;
@@ -182,7 +182,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
     sec = sac__section_begin(&w, SAC_SECTION_MESH);
-    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, in_faces, &w, recon);
+    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, trav, &w, recon);
     sac__section_end(&w, sec);
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
@@ -290,7 +290,7 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
 
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                                  size_t t, const uint32_t *faces, const float *frames_f, const uint32_t *newid,
-                                 const uint32_t *in_faces,
+                                 const uint32_t *trav,
                                  void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *st)
 {
     const sac_allocator *a = ctx->alloc;
@@ -329,7 +329,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
         err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s),
-                          pass_intra_shift(s), fits, 1, ids, in_faces, recon, &best, st);
+                          pass_intra_shift(s), fits, 1, ids, trav, recon, &best, st);
         st->rate_iterations = 1;
     } else {
         /* Errors grow with the step, the rate falls: the side that meets the target is the
@@ -347,7 +347,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
             const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
             if (choose) s_chosen = s, gop_chosen = gop;
             err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, pass_intra_shift(s),
-                              fits, choose, ids, in_faces, recon, &cur, st);
+                              fits, choose, ids, trav, recon, &cur, st);
             if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
             passes++;
             if (err != SAC_OK) {
@@ -404,7 +404,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         for (size_t f = 0; f < t; f++) /* in the input's vertex order where the stream keeps it */
             for (size_t i = 0; i < n; i++)
                 for (int k = 0; k < 3; k++)
-                    reconstruction[(f * n + (ids ? ids[i] : i)) * 3 + (size_t)k] = (float)recon[(f * n + i) * 3 + (size_t)k];
+                    reconstruction[(f * n + (ids && !trav ? ids[i] : i)) * 3 + (size_t)k] = (float)recon[(f * n + i) * 3 + (size_t)k];
     *out_data = best.data;
     *out_size = best.size;
 done:

@@ -82,9 +82,10 @@ static sac_error traversal_coder_order(const sac_allocator *a, sac_message *msg,
 
 /* Reorder 0, predictive mode: whether the triangle list coder (connectivity 0) keeps the
  * input's orders in fewer bytes than the traversal coder with the vertex numbering and the
- * face order (connectivity 3, format 1.5). The list coder wins where the numbering follows
- * the face order (vertices numbered by first use); elsewhere connectivity 3 needs 4 to 11
- * fewer bits per vertex on the shared animations (bench/README.md). */
+ * face order (connectivity 3, format 1.5). Everything else in the stream is the same either
+ * way, so the smaller connectivity is the smaller stream. The list coder wins where the
+ * numbering follows the face order (vertices numbered by first use, horse_collapse);
+ * elsewhere connectivity 3 needs 4 to 11 fewer bits per vertex on the shared animations. */
 static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                     const uint32_t *faces, const uint32_t *faces2, const uint32_t *newid, int *keep)
 {
@@ -96,7 +97,7 @@ static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, si
     size_t list = 0, order = 0;
     sac_error err = sac__pred_conn_bytes(a, msg, nverts, ntris, faces, SAC_PRED_CONN_LIST, NULL, NULL, &list);
     if (err == SAC_OK)
-        err = sac__pred_conn_bytes(a, msg, nverts, ntris, faces2, SAC_PRED_CONN_TRAVERSAL_ORDER, ids, faces, &order);
+        err = sac__pred_conn_bytes(a, msg, nverts, ntris, faces, SAC_PRED_CONN_TRAVERSAL_ORDER, ids, faces2, &order);
     sac__free(a, ids);
     if (err == SAC_OK) *keep = list <= order;
     return err;
@@ -133,28 +134,33 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
         return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, NULL, NULL, out_data, out_size,
                               reconstruction, stats);
     /* the mesh in its traversal order (the predictive mode's traversal coder's, the paper
-     * mode's mesh/reorder.c), the caller's arrays left as they are. Reorder 0 in the
-     * predictive mode: the stream keeps the input's orders either as the triangle list or as
-     * the traversal's faces plus the numbering and the face order, whichever is smaller */
+     * mode's mesh/reorder.c), the caller's arrays left as they are */
     const sac_allocator *a = ctx->alloc;
     uint32_t *faces2 = sac__alloc(a, 3 * ntris, sizeof *faces2), *newid = sac__alloc(a, nverts, sizeof *newid);
+    float *frames2 = NULL;
     sac_message msg;
     msg.text[0] = 0;
-    int keep_list = 0;
     if (!faces2 || !newid) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
     else if (o.mode == SAC_MODE_PREDICTIVE) err = traversal_coder_order(a, &msg, nverts, ntris, faces, faces2, newid);
     else err = sac__mesh_traversal_order(a, &msg, nverts, ntris, faces, faces2, newid);
-    if (err == SAC_OK && !o.reorder) err = keep_triangle_list(a, &msg, nverts, ntris, faces, faces2, newid, &keep_list);
-    float *frames2 = NULL;
-    if (err == SAC_OK && !keep_list) {
-        frames2 = nframes <= SIZE_MAX / (3 * nverts * sizeof(float)) ? sac__alloc(a, nframes * 3 * nverts, sizeof(float)) : NULL;
-        if (!frames2) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
-    }
-    if (err == SAC_OK && keep_list) {
+    if (err == SAC_OK && !o.reorder) {
+        /* the predictive mode keeping both orders: the triangle list, or (format 1.5) the
+         * traversal's faces, the numbering and the face order, whichever is smaller; the
+         * stream is otherwise the same */
+        int keep_list = 1;
+        err = keep_triangle_list(a, &msg, nverts, ntris, faces, faces2, newid, &keep_list);
+        if (err == SAC_OK)
+            err = encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, keep_list ? NULL : newid,
+                                 keep_list ? NULL : faces2, out_data, out_size, reconstruction, stats);
+        else
+            sac__ctx_take(ctx, err, &msg);
         sac__free(a, faces2);
         sac__free(a, newid);
-        return encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, NULL, NULL, out_data, out_size,
-                              reconstruction, stats);
+        return err;
+    }
+    if (err == SAC_OK) {
+        frames2 = nframes <= SIZE_MAX / (3 * nverts * sizeof(float)) ? sac__alloc(a, nframes * 3 * nverts, sizeof(float)) : NULL;
+        if (!frames2) err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory for the reordered copy");
     }
     if (err == SAC_OK) {
         for (size_t f = 0; f < nframes; f++)
@@ -162,9 +168,9 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
                 for (int k = 0; k < 3; k++)
                     frames2[(f * nverts + newid[i]) * 3 + (size_t)k] = frames[(f * nverts + i) * 3 + (size_t)k];
         /* reorder 2: the stream carries the numbering, and reconstruction comes in the input's order */
-        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, o.reorder != 1 ? newid : NULL,
-                             o.reorder ? NULL : faces, out_data, out_size, reconstruction, stats);
-        if (err == SAC_OK && o.vertex_map && o.reorder) {
+        err = encode_checked(ctx, &o, nverts, ntris, nframes, faces2, frames2, o.reorder == 2 ? newid : NULL, NULL,
+                             out_data, out_size, reconstruction, stats);
+        if (err == SAC_OK && o.vertex_map) {
             if (o.reorder == 2)
                 for (size_t i = 0; i < nverts; i++) o.vertex_map[i] = (uint32_t)i;
             else

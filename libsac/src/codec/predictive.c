@@ -626,46 +626,59 @@ static sac_error ids_decode(const sac_allocator *a, sac_message *msg, sac_rc_dec
 
 /* Format 1.5, connectivity 3: the known faces (the traversal coder's, renumbered by ids)
  * against which face_order.c codes the input's. */
-static uint32_t *known_faces(const sac_allocator *a, size_t ntris, const uint32_t *faces, const uint32_t *ids)
+static uint32_t *known_faces(const sac_allocator *a, size_t ntris, const uint32_t *trav, const uint32_t *ids)
 {
     uint32_t *k = sac__alloc(a, 3 * ntris + 1, sizeof *k);
     if (k)
-        for (size_t j = 0; j < 3 * ntris; j++) k[j] = ids[faces[j]];
+        for (size_t j = 0; j < 3 * ntris; j++) k[j] = ids[trav[j]];
     return k;
 }
 
+/* The faces, ahead of the positions: the triangle list (connectivity 0), the traversal
+ * (1 and 2), or (3) the traversal of trav, the numbering and the face order of faces. */
 static sac_error conn_encode(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e, size_t nverts, size_t ntris,
-                             const uint32_t *faces, sac_pred_conn conn)
+                             const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids, const uint32_t *trav)
 {
     if (conn == SAC_PRED_CONN_LIST) return sac__connectivity_encode(a, msg, e, nverts, ntris, faces);
     if (conn == SAC_PRED_CONN_NONE) return SAC_OK;
-    return traversal_encode(a, msg, e, nverts, ntris, faces);
+    if (conn != SAC_PRED_CONN_TRAVERSAL_ORDER) return traversal_encode(a, msg, e, nverts, ntris, faces);
+    sac_error err = traversal_encode(a, msg, e, nverts, ntris, trav);
+    if (err != SAC_OK) return err;
+    ids_encode(e, nverts, ids);
+    uint32_t *k = known_faces(a, ntris, trav, ids);
+    if (!k) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    err = sac__face_order_encode(a, msg, e, nverts, ntris, k, faces);
+    sac__free(a, k);
+    return err;
 }
 
-/* After the positions: the vertex numbering (connectivity 2 and 3), the face order (3). */
-static sac_error order_encode(const sac_allocator *a, sac_message *msg, sac_rc_encoder *e, size_t nverts, size_t ntris,
-                              const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids, const uint32_t *in_faces)
+static sac_error conn_decode(const sac_allocator *a, sac_message *msg, sac_rc_decoder *d, size_t nverts, size_t ntris,
+                             uint32_t *faces, sac_pred_conn conn)
 {
-    if (conn != SAC_PRED_CONN_TRAVERSAL_IDS && conn != SAC_PRED_CONN_TRAVERSAL_ORDER) return SAC_OK;
-    ids_encode(e, nverts, ids);
-    if (conn != SAC_PRED_CONN_TRAVERSAL_ORDER) return SAC_OK;
-    uint32_t *k = known_faces(a, ntris, faces, ids);
-    if (!k) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    sac_error err = sac__face_order_encode(a, msg, e, nverts, ntris, k, in_faces);
+    if (conn == SAC_PRED_CONN_LIST) return sac__connectivity_decode(a, msg, d, nverts, ntris, faces);
+    if (conn == SAC_PRED_CONN_NONE) return SAC_OK;
+    if (conn != SAC_PRED_CONN_TRAVERSAL_ORDER) return sac__traversal_decode(a, msg, d, nverts, ntris, faces);
+    uint32_t *trav = sac__alloc(a, 3 * ntris + 1, sizeof *trav), *ids = sac__alloc(a, nverts + 1, sizeof *ids), *k = NULL;
+    sac_error err = trav && ids ? SAC_OK : sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    if (err == SAC_OK) err = sac__traversal_decode(a, msg, d, nverts, ntris, trav);
+    if (err == SAC_OK) err = ids_decode(a, msg, d, nverts, ids);
+    if (err == SAC_OK && !(k = known_faces(a, ntris, trav, ids))) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    if (err == SAC_OK) err = sac__face_order_decode(a, msg, d, nverts, ntris, k, faces);
+    sac__free(a, trav);
+    sac__free(a, ids);
     sac__free(a, k);
     return err;
 }
 
 sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids,
-                               const uint32_t *in_faces, size_t *bytes)
+                               const uint32_t *trav, size_t *bytes)
 {
     sac_writer w;
     sac__writer_init(&w, a);
     sac_rc_encoder e;
     sac__rc_enc_init(&e, &w);
-    sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn);
-    if (err == SAC_OK) err = order_encode(a, msg, &e, nverts, ntris, faces, conn, ids, in_faces);
+    sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn, ids, trav);
     sac__rc_enc_finish(&e);
     if (err == SAC_OK && sac__writer_error(&w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     *bytes = w.size;
@@ -675,7 +688,7 @@ sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t 
 
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *in_faces, sac_writer *w,
+                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *trav, sac_writer *w,
                                  double *out)
 {
     int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
@@ -705,9 +718,9 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
     for (int k = 0; k < 3; k++) sac__put_u64(w, (uint64_t)lo[k]);
     sac_rc_encoder e;
     sac__rc_enc_init(&e, w);
-    sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn);
+    sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn, ids, trav);
     if (err == SAC_OK) err = sac__grid_positions_encode(a, msg, &e, nverts, ntris, faces, bits, q);
-    if (err == SAC_OK) err = order_encode(a, msg, &e, nverts, ntris, faces, conn, ids, in_faces);
+    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) ids_encode(&e, nverts, ids); /* format 1.4: after the positions */
     sac__rc_enc_finish(&e);
     sac__free(a, q);
     if (err == SAC_OK && sac__writer_error(w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -716,7 +729,7 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
 
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 sac_pred_conn conn, uint32_t *ids, uint32_t *in_faces, double *out)
+                                 sac_pred_conn conn, uint32_t *ids, double *out)
 {
     unsigned bits = sac__get_u8(r);
     int64_t lo[3];
@@ -729,17 +742,9 @@ sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_r
     if (!q) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     sac_rc_decoder d;
     sac__rc_dec_init(&d, r);
-    sac_error err = SAC_OK;
-    const int with_ids = conn == SAC_PRED_CONN_TRAVERSAL_IDS || conn == SAC_PRED_CONN_TRAVERSAL_ORDER;
-    if (conn == SAC_PRED_CONN_LIST) err = sac__connectivity_decode(a, msg, &d, nverts, ntris, faces);
-    else if (conn != SAC_PRED_CONN_NONE) err = sac__traversal_decode(a, msg, &d, nverts, ntris, faces);
+    sac_error err = conn_decode(a, msg, &d, nverts, ntris, faces, conn);
     if (err == SAC_OK) err = sac__grid_positions_decode(a, msg, &d, nverts, ntris, faces, bits, q);
-    if (err == SAC_OK && with_ids) err = ids_decode(a, msg, &d, nverts, ids);
-    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_ORDER) {
-        uint32_t *k = known_faces(a, ntris, faces, ids);
-        err = k ? sac__face_order_decode(a, msg, &d, nverts, ntris, k, in_faces) : sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-        sac__free(a, k);
-    }
+    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) err = ids_decode(a, msg, &d, nverts, ids);
     if (err == SAC_OK && (err = sac__rc_dec_status(&d)) != SAC_OK)
         sac__fail(msg, err, "positions block is %s", err == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");
     if (err == SAC_OK)

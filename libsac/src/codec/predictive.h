@@ -29,8 +29,9 @@ typedef enum sac_pred_conn {
                                     encoder's faces must already be in that order */
     SAC_PRED_CONN_TRAVERSAL_IDS = 2, /* format 1.4: as 1, then each coded vertex's input index
                                        (the vertex order kept, the faces in the coder's) */
-    SAC_PRED_CONN_TRAVERSAL_ORDER = 3 /* format 1.5: as 2, then the input's face order and
-                                         rotation (coding/face_order.c): both orders kept */
+    SAC_PRED_CONN_TRAVERSAL_ORDER = 3 /* format 1.5: the triangle list as the traversal, the
+                                         numbering, then the face order and rotation
+                                         (coding/face_order.c): both orders kept */
 } sac_pred_conn;
 
 /* Format 1.5: reorder 0 may keep the input's orders as connectivity 3 when that is smaller
@@ -45,23 +46,24 @@ typedef enum sac_pred_conn {
  * other than SAC_PRED_CONN_NONE frame 0's payload also holds the faces (decoded into faces,
  * which must hold ntris x 3; else faces is input). out: decoded positions. */
 /* ids (nverts; SAC_PRED_CONN_TRAVERSAL_IDS and _ORDER only, else NULL): the input index of
- * each coded vertex, a permutation: input to the encoder, output of the decoder, which
- * refuses one that is not a permutation. in_faces (ntris x 3; SAC_PRED_CONN_TRAVERSAL_ORDER
- * only, else NULL): the input's faces, in the input's numbering, order and rotation: input
- * to the encoder (faces, renumbered by ids, permuted and rotated), output of the decoder. */
+ * each coded vertex, a permutation: input to the encoder, output of the decoder (_IDS only),
+ * which refuses one that is not a permutation. trav (SAC_PRED_CONN_TRAVERSAL_ORDER only, else
+ * NULL): the traversal coder's faces (coding/mesh_traversal.h), whose vertex i is faces'
+ * vertex ids[i]; faces are the input's, and so are the positions' numbering and the decoder's
+ * faces: connectivity 3 is another coding of the triangle list, nothing else changes. */
 sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                  const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *in_faces, sac_writer *w,
+                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *trav, sac_writer *w,
                                  double *out);
 sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
                                  size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 sac_pred_conn conn, uint32_t *ids, uint32_t *in_faces, double *out);
+                                 sac_pred_conn conn, uint32_t *ids, double *out);
 /* The bytes frame 0's payload spends on the faces (and the numbering and face order) under
  * conn, arguments as for sac__pred_intra_encode: how sac_encode picks the connectivity of a
  * stream that keeps both orders. */
 sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                                const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids,
-                               const uint32_t *in_faces, size_t *bytes);
+                               const uint32_t *trav, size_t *bytes);
 
 /* Format 1.3: frame 0 and I-frames lie on a grid 2^SAC_PRED_INTRA_SHIFT times finer than the
  * inter-coded frames'. Their error reaches every frame predicted from them, and it is white
