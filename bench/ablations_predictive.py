@@ -37,10 +37,9 @@ VARIANTS = [
      "format 1.3's residual coder: the models start afresh in every frame, no sign contexts"),
     ("triangle list", {"SAC_PRED_FACE_ORDER": 0}, 8, 0,
      "libsac 0.5.0's connectivity for the order kept: always the triangle list, never connectivity 3"),
-    ("frame 0 on the inter grid", {"SAC_PRED_INTRA_SHIFT": 0, "SAC_PRED_INTRA_SHIFT_COARSE": 0}, 8, 0,
-     "intra shift 0: frame 0 as in format 1.2"),
-    ("frame 0 twice as fine at any step", {"SAC_PRED_INTRA_SHIFT_COARSE": 1}, 8, 0,
-     "intra shift 1 at every step, as in libsac 0.4.0 and 0.5.0 (the default: 2 from a step of 0.15 on)"),
+    ("frame 0 on the inter grid", {"SAC_PRED_INTRA_SHIFT": 0}, 8, 0, "intra shift 0: frame 0 as in format 1.2"),
+    ("frame 0 twice as fine", {"SAC_PRED_INTRA_SHIFT": 1}, 8, 0,
+     "intra shift 1, as libsac 0.4.0 and 0.5.0 wrote (0.6.0: 2, four times as fine)"),
     ("gop 16", {}, 16, 0, "the group the encoder takes from a step of 0.2 on"),
     ("rigid fit only", {}, 8, 1, "fits 1: the rigid local fit alone, the predictor (and encoder) of libsac 0.2.0"),
     ("no B-frames", {}, 1, 0, "gop 1: P-frames only"),
@@ -48,7 +47,7 @@ VARIANTS = [
     ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, 0, "the encoder aims at the input itself"),
     ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, 0, "drift following without its 3-step cap"),
     ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75, "SAC_PRED_INTRA_SHIFT": 0,
-                       "SAC_PRED_INTRA_SHIFT_COARSE": 0, "SAC_PRED_FACE_ORDER": 0}, 1, 1,
+                       "SAC_PRED_FACE_ORDER": 0}, 1, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 

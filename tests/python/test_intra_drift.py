@@ -23,10 +23,11 @@ def grid(data):
     return at, length
 
 
-@pytest.mark.parametrize("rel_step,shift", [(0.05, 1), (0.2, 2)])
-def test_frame_0_and_iframes_lie_on_a_finer_grid(sample, rel_step, shift):
-    """Frame 0 on a grid 2^shift finer than the step: twice as fine below 0.15 mean edge
-    lengths, four times above (encode_predictive.c, pass_intra_shift)."""
+@pytest.mark.parametrize("rel_step", [0.05, 0.2])
+def test_frame_0_and_iframes_lie_on_a_finer_grid(sample, rel_step):
+    """Frame 0 on a grid 2^shift finer than the step: libsac 0.6.0 writes shift 2, four times
+    as fine (0.4.0 and 0.5.0 wrote 1)."""
+    shift = 2
     faces, frames = sample
     res = sac.encode_with_details(faces, frames[:7], step=rel_step, iframe_period=4, backend="cpu")
     at, _ = grid(res.data)

@@ -45,27 +45,11 @@ static unsigned pass_gop(const sac_encode_options *o, double s)
     return o->gop ? o->gop : s >= SAC_AUTO_GOP_STEP ? SAC_AUTO_GOP_COARSE : SAC_AUTO_GOP_FINE;
 }
 
-/* Frame 0 and the I-frames on a grid 2^shift finer than the step (format 1.3's intra_shift,
- * which the stream carries): their white snapping error reaches every frame predicted from
- * them, and at coarse steps the inter-coded frames cost so little that a finer frame 0 pays
- * for itself. THRESHOLD_MEASURED_BELOW */
-#ifndef SAC_PRED_INTRA_SHIFT_COARSE /* bench/ablations_predictive.py builds with -DSAC_PRED_INTRA_SHIFT_COARSE=1 */
-#define SAC_PRED_INTRA_SHIFT_COARSE 2
-#endif
-#define SAC_AUTO_SHIFT_STEP 0.15
-
-static unsigned pass_intra_shift(double s)
-{
-    return s >= SAC_AUTO_SHIFT_STEP ? SAC_PRED_INTRA_SHIFT_COARSE : SAC_PRED_INTRA_SHIFT;
-}
-
 #define MAX_PASSES 24
 /* Rate control stops at a pass within 3 % below the target, or after SAC_RATE_PASSES passes
  * at one within 10 %: closer to the target is fewer bits for the same promise (at STED 0.02 a
  * 10 % window left up to 5 % of the rate on the table). */
-#ifndef SAC_RATE_TIGHT
 #define SAC_RATE_TIGHT 0.97
-#endif
 #define SAC_RATE_PASSES 10
 
 typedef struct pass_result {
@@ -142,8 +126,7 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
  * (t) each inter-coded frame's fit, chosen in this pass if choose, else read. */
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomponents, double step,
-                             unsigned gop, unsigned intra_shift, uint8_t *fits, int choose, const uint32_t *ids,
-                             const uint32_t *trav,
+                             unsigned gop, uint8_t *fits, int choose, const uint32_t *ids, const uint32_t *trav,
                              double *recon, pass_result *res, sac_encode_stats *st)
 {
     memset(res, 0, sizeof *res);
@@ -170,7 +153,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     const unsigned choices = o->fits ? o->fits : SAC_PRED_FITS;
     sac__put_u8(&w, (uint8_t)gop);
     sac__put_u8(&w, 1); /* format 1.2: every inter-coded frame names its local fit */
-    sac__put_u8(&w, (uint8_t)intra_shift); /* format 1.3: frame 0 and I-frames on a finer grid */
+    sac__put_u8(&w, SAC_PRED_INTRA_SHIFT); /* format 1.3: frame 0 and I-frames on a finer grid */
     const sac_pred_conn conn = trav ? SAC_PRED_CONN_TRAVERSAL_ORDER
                                : ids    ? SAC_PRED_CONN_TRAVERSAL_IDS
                                : o->reorder ? SAC_PRED_CONN_TRAVERSAL
@@ -178,7 +161,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, (uint8_t)conn); /* format 1.3: how MESH holds the faces */
     sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
     sac__section_end(&w, sec);
-    const double intra_step = ldexp(step, -(int)intra_shift);
+    const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
     double t0 = sac__now();
     sec = sac__section_begin(&w, SAC_SECTION_MESH);
@@ -328,8 +311,8 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     pass_result best = {0}, cur;
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
-        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s),
-                          pass_intra_shift(s), fits, 1, ids, trav, recon, &best, st);
+        err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, ids,
+                          trav, recon, &best, st);
         st->rate_iterations = 1;
     } else {
         /* Errors grow with the step, the rate falls: the side that meets the target is the
@@ -346,8 +329,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
             const unsigned gop = pass_gop(o, s);
             const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
             if (choose) s_chosen = s, gop_chosen = gop;
-            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, pass_intra_shift(s),
-                              fits, choose, ids, trav, recon, &cur, st);
+            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, ids, trav, recon, &cur, st);
             if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
             passes++;
             if (err != SAC_OK) {

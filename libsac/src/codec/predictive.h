@@ -67,13 +67,18 @@ sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t 
 
 /* Format 1.3: frame 0 and I-frames lie on a grid 2^SAC_PRED_INTRA_SHIFT times finer than the
  * inter-coded frames'. Their error reaches every frame predicted from them, and it is white
- * (each vertex snapped on its own), which is what STED sees most; a finer frame 0 costs about
- * one bit per coordinate once. Measured under rate control (bpvf, shift 0 -> 1): at STED 0.1
- * pjump 0.566 -> 0.545, samba 0.577 -> 0.532; at STED 0.02 samba 1.486 -> 1.451, pjump
- * 1.756 -> 1.764 (shift 2 at STED 0.1: pjump 0.534). The decoder reads it from the stream
- * (0..SAC_PRED_INTRA_SHIFT_MAX). */
+ * (each vertex snapped on its own), which is what STED sees most; each halving of the intra
+ * grid costs about one bit per coordinate once. libsac 0.4.0 and 0.5.0 wrote 1; 0.6.0 writes 2.
+ * Measured under rate control, the input's orders kept (bpvf, shift 1 -> 2; libsac 0.6.0's
+ * connectivity 3 before its final layout): at STED 0.1 (no drift cap) pjump 0.402 -> 0.386,
+ * samba 0.429 -> 0.415, pdance 0.313 -> 0.267, chickencrossing 0.666 -> 0.578,
+ * horse_collapse 0.907 -> 0.864; at STED 0.02 pjump 1.642 -> 1.654, samba 1.380 -> 1.396,
+ * pdance 1.129 -> 1.074, chickencrossing 1.404 -> 1.297; at STED 0.01 pjump 3.203 -> 3.217,
+ * samba 2.378 -> 2.362, pdance 1.846 -> 1.805, chickencrossing 1.875 -> 1.744. Shift 3 at STED
+ * 0.1: pjump 0.399, samba 0.421 (commands: bench/README.md). The decoder reads it from the
+ * stream (0..SAC_PRED_INTRA_SHIFT_MAX). */
 #ifndef SAC_PRED_INTRA_SHIFT /* bench/ablations_predictive.py builds with -DSAC_PRED_INTRA_SHIFT=... */
-#define SAC_PRED_INTRA_SHIFT 1
+#define SAC_PRED_INTRA_SHIFT 2
 #endif
 #define SAC_PRED_INTRA_SHIFT_MAX 8
 
