@@ -8,9 +8,12 @@ frame 0 as given, and for the same mesh with its faces in a depth-first order ov
 recently opened edge and its vertices renumbered by first use: the order an order-free coder
 would choose; and the stream of `reorder=True`, whose MESH section (format 1.3) holds the
 traversal coder's connectivity (coding/mesh_traversal.c: the decoder rebuilds the faces in its
-own order, the gates implicit). Every stream is decoded and checked. Bits per vertex; the
-peers' Draco connectivity (bench/peers/_common.encode_connectivity) is beside them when DracoPy
-is there.
+own order, the gates implicit); the stream of `reorder="faces"` (format 1.4: that and the
+vertex numbering); and which connectivity the encoder picks for the input's order (format 1.5:
+0, the triangle list, or 3, the traversal, the numbering and the face order, whichever is
+smaller). Every stream is decoded and checked. Bits per vertex; the peers' Draco connectivity
+(bench/peers/_common.encode_connectivity) is beside them when DracoPy is there. An encoder
+built with -DSAC_PRED_FACE_ORDER=0 gives libsac 0.5.0's input-order column (the list always).
 """
 import pathlib
 import sys
@@ -67,17 +70,20 @@ def mesh_bits(faces, frame0, reorder=False):
     res = sac.encode_with_details(faces, frame0[None], step=50.0, reorder=reorder, backend="cpu")
     data = res.data
     dec_faces, _ = sac.decode(data, backend="cpu")
-    if reorder:  # the input's faces, renumbered and rotated, as a set
+    if reorder is True:  # the input's faces, renumbered and rotated, as a set
         vm = res.stats["vertex_map"].astype(np.int64)
         canon = lambda f: sorted(tuple(np.roll(t, -int(np.argmin(t)))) for t in f)  # noqa: E731
         assert canon(vm[faces]) == canon(dec_faces.astype(np.int64))
+    elif reorder == "faces":  # the input's faces as a set, the numbering the input's
+        canon = lambda f: sorted(tuple(np.roll(t, -int(np.argmin(t)))) for t in f)  # noqa: E731
+        assert canon(faces.astype(np.int64)) == canon(dec_faces.astype(np.int64))
     else:
         assert np.array_equal(dec_faces, faces)
     pos = 64
     while pos < len(data):  # the MESH section (type 1), framing included
         typ, length = data[pos], int.from_bytes(data[pos + 4:pos + 8], "little")
         if typ == 1:
-            return 8 * (length + 12) / frame0.shape[0]
+            return 8 * (length + 12) / frame0.shape[0], sac.info(data)["connectivity"]
         pos += 12 + length
     raise RuntimeError("no MESH section")
 
@@ -90,8 +96,9 @@ def main():
         draco = peers_common.DracoPy is not None
     except Exception:
         draco = False
-    print("| animation | vertices | input order | traversal order | traversal coder (reorder) | Draco |")
-    print("|---|---|---|---|---|---|")
+    print("| animation | vertices | input order (connectivity) | traversal order | vertex order kept (reorder=\"faces\") "
+          "| traversal coder (reorder) | Draco |")
+    print("|---|---|---|---|---|---|---|")
     for name in (sys.argv[1] if len(sys.argv) > 1 else DEFAULT).split(","):
         with np.load(DATA / (name + ".npz")) as z:
             faces, frame0 = np.ascontiguousarray(z["faces"], dtype=np.int32), z["frames"][0]
@@ -102,9 +109,10 @@ def main():
         if draco:
             conn, _ = peers_common.encode_connectivity(faces, frame0)
             dr = "%.1f" % (8 * len(conn) / len(frame0))
-        print("| %s | %d | %.1f | %.1f | %.1f | %s |" % (name, len(frame0), mesh_bits(faces, frame0),
-                                                        mesh_bits(faces2, frame2), mesh_bits(faces, frame0, True), dr),
-              flush=True)
+        kept, c = mesh_bits(faces, frame0)
+        print("| %s | %d | %.1f (%d) | %.1f | %.1f | %.1f | %s |" % (
+            name, len(frame0), kept, c, mesh_bits(faces2, frame2)[0], mesh_bits(faces, frame0, "faces")[0],
+            mesh_bits(faces, frame0, True)[0], dr), flush=True)
 
 
 if __name__ == "__main__":
