@@ -15,9 +15,10 @@
  *   - the rotation: where the anchor stands in the coded face (nothing to code when the
  *     anchor is the first corner by construction), in a context of the previous face's
  *     rotation and of which of the face's corners the previous face holds.
- * On the shared animations this costs 7 to 17 bits per vertex, against 10 to 22 more for
- * the triangle-list coder (mesh_connectivity.c) over the traversal coder and the vertex
- * numbering; the encoder (sac_encode) keeps whichever stream is smaller.
+ * On the four shared animations whose numbering does not follow the face order this costs 5
+ * to 16 bits per vertex, where the triangle-list coder (mesh_connectivity.c) needs 10 to 22
+ * more than the traversal coder and the numbering (bench/connectivity_order.py); sac_encode
+ * keeps whichever is smaller.
  * Encoder and decoder run the same function (code_order). */
 #include "face_order.h"
 
