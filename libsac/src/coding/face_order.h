@@ -1,7 +1,7 @@
 /* face_order.h - lossless coding of the input's face order and corner rotation, given the
  * faces as the decoder already holds them (format 1.5, connectivity 3: the traversal coder's
  * faces, renumbered to the input's vertex indices). With it a stream keeps the triangle list
- * exactly as given, for 16 to 38 % fewer bits than the triangle-list coder on meshes whose
+ * exactly as given, for 15 to 38 % fewer bits than the triangle-list coder on meshes whose
  * vertex numbering does not follow the face order (see face_order.c). */
 #ifndef SAC_CODING_FACE_ORDER_H
 #define SAC_CODING_FACE_ORDER_H
