@@ -1,0 +1,60 @@
+"""The rate-controlled rows of bench/rd.py's sac grid alone: the encoder's rate control aimed at
+each STED of the quality ladder (and, at the two loosest levels, without the drift cap), for
+one stream kind, appended to a CSV with rd.py's columns (a rerun skips the rows it has).
+
+    python3 bench/ladder.py OUT.csv [--kind kept|free|faces] [--animations a,b] [--kg 0.5]
+
+--kind: kept (the default options, both orders kept), free (reorder=True), faces
+(reorder="faces"). --kg adds a target_kg run per animation (the Pareto cell needs KG <= 0.5 %
+too, which a STED target does not promise). Run it from a frozen copy of the tree with
+SAC_LIBRARY and PYTHONPATH set to compare builds; bench/README.md has what it measured.
+"""
+import argparse
+import csv
+import pathlib
+import sys
+import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import rd  # noqa: E402
+from peers import libsac  # noqa: E402
+
+KINDS = {"kept": {}, "free": {"reorder": True}, "faces": {"reorder": "faces"}}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("out")
+    ap.add_argument("--kind", default="kept", choices=sorted(KINDS))
+    ap.add_argument("--animations", default="horse_collapse,pdance,pjump,chickencrossing,samba")
+    ap.add_argument("--kg", default="", help="comma-separated target_kg values to add")
+    ap.add_argument("--data", default=str(rd.DATA), help="the animations' folder (default: ../shared/data)")
+    a = ap.parse_args()
+    ladder = libsac.LADDER_STED
+    rows = [{"target_sted": s, "drift_max": float("inf")} for s in ladder[::-1][:2]]
+    rows += [{"target_sted": s} for s in ladder[::-1]]
+    rows += [{"target_kg": float(k)} for k in a.kg.split(",") if k]
+    rows = [dict(r, **KINDS[a.kind]) for r in rows]
+    out = pathlib.Path(a.out)
+    done = {(r["animation"], r["params"]) for r in csv.DictReader(open(out))} if out.exists() else set()
+    for p in rows:
+        for name in a.animations.split(","):
+            ps = rd.params_str(p)
+            if (name, ps) in done:
+                continue
+            faces, frames = rd.load_animation(name, pathlib.Path(a.data), 0)
+            t0 = time.time()
+            res = rd.run_one(libsac, faces, frames, p)
+            res.update(animation=name, params=ps, wall=time.time() - t0, version=libsac.version())
+            new = not out.exists()
+            with open(out, "a", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=list(res.keys()))
+                if new:
+                    w.writeheader()
+                w.writerow(res)
+            print("%s %s bpvf %.4f kg %.3f sted %.4f (%.0f s)" % (name, ps, res["bpvf"], res["kg"], res["sted"],
+                                                                 res["wall"]), flush=True)
+
+
+if __name__ == "__main__":
+    main()
