@@ -302,7 +302,7 @@ typedef struct sac_stream_info {
     int order_free;
     unsigned intra_shift;     /* predictive mode, format 1.3: frame 0 and I-frames on grid_step / 2^intra_shift */
     /* predictive mode, format 1.4: the residual coder; 0 that of formats 1.0 to 1.3, 1 models
-     * carried between frames and sign contexts (libsac 0.5.0 writes 1) */
+     * carried between frames and sign contexts (libsac 0.5.0 and later write 1) */
     unsigned residual_coder;
     /* predictive mode: how frame 0 holds the faces (doc/format.md, GRID): 0 the triangle
      * list in its order, 1 the traversal coder's order, 2 (format 1.4) that and the vertex
