@@ -62,7 +62,7 @@ static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size
 
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
                                 size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
-                                const uint32_t *in_faces, void **out_data, size_t *out_size, float *reconstruction,
+                                const uint32_t *trav, void **out_data, size_t *out_size, float *reconstruction,
                                 sac_encode_stats *stats);
 
 /* The order in which the predictive mode's traversal coder (coding/mesh_traversal.c) rebuilds
@@ -188,7 +188,7 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
 /* sac_encode after its checks, on the faces and frames as they will be coded. */
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
                                 size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
-                                const uint32_t *in_faces, void **out_data, size_t *out_size, float *reconstruction,
+                                const uint32_t *trav, void **out_data, size_t *out_size, float *reconstruction,
                                 sac_encode_stats *stats)
 {
     sac_encode_options o = *opt;
@@ -199,8 +199,8 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
     sac_encode_stats st;
     memset(&st, 0, sizeof st);
     if (o.mode == SAC_MODE_PREDICTIVE) {
-        err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, newid, in_faces, out_data, out_size,
-                                     reconstruction, &st);
+        err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, newid, trav, out_data,
+                                     out_size, reconstruction, &st);
         if (err == SAC_OK && stats) {
             size_t keep = stats->struct_size;
             memcpy(stats, &st, keep);
