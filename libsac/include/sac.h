@@ -39,7 +39,7 @@ extern "C" {
 
 #define SAC_VERSION_MAJOR 0
 #define SAC_VERSION_MINOR 6
-#define SAC_VERSION_PATCH 0
+#define SAC_VERSION_PATCH 1
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
 
@@ -202,9 +202,10 @@ typedef struct sac_encode_options {
      * frame and 0.75 along its normal, 2.5 times that in B-frames: 1.14 and 2.84 steps),
      * and within a quarter step per coordinate in frame 0 and in random-access frames coded
      * on their own (on a grid twice as fine); errors never accumulate;
-     * or a rate target: at most one of target_kg (percent), target_sted, target_bpvf may be
-     * non-zero, and the encoder then searches the step that meets it from below (within 3 %
-     * where ten passes reach it, within 10 % always). */
+     * or a target: target_kg (percent) and/or target_sted (both set: the largest step that
+     * meets both), or target_bpvf alone; the encoder then searches the step that meets it from
+     * below (within 3 % where ten passes reach it, within 10 % always; with both error
+     * targets, the binding one). */
     double step;
     double target_kg;
     double target_sted;
@@ -288,7 +289,7 @@ SAC_API sac_error sac_encode(sac_context *ctx, const sac_encode_options *options
 
 typedef struct sac_stream_info {
     size_t struct_size;
-    unsigned version_major, version_minor; /* the stream's format version (libsac 0.6.0 writes 1.5) */
+    unsigned version_major, version_minor; /* the stream's format version (libsac 0.6.0 and 0.6.1 write 1.5) */
     size_t nverts, ntris, nframes, ncomponents;
     sac_mode mode;
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;

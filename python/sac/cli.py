@@ -61,7 +61,7 @@ def _encode_args(p):
                         "or paper (the method of the paper, faithfully)")
     p.add_argument("--step", type=float, default=0.0,
                    help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 4.2 steps, 5.9 in B-frames)")
-    p.add_argument("--target-kg", type=float, default=None, help="predictive: search the step that meets this KG error (%%)")
+    p.add_argument("--target-kg", type=float, default=None, help="predictive: search the step that meets this KG error (%%; with --target-sted: both)")
     p.add_argument("--target-sted", type=float, default=None, help="predictive: search the step that meets this STED")
     p.add_argument("--target-bpvf", type=float, default=None, help="predictive: search the step that meets this rate")
     p.add_argument("--backend", default="auto", help="cpu, opencl, auto or opencl:<device> (default auto)")

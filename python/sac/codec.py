@@ -132,8 +132,9 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     """Compresses an animation: faces (m, 3) ints, frames (t, n, 3) -> bytes.
 
     mode="predictive" (the default): every frame on one grid, each vertex predicted from its
-    decoded neighbourhood; step (grid step in mean edge lengths, default 0.02) or one of
-    target_kg (percent), target_sted, target_bpvf sets the quality; gop (0: the encoder chooses 8 or
+    decoded neighbourhood; step (grid step in mean edge lengths, default 0.02), or target_kg
+    (percent) and/or target_sted (both: the largest step that meets both), or target_bpvf alone
+    sets the quality; gop (0: the encoder chooses 8 or
     16 by the step) frames per group:
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the

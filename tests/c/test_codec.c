@@ -160,9 +160,12 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     o.mode = SAC_MODE_PREDICTIVE;
     o.bits = 18;
     o.target_kg = 0.5;
-    o.target_sted = 0.02;
+    o.target_bpvf = 2.0;
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
-          "two rate targets accepted");
+          "a rate target with an error target accepted");
+    sac_context_last_error(ctx, msg, sizeof msg);
+    CHECK(strstr(msg, "target_bpvf") != NULL, "message names target_bpvf: %s", msg);
+    o.target_bpvf = 0;
     o.target_kg = 0;
     o.target_sted = -1;
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,

@@ -327,6 +327,22 @@ def test_rate_control_meets_its_target_within_ten_percent(sample, target):
     assert 0.9 * value <= got <= value, (name, value, got, res.stats["rate_iterations"])
 
 
+def test_rate_control_meets_both_error_targets(sample):
+    # one STED target alone overshoots KG here (and a KG target alone overshoots STED): both
+    # together give the largest step that meets both, the binding one within 10 %
+    faces, frames = sample[0], sample[1][:20]
+    one = sac.encode_with_details(faces, frames, backend="cpu", target_sted=0.01)
+    kg_one = sac.kg_error(frames, one.reconstruction)
+    target_kg = 0.5 * kg_one
+    res = sac.encode_with_details(faces, frames, backend="cpu", target_sted=0.01, target_kg=target_kg)
+    kg, sted = sac.kg_error(frames, res.reconstruction), sac.sted(faces, frames, res.reconstruction)
+    assert kg <= target_kg and sted <= 0.01, (kg, sted)
+    assert max(kg / target_kg, sted / 0.01) >= 0.9, (kg, sted, res.stats["rate_iterations"])
+    assert res.stats["step"] < one.stats["step"]
+    with pytest.raises(sac.InvalidArgumentError, match="target_bpvf"):
+        sac.encode(faces, frames, backend="cpu", target_kg=1.0, target_bpvf=2.0)
+
+
 def test_predictive_iframes_and_seek(sample):
     faces, frames = sample
     res = sac.encode_with_details(faces, frames[:12], iframe_period=4, backend="cpu")

@@ -263,12 +263,14 @@ static sac_error measure(sac_message *msg, const sac_encode_options *o, size_t n
     return SAC_OK;
 }
 
-/* How the pass compares with the target: value / target, where <= 1 meets it. */
+/* How the pass compares with the target: value / target, where <= 1 meets it; with both
+ * error targets the worse of the two (both errors grow with the step, so their maximum does,
+ * and the search finds the largest step that meets both). */
 static double ratio(const sac_encode_options *o, const pass_result *r, size_t n, size_t t)
 {
-    if (o->target_kg > 0) return r->kg / o->target_kg;
-    if (o->target_sted > 0) return r->sted / o->target_sted;
-    return 8.0 * (double)r->size / ((double)n * (double)t) / o->target_bpvf;
+    if (o->target_bpvf > 0) return 8.0 * (double)r->size / ((double)n * (double)t) / o->target_bpvf;
+    const double kg = o->target_kg > 0 ? r->kg / o->target_kg : 0, sted = o->target_sted > 0 ? r->sted / o->target_sted : 0;
+    return kg > sted ? kg : sted;
 }
 
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
@@ -277,8 +279,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
                                  void **out_data, size_t *out_size, float *reconstruction, sac_encode_stats *st)
 {
     const sac_allocator *a = ctx->alloc;
-    int targets = (o->target_kg > 0) + (o->target_sted > 0) + (o->target_bpvf > 0);
-    if (targets > 1) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "set at most one of target_kg, target_sted, target_bpvf");
+    const int targets = (o->target_kg > 0) + (o->target_sted > 0) + (o->target_bpvf > 0);
+    if (o->target_bpvf > 0 && targets > 1)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "target_bpvf cannot be combined with target_kg or target_sted");
     if (o->target_kg < 0 || o->target_sted < 0 || o->target_bpvf < 0 || !isfinite(o->target_kg) ||
         !isfinite(o->target_sted) || !isfinite(o->target_bpvf))
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate targets must be finite and non-negative");
