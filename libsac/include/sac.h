@@ -196,10 +196,11 @@ typedef struct sac_encode_options {
     sac_progress_fn progress; /* optional */
     void *progress_user;
     /* Predictive mode. The grid step, in units of frame 0's mean edge length (default 0.02).
-     * Every decoded vertex lies within 4.2 steps of its input in P-frames and 5.9 in
-     * B-frames (3 steps the encoder may follow its neighbours' shared error, which STED does
-     * not see (drift_max), plus the dead zone: 0.6 step per tangent axis of the vertex's local
-     * frame and 0.75 along its normal, 2.5 times that in B-frames: 1.14 and 2.84 steps),
+     * Every decoded vertex lies within 4.2 steps of its input in P-frames, 5.9 in B-frames
+     * and 7.0 in the B-frames no frame refers to (3 steps the encoder may follow its
+     * neighbours' shared error, which STED does not see (drift_max), plus the dead zone: 0.6
+     * step per tangent axis of the vertex's local frame and 0.75 along its normal, 2.5 times
+     * that in B-frames and 3.5 times in those no frame refers to: 1.14, 2.84 and 3.97 steps),
      * and within a quarter step per coordinate in frame 0 and in random-access frames coded
      * on their own (on a grid twice as fine); errors never accumulate;
      * or a target: target_kg (percent) and/or target_sted (both set: the largest step that
@@ -244,7 +245,7 @@ typedef struct sac_encode_options {
     /* Predictive mode: how far, in steps, the encoder may follow the error its decoded
      * neighbours share (STED hardly sees a shared error, and following it saves bits; KG sees
      * it). 0 = the default, 3 steps; INFINITY = no cap. The error bounds above grow with it:
-     * drift_max + 1.14 steps in P-frames, drift_max + 2.84 in B-frames. At loose targets a
+     * drift_max + 1.14 steps in P-frames, drift_max + 3.97 in B-frames. At loose targets a
      * larger cap is cheaper: with no cap, STED 0.1 costs 2 to 15 % fewer bits on the shared
      * animations, KG growing by 0.1 to 1.2 points (to at most 3.3 %). */
     double drift_max;

@@ -60,7 +60,7 @@ def _encode_args(p):
                    help="predictive (default: every frame on one grid, predicted from its decoded neighbourhood) "
                         "or paper (the method of the paper, faithfully)")
     p.add_argument("--step", type=float, default=0.0,
-                   help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 4.2 steps, 5.9 in B-frames)")
+                   help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 4.2 steps, 7.0 in B-frames)")
     p.add_argument("--target-kg", type=float, default=None, help="predictive: search the step that meets this KG error (%%; with --target-sted: both)")
     p.add_argument("--target-sted", type=float, default=None, help="predictive: search the step that meets this STED")
     p.add_argument("--target-bpvf", type=float, default=None, help="predictive: search the step that meets this rate")
@@ -157,7 +157,7 @@ def cmd_demo(a):
     if info["mode"] == "paper":
         print("settings  mode paper, l = %d bases (%d asked), %d bits" % (info["bases"], info["bases_requested"], info["bits"]))
     else:
-        print("settings  mode predictive, grid step %.3g, %d frames per group (every vertex within 5.9 steps)"
+        print("settings  mode predictive, grid step %.3g, %d frames per group (every vertex within 7.0 steps)"
               % (info["grid_step"], info["gop"]))
 
 

@@ -290,16 +290,18 @@ def test_predictive_is_the_default_and_round_trips_bit_for_bit(sample):
     assert np.array_equal(dec, res.reconstruction)
     # the error has a hard bound, in every frame (it does not accumulate): the encoder aims at
     # most 3 steps from the input, and the dead zone adds at most 0.6 step per local axis in
-    # P-frames, 1.5 in B-frames (sac.h)
+    # P-frames, 1.5 in B-frames and 2.1 in those no frame refers to (sac.h)
     err = np.linalg.norm(dec.astype(np.float64) - frames[:15], axis=2).max(axis=1)
     slack = (1 + 1e-6), 8 * np.finfo(np.float32).eps * np.abs(frames).max()
     anchors = [f for f in range(15) if f % 8 == 0 or f == 14]
     dz = (2 * 0.6 ** 2 + 0.75 ** 2) ** 0.5  # the P dead zone per local axis: tangents, normal
     p_bound = info["grid_step"] * (3 + dz) * slack[0] + slack[1]
     b_bound = info["grid_step"] * (3 + 2.5 * dz) * slack[0] + slack[1]
+    leaf_bound = info["grid_step"] * (3 + 3.5 * dz) * slack[0] + slack[1]
     assert info["gop"] == 8
     assert err[anchors].max() <= p_bound
-    assert err.max() <= b_bound
+    assert err[[2, 4, 6]].max() <= b_bound  # the B-frames of group 0 that frames 1, 3, 5, 7 refer to
+    assert err.max() <= leaf_bound
     assert sac.encode(faces, frames[:15], backend="cpu") == res.data
 
 

@@ -47,7 +47,7 @@ def test_affine_motion_costs_far_less_with_the_affine_fits():
         unit = np.mean([np.linalg.norm(frames[0][faces[:, i]] - frames[0][faces[:, (i + 1) % 3]], axis=1).mean()
                         for i in range(3)])
         err = np.linalg.norm(dec.astype(np.float64) - frames, axis=2).max()
-        assert err <= 5.9 * 0.002 * unit * 1.0001, err / (0.002 * unit)
+        assert err <= 7.0 * 0.002 * unit * 1.0001, err / (0.002 * unit)
 
 
 def test_each_inter_coded_frame_names_a_fit():

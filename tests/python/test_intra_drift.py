@@ -81,7 +81,7 @@ def test_drift_max_bounds_the_error_and_trades_kg_for_bits(sample):
         _, dec = sac.decode(res.data, backend="cpu")
         assert np.array_equal(dec, res.reconstruction)
         err = np.linalg.norm(dec.astype(np.float64) - x, axis=2)
-        assert err.max() <= step * (cap + 2.5 * DZ) * (1 + 1e-6) + slack, (cap, err.max() / step)
+        assert err.max() <= step * (cap + 3.5 * DZ) * (1 + 1e-6) + slack, (cap, err.max() / step)
     # following more of the neighbours' shared error leaves fewer residuals to code (measured:
     # 26690 bytes with no cap, 26837 with 3 steps, 27957 with a quarter step)
     assert len(free.data) < len(default.data) < len(tight.data)

@@ -57,7 +57,7 @@ def test_a_scrambled_list_is_kept_exactly_as_connectivity_3(shuffle_faces):
     assert np.array_equal(dec_faces, faces), "the same faces, order and first corners"
     assert np.array_equal(dec, res.reconstruction), "positions in the input's vertex order"
     unit = np.linalg.norm(frames[0][faces[:, 0]] - frames[0][faces[:, 1]], axis=1).mean()
-    assert np.abs(dec - frames).max() <= 5.9 * 0.02 * unit * 1.0001
+    assert np.abs(dec - frames).max() <= 7.0 * 0.02 * unit * 1.0001
     # the frame-by-frame decoder gives the same faces
     d = sac.Decoder(res.data, backend="cpu")
     assert np.array_equal(d.faces, faces)

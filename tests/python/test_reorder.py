@@ -54,7 +54,7 @@ def test_a_reordered_stream_decodes_to_the_same_mesh_renumbered(mode):
     _, dec_kept = sac.decode(kept.data, backend="cpu")
     if mode == "predictive":
         unit = np.linalg.norm(frames[0][faces[:, 0]] - frames[0][faces[:, 1]], axis=1).mean()
-        assert np.abs(dec[:, vm] - frames).max() <= 5.9 * 0.01 * unit * 1.0001
+        assert np.abs(dec[:, vm] - frames).max() <= 7.0 * 0.01 * unit * 1.0001
     else:  # the basis and the anchors follow the numbering: the error is alike, not the same
         err, err_kept = np.abs(dec[:, vm] - frames).max(), np.abs(dec_kept - frames).max()
         assert err < 2 * err_kept + 1e-4, (err, err_kept)
@@ -162,8 +162,8 @@ def test_reorder_faces_keeps_the_vertex_order_and_the_faces_as_oriented_sets():
     assert np.array_equal(dec, res.reconstruction)
     # the input's vertex order: the same error as the order-kept stream, vertex by vertex
     step = sac.info(res.data)["grid_step"]
-    assert np.abs(dec - frames).max() <= 5.9 * step
-    assert np.abs(dec - kept.reconstruction).max() <= 2 * 5.9 * step
+    assert np.abs(dec - frames).max() <= 7.0 * step
+    assert np.abs(dec - kept.reconstruction).max() <= 2 * 7.0 * step
     assert np.array_equal(canonical(dec_faces), canonical(faces))
     assert not np.array_equal(dec_faces, faces), "the faces come in the coder's order"
     # even a random numbering (about log2(n) bits per vertex) costs less than the triangle

@@ -27,6 +27,16 @@
 #ifndef SAC_PRED_B_DEADZONE_SCALE /* bench/ablations_predictive.py builds with -DSAC_PRED_B_DEADZONE_SCALE=... */
 #define SAC_PRED_B_DEADZONE_SCALE 2.5
 #endif
+/* libsac 0.6.1: a B-frame that no frame refers to (both its references next to it: half the
+ * frames at gop 8 and 16) affords a wider dead zone still, its error reaching no other frame.
+ * Measured at STED 0.02 (fixed-step sweeps, log-log interpolated; the order kept), bpvf with
+ * 2.5 / 3.5 / 4.5 (the referenced B-frames at 2.5): pjump 1.617 / 1.592 / 1.602, samba 1.334 /
+ * 1.323 / 1.327, horse_collapse 2.317 / 2.276 / 2.278, pdance 1.062 / 1.064 / 1.079,
+ * chickencrossing 1.208 / 1.180 / 1.176; the referenced B-frames at 3.0 and the leaves at 3.5:
+ * 1.651, 1.355, 2.306, 1.081, 1.181. bench/README.md has the rate-controlled ladder. */
+#ifndef SAC_PRED_B_LEAF_DEADZONE_SCALE /* bench/ablations_predictive.py builds with -DSAC_PRED_B_LEAF_DEADZONE_SCALE=... */
+#define SAC_PRED_B_LEAF_DEADZONE_SCALE 3.5
+#endif
 /* gop 0: the encoder chooses the group size by the step (in mean edge lengths). Longer groups
  * spend fewer bits on anchors and more error in the B-frames between them: at loose targets
  * the bits win, at tight ones the error. Measured under rate control with reorder (bpvf, gop 8
@@ -226,7 +236,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
                                e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
                                e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0, 0,
                                sac__gop_fresh_models(e, o->iframe_period)};
-            err = code_inter(p, msg, &r, frames + f * 3 * n, e->kind == SAC_GOP_B ? SAC_PRED_B_DEADZONE_SCALE : 1.0, choices,
+            const int leaf = e->kind == SAC_GOP_B && f - e->ref_a == 1 && e->ref_b - f == 1;
+            const double dz = e->kind != SAC_GOP_B ? 1.0 : leaf ? SAC_PRED_B_LEAF_DEADZONE_SCALE : SAC_PRED_B_DEADZONE_SCALE;
+            err = code_inter(p, msg, &r, frames + f * 3 * n, dz, choices,
                              choose, fits + f, &trial, n, &w, out, rabs + f * n);
             sac__section_end(&w, sec);
             st->bytes_pframes += w.size - sec;

@@ -23,7 +23,8 @@
  * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
  * Error bound: |decoded - input| <= drift_max + |dead zone| steps, where the dead
  * zone is 0.6 step per tangent axis and 0.75 along the normal in P-frames, 2.5 times that in
- * B-frames (sac.h states it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
+ * B-frames and 3.5 times in those no frame refers to (the encoder's dz_scale; sac.h states
+ * it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
  * finer (format 1.3) and coded spatially. */
 #include "codec/predictive.h"
 
