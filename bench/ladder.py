@@ -3,13 +3,15 @@ each STED of the quality ladder (and, at the two loosest levels, without the dri
 one stream kind, appended to a CSV with rd.py's columns (a rerun skips the rows it has).
 
     python3 bench/ladder.py OUT.csv [--kind kept|free|faces] [--animations a,b] [--kg 0.5]
-                                    [--cell 0.02,0.5] [--no-ladder]
+                                    [--cell 0.02,0.5[;0.1,5]] [--cell-nocap] [--no-ladder]
 
 --kind: kept (the default options, both orders kept), free (reorder=True), faces
 (reorder="faces"). --kg adds a target_kg run per animation (the Pareto cell needs KG <= 0.5 %
 too, which a STED target does not promise). --cell STED,KG adds one run with both error targets
-(libsac 0.6.1: the largest step that meets both, the Pareto cell in one run); --no-ladder runs
-only the --kg and --cell rows. Run it from a frozen copy of the tree with
+(libsac 0.6.1: the largest step that meets both, the Pareto cell in one run; several cells
+separated by ";"), --cell-nocap the same runs with drift_max=inf too (cheaper at loose levels,
+where a STED target alone lets KG pass the level's bound); --no-ladder runs only the --kg and
+--cell rows. Run it from a frozen copy of the tree with
 SAC_LIBRARY and PYTHONPATH set to compare builds; bench/README.md has what it measured.
 """
 import argparse
@@ -32,6 +34,7 @@ def main():
     ap.add_argument("--animations", default="horse_collapse,pdance,pjump,chickencrossing,samba")
     ap.add_argument("--kg", default="", help="comma-separated target_kg values to add")
     ap.add_argument("--cell", default="", help="STED,KG: one run with both error targets")
+    ap.add_argument("--cell-nocap", action="store_true", help="the --cell runs also with drift_max=inf")
     ap.add_argument("--no-ladder", action="store_true", help="only the --kg and --cell rows")
     ap.add_argument("--data", default=str(rd.DATA), help="the animations' folder (default: ../shared/data)")
     a = ap.parse_args()
@@ -41,9 +44,11 @@ def main():
     if a.no_ladder:
         rows = []
     rows += [{"target_kg": float(k)} for k in a.kg.split(",") if k]
-    if a.cell:
-        sted, kg = (float(x) for x in a.cell.split(","))
+    for cell in filter(None, a.cell.split(";")):
+        sted, kg = (float(x) for x in cell.split(","))
         rows.append({"target_sted": sted, "target_kg": kg})
+        if a.cell_nocap:
+            rows.append({"target_sted": sted, "target_kg": kg, "drift_max": float("inf")})
     rows = [dict(r, **KINDS[a.kind]) for r in rows]
     out = pathlib.Path(a.out)
     done = {(r["animation"], r["params"]) for r in csv.DictReader(open(out))} if out.exists() else set()

@@ -185,3 +185,17 @@ def test_reorder_faces_from_the_command_line_keeps_the_vertex_order(work, capsys
     assert code == 0, err
     info = sac.info(out.read_bytes())
     assert info["face_order_free"] and not info["order_free"]
+
+
+def test_both_error_targets_from_the_command_line(work, capsys):
+    tmp, inp, _ = work
+    z = np.load(inp)
+    faces, frames = z["faces"], z["frames"]
+    out = tmp / "both.sac"
+    code, err = _run(["encode", inp, out, "--target-sted", 0.02, "--target-kg", 0.05], capsys)
+    assert code == 0, err
+    _, dec = sac.decode(out.read_bytes())
+    assert sac.kg_error(frames, dec) <= 0.05 and sac.sted(faces, frames, dec) <= 0.02
+    code, err = _run(["encode", inp, tmp / "bad.sac", "--target-kg", 0.5, "--target-bpvf", 2.0], capsys)
+    assert code != 0 and "target_bpvf" in err
+    assert not (tmp / "bad.sac").exists()
