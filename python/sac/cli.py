@@ -47,7 +47,8 @@ def _encode_args(p):
                    help="predictive mode: local fits tried per frame, 1..4 (default 0: all; 1: rigid only, fastest)")
     p.add_argument("--drift-max", type=float, default=0.0,
                    help="predictive mode: how far (steps) the encoder may follow its neighbours' shared error "
-                        "(default 0: 3; inf: no cap; larger is cheaper at loose STED targets, KG grows)")
+                        "(default 0: 3, with both --target-kg and --target-sted 3 or no cap, whichever codes "
+                        "smaller; inf: no cap; larger is cheaper at loose STED targets, KG grows)")
     p.add_argument("--reorder", action="store_true",
                    help="renumber vertices and reorder faces into a traversal order: cheaper connectivity; the "
                         "decoded mesh then has that order")

@@ -139,7 +139,7 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
     smallest kept (1: the rigid fit alone, about 4 times faster to encode); drift_max (3
-    steps; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
+    steps; with both error targets, 3 or no cap, whichever codes smaller; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
     shared error: a larger cap is cheaper at loose STED targets and lets KG grow.
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns

@@ -330,8 +330,8 @@ def test_rate_control_meets_its_target_within_ten_percent(sample, target):
 
 
 def test_rate_control_meets_both_error_targets(sample):
-    # one STED target alone overshoots KG here (and a KG target alone overshoots STED): both
-    # together give the largest step that meets both, the binding one within 10 %
+    # one STED target alone overshoots KG here: both together give the largest step that
+    # meets both, the binding one within 10 %
     faces, frames = sample[0], sample[1][:20]
     one = sac.encode_with_details(faces, frames, backend="cpu", target_sted=0.01)
     kg_one = sac.kg_error(frames, one.reconstruction)
@@ -340,9 +340,23 @@ def test_rate_control_meets_both_error_targets(sample):
     kg, sted = sac.kg_error(frames, res.reconstruction), sac.sted(faces, frames, res.reconstruction)
     assert kg <= target_kg and sted <= 0.01, (kg, sted)
     assert max(kg / target_kg, sted / 0.01) >= 0.9, (kg, sted, res.stats["rate_iterations"])
-    assert res.stats["step"] < one.stats["step"]
     with pytest.raises(sac.InvalidArgumentError, match="target_bpvf"):
         sac.encode(faces, frames, backend="cpu", target_kg=1.0, target_bpvf=2.0)
+
+
+@pytest.mark.parametrize("kg_factor, uncapped_wins", [(0.7, False), (3.0, True)])
+def test_both_error_targets_choose_the_drift_cap(sample, kg_factor, uncapped_wins):
+    # with both targets and the default cap the encoder also tries no cap and keeps the smaller
+    # stream: no cap wins where KG has room (measured here: 24966 bytes against 25172 with the
+    # cap), the cap where KG binds (28342 against 30354)
+    faces, x = sample[0], sample[1][::5]
+    kg = sac.kg_error(x, sac.encode_with_details(faces, x, backend="cpu", target_sted=0.03).reconstruction)
+    targets = dict(target_sted=0.03, target_kg=kg_factor * kg)
+    res = sac.encode_with_details(faces, x, backend="cpu", **targets)
+    capped = sac.encode(faces, x, backend="cpu", drift_max=3.0, **targets)
+    assert sac.kg_error(x, res.reconstruction) <= targets["target_kg"]
+    assert sac.sted(faces, x, res.reconstruction) <= 0.03
+    assert (len(res.data) < len(capped)) == uncapped_wins and len(res.data) <= len(capped)
 
 
 def test_predictive_iframes_and_seek(sample):

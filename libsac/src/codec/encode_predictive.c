@@ -285,6 +285,61 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
     return kg > sted ? kg : sted;
 }
 
+/* The rate control's search under o's targets and drift cap: best receives the stream of the
+ * step kept (best->data NULL if none met the target), best_recon its reconstruction, *best_s
+ * the step; recon is scratch, fits the frames' fit choices (shared between passes); adds its
+ * passes to st->rate_iterations. */
+static sac_error rate_search(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
+                             size_t t, const uint32_t *faces, const double *frames, size_t ncomp, double unit,
+                             uint8_t *fits, const uint32_t *ids, const uint32_t *trav, double *recon, double *best_recon,
+                             pass_result *best, double *best_s, sac_encode_stats *st)
+{
+    sac_error err = SAC_OK;
+    /* Errors grow with the step, the rate falls: the side that meets the target is the
+     * small steps for an error target and the large ones for a bpvf target. Keep the
+     * step nearest the other side that still meets it. */
+    const int err_target = o->target_bpvf <= 0;
+    double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0, s_chosen = 0;
+    pass_result cur;
+    unsigned gop_chosen = 0;
+    unsigned passes = 0;
+    while (passes < MAX_PASSES) {
+        /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
+         * choices of an earlier one within a factor 2 of its step (the best fit depends on
+         * the motion far more than on the step). */
+        const unsigned gop = pass_gop(o, s);
+        const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
+        if (choose) s_chosen = s, gop_chosen = gop;
+        err = encode_pass(a, msg, o, n, m, t, faces, frames, ncomp, s * unit, gop, fits, choose, ids, trav, recon, &cur, st);
+        if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
+        passes++;
+        if (err != SAC_OK) {
+            sac__free(a, cur.data);
+            break;
+        }
+        double r = ratio(o, &cur, n, t);
+        int meets = r <= 1.0;
+        if (meets && (!best->data || (err_target ? s > *best_s : s < *best_s))) {
+            sac__free(a, best->data);
+            *best = cur;
+            *best_s = s;
+            memcpy(best_recon, recon, t * 3 * n * sizeof(double));
+        } else {
+            sac__free(a, cur.data);
+        }
+        if (meets && r >= SAC_RATE_TIGHT) break;
+        if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
+        if (meets) s_ok = s;
+        else s_bad = s;
+        if (s_ok > 0 && s_bad > 0) s = sqrt(s_ok * s_bad);
+        else if (s_ok > 0) s = err_target ? s * 4 : s / 4;
+        else s = err_target ? s / 4 : s * 4;
+        if (s < 1e-6 || s > 1e4) break;
+    }
+    st->rate_iterations += passes;
+    return err;
+}
+
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                                  size_t t, const uint32_t *faces, const float *frames_f, const uint32_t *newid,
                                  const uint32_t *trav,
@@ -323,54 +378,42 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         err = sac__fail(msg, SAC_ERROR_BAD_MESH, "frame 0 has no extent (every edge has length 0)");
         goto done;
     }
-    pass_result best = {0}, cur;
+    pass_result best = {0};
     double s = o->step > 0 ? o->step : DEFAULT_STEP;
     if (!targets) {
         err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, pass_gop(o, s), fits, 1, ids,
                           trav, recon, &best, st);
         st->rate_iterations = 1;
     } else {
-        /* Errors grow with the step, the rate falls: the side that meets the target is the
-         * small steps for an error target and the large ones for a bpvf target. Keep the
-         * step nearest the other side that still meets it. */
-        const int err_target = o->target_bpvf <= 0;
-        double s_ok = 0, s_bad = 0, best_s = 0, s_chosen = 0;
-        unsigned gop_chosen = 0;
-        unsigned passes = 0;
-        while (passes < MAX_PASSES) {
-            /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
-             * choices of an earlier one within a factor 2 of its step (the best fit depends on
-             * the motion far more than on the step). */
-            const unsigned gop = pass_gop(o, s);
-            const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
-            if (choose) s_chosen = s, gop_chosen = gop;
-            err = encode_pass(a, msg, o, n, m, t, faces, frames, topo->ncomponents, s * unit, gop, fits, choose, ids, trav, recon, &cur, st);
-            if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
-            passes++;
-            if (err != SAC_OK) {
-                sac__free(a, cur.data);
-                break;
-            }
-            double r = ratio(o, &cur, n, t);
-            int meets = r <= 1.0;
-            if (meets && (!best.data || (err_target ? s > best_s : s < best_s))) {
+        /* With both error targets and the default cap the encoder also tries no cap and keeps
+         * the smaller stream: measured under rate control (libsac 0.6.1, bench/README.md), no
+         * cap wins where STED binds and KG has room (KG <= 1 %, STED <= 0.03: 5 to 7 % fewer
+         * bits on four of the five shared animations), the cap where KG binds. */
+        const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
+        double best_s = 0;
+        st->rate_iterations = 0;
+        err = rate_search(a, msg, o, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav, recon, best_recon,
+                          &best, &best_s, st);
+        if (err == SAC_OK && auto_cap) {
+            sac_encode_options uncapped = *o;
+            uncapped.drift_max = INFINITY;
+            if (best.data) uncapped.step = best_s; /* its search starts where the capped one ended */
+            pass_result alt = {0};
+            double alt_s = 0, *alt_recon = sac__alloc(a, t * 3 * n, sizeof(double));
+            if (!alt_recon) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+            if (err == SAC_OK)
+                err = rate_search(a, msg, &uncapped, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav, recon,
+                                  alt_recon, &alt, &alt_s, st);
+            if (err == SAC_OK && alt.data && (!best.data || alt.size < best.size)) {
                 sac__free(a, best.data);
-                best = cur;
-                best_s = s;
-                memcpy(best_recon, recon, t * 3 * n * sizeof(double));
-            } else {
-                sac__free(a, cur.data);
+                best = alt;
+                alt.data = NULL;
+                best_s = alt_s;
+                memcpy(best_recon, alt_recon, t * 3 * n * sizeof(double));
             }
-            if (meets && r >= SAC_RATE_TIGHT) break;
-            if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
-            if (meets) s_ok = s;
-            else s_bad = s;
-            if (s_ok > 0 && s_bad > 0) s = sqrt(s_ok * s_bad);
-            else if (s_ok > 0) s = err_target ? s * 4 : s / 4;
-            else s = err_target ? s / 4 : s * 4;
-            if (s < 1e-6 || s > 1e4) break;
+            sac__free(a, alt.data);
+            sac__free(a, alt_recon);
         }
-        st->rate_iterations = passes;
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {
