@@ -387,7 +387,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     } else {
         /* With both error targets and the default cap the encoder also tries no cap and keeps
          * the smaller stream: measured under rate control (libsac 0.6.1, bench/README.md), no
-         * cap wins where STED binds and KG has room (KG <= 1 %, STED <= 0.03: 5 to 7 % fewer
+         * cap wins where STED binds and KG has room (KG <= 1 %, STED <= 0.03: 4 to 7 % fewer
          * bits on four of the five shared animations), the cap where KG binds. */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
         double best_s = 0;
