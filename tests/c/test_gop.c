@@ -2,7 +2,7 @@
  * frame 0 first, every reference decoded before the frames that use it, B-frames bracketed
  * by their references, each segment contiguous and led by its anchor; gop 1 is format 1.0's
  * P-only order (frame order, each frame from the one before); where the residual models start
- * afresh (format 1.4). */
+ * afresh (format 1.4); which B-frames no frame refers to. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -13,8 +13,13 @@ static void check_plan(size_t t, unsigned gop, unsigned K)
 {
     sac_gop_entry *plan = malloc(t * sizeof *plan);
     uint32_t *pos = malloc(t * sizeof *pos);
-    unsigned char *seen = calloc(t, 1);
+    unsigned char *seen = calloc(t, 1), *referenced = calloc(t, 1);
     sac__gop_plan(t, gop, K, plan, pos);
+    for (size_t i = 0; i < t; i++) {
+        const uint32_t refs[3] = {plan[i].ref_a, plan[i].ref_b, plan[i].ref_a2};
+        for (int r = 0; r < 3; r++)
+            if (refs[r] < t) referenced[refs[r]] = 1;
+    }
     CHECK(plan[0].frame == 0 && plan[0].kind == SAC_GOP_INTRA, "t=%zu gop=%u K=%u: frame 0 first", t, gop, K);
     for (size_t i = 0; i < t; i++) {
         const sac_gop_entry *e = &plan[i];
@@ -30,6 +35,9 @@ static void check_plan(size_t t, unsigned gop, unsigned K)
             CHECK(e->ref_b > e->frame && e->ref_b < t && pos[e->ref_b] < i, "frame %u: ref b %u", e->frame, e->ref_b);
             CHECK(e->seg_a <= e->ref_a && e->ref_b <= e->seg_b, "frame %u: refs inside the segment", e->frame);
         }
+        /* the leaves (libsac 0.6.1's wider dead zone) are exactly the frames nothing refers to */
+        CHECK(sac__gop_is_leaf(e) == (e->kind == SAC_GOP_B && !referenced[e->frame]), "t=%zu gop=%u K=%u: frame %u leaf %d",
+              t, gop, K, e->frame, sac__gop_is_leaf(e));
         if (e->kind == SAC_GOP_P) {
             CHECK(e->ref_a == e->seg_a && e->frame == e->seg_b, "frame %u: a P-frame spans its segment", e->frame);
             CHECK(e->ref_a2 == SAC_GOP_NONE || (e->ref_a2 < e->ref_a && !sac__gop_is_intra(K, e->ref_a)),
@@ -60,6 +68,7 @@ static void check_plan(size_t t, unsigned gop, unsigned K)
     free(plan);
     free(pos);
     free(seen);
+    free(referenced);
 }
 
 int main(void)

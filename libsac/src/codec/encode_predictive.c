@@ -236,8 +236,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
                                e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
                                e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0, 0,
                                sac__gop_fresh_models(e, o->iframe_period)};
-            const int leaf = e->kind == SAC_GOP_B && f - e->ref_a == 1 && e->ref_b - f == 1;
-            const double dz = e->kind != SAC_GOP_B ? 1.0 : leaf ? SAC_PRED_B_LEAF_DEADZONE_SCALE : SAC_PRED_B_DEADZONE_SCALE;
+            const double dz = e->kind != SAC_GOP_B  ? 1.0
+                              : sac__gop_is_leaf(e) ? SAC_PRED_B_LEAF_DEADZONE_SCALE
+                                                    : SAC_PRED_B_DEADZONE_SCALE;
             err = code_inter(p, msg, &r, frames + f * 3 * n, dz, choices,
                              choose, fits + f, &trial, n, &w, out, rabs + f * n);
             sac__section_end(&w, sec);
@@ -409,7 +410,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
                 best = alt;
                 alt.data = NULL;
                 best_s = alt_s;
-                memcpy(best_recon, alt_recon, t * 3 * n * sizeof(double));
+                double *swap = best_recon; /* the winner's reconstruction, without a copy */
+                best_recon = alt_recon;
+                alt_recon = swap;
             }
             sac__free(a, alt.data);
             sac__free(a, alt_recon);

@@ -15,6 +15,11 @@ int sac__gop_fresh_models(const sac_gop_entry *e, unsigned iframe_period)
     return 1;
 }
 
+int sac__gop_is_leaf(const sac_gop_entry *e)
+{
+    return e->kind == SAC_GOP_B && e->frame - e->ref_a == 1 && e->ref_b - e->frame == 1;
+}
+
 void sac__gop_plan(size_t t, unsigned gop, unsigned iframe_period, sac_gop_entry *plan, uint32_t *pos)
 {
     if (gop < 1) gop = 1;

@@ -43,6 +43,10 @@ int sac__gop_is_intra(unsigned iframe_period, size_t f);
  * the encoder: it walks the anchor chain from an I-frame and a segment's entries in order. */
 int sac__gop_fresh_models(const sac_gop_entry *e, unsigned iframe_period);
 
+/* Whether entry e is a B-frame that no frame refers to: in bisection order, one whose two
+ * references are the frames next to it (the encoder affords such frames a wider dead zone). */
+int sac__gop_is_leaf(const sac_gop_entry *e);
+
 /* Whether frame f (0 <= f < t) is an anchor. */
 int sac__gop_is_anchor(size_t t, unsigned gop, unsigned iframe_period, size_t f);
 
