@@ -38,8 +38,8 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 6
-#define SAC_VERSION_PATCH 1
+#define SAC_VERSION_MINOR 7
+#define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
 
@@ -252,6 +252,14 @@ typedef struct sac_encode_options {
      * larger cap is cheaper: with no cap, STED 0.1 costs 2 to 15 % fewer bits on the shared
      * animations, KG growing by 0.1 to 1.2 points (to at most 3.3 %). */
     double drift_max;
+    /* Predictive mode, format 1.6: up to how many past anchors (P-frames and the frame that
+     * starts their chain) an inter-coded frame may mix into its prediction, each vertex's mix
+     * fitted by the decoder to its decoded neighbourhood (no bits; the encoder keeps, per
+     * frame, mixing or not, whichever codes smaller). 0 = the default, 8; 1..16; -1: none (the
+     * predictor of format 1.5). A decoder holds that many past anchors (8 x 24 bytes per vertex
+     * by default) and spends about 2.5 times as long on the frames that mix; on the shared
+     * animations the default needs 3 to 36 % fewer bits at STED 0.02 and KG 0.5 % than none. */
+    int mixed_refs;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);
@@ -293,7 +301,7 @@ SAC_API sac_error sac_encode(sac_context *ctx, const sac_encode_options *options
 
 typedef struct sac_stream_info {
     size_t struct_size;
-    unsigned version_major, version_minor; /* the stream's format version (libsac 0.6.0 and 0.6.1 write 1.5) */
+    unsigned version_major, version_minor; /* the stream's format version (libsac 0.7.0 writes 1.6) */
     size_t nverts, ntris, nframes, ncomponents;
     sac_mode mode;
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;
@@ -313,6 +321,10 @@ typedef struct sac_stream_info {
      * list in its order, 1 the traversal coder's order, 2 (format 1.4) that and the vertex
      * numbering, 3 (format 1.5) those and the input's face order; 0 in the paper mode */
     unsigned connectivity;
+    /* predictive mode, format 1.6: the most further references (past anchors) an inter-coded
+     * frame may mix into its prediction; 0 before 1.6 and in the paper mode (libsac 0.7.0
+     * writes 8) */
+    unsigned mixed_refs;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

@@ -98,6 +98,7 @@ typedef struct sac_encode_options {
     int reorder;
     uint32_t *vertex_map;
     double drift_max;
+    int mixed_refs;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);
@@ -144,6 +145,7 @@ typedef struct sac_stream_info {
     unsigned intra_shift;
     unsigned residual_coder;
     unsigned connectivity;
+    unsigned mixed_refs;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

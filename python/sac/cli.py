@@ -49,6 +49,9 @@ def _encode_args(p):
                    help="predictive mode: how far (steps) the encoder may follow its neighbours' shared error "
                         "(default 0: 3, with both --target-kg and --target-sted 3 or no cap, whichever codes "
                         "smaller; inf: no cap; larger is cheaper at loose STED targets, KG grows)")
+    p.add_argument("--mixed-refs", type=int, default=8,
+                   help="predictive mode: past anchors a frame may mix into its prediction, 0..16 (default 8; 0: "
+                        "none; the decoder holds that many past frames)")
     p.add_argument("--reorder", action="store_true",
                    help="renumber vertices and reorder faces into a traversal order: cheaper connectivity; the "
                         "decoded mesh then has that order")
@@ -71,6 +74,7 @@ def _encode_args(p):
 def _encode_kwargs(a):
     return dict(bases=a.bases, bits=a.bits, frame0_bits=a.frame0_bits, iframe_period=a.iframe_period, gop=a.gop, fits=a.fits,
                 reorder="faces" if a.reorder_faces else a.reorder, drift_max=a.drift_max,
+                mixed_refs=a.mixed_refs,
                 polar=not a.no_polar, entropy_coding=not a.no_entropy, mode=a.mode, backend=a.backend, step=a.step,
                 target_kg=a.target_kg, target_sted=a.target_sted, target_bpvf=a.target_bpvf)
 
@@ -113,7 +117,7 @@ def cmd_info(a):
     info = sac.info(data)
     for k in ("version_major", "version_minor", "mode", "nverts", "ntris", "nframes", "ncomponents", "bases",
               "bases_requested", "bits", "frame0_bits", "iframe_period", "gop", "intra_shift", "residual_coder",
-              "connectivity", "order_free", "face_order_free", "polar", "entropy_coding"):
+              "connectivity", "mixed_refs", "order_free", "face_order_free", "polar", "entropy_coding"):
         print("%-16s %s" % (k, info[k]))
     for k in ("bytes_header", "bytes_mesh", "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total"):
         print("%-16s %d" % (k, info[k]))

@@ -18,7 +18,7 @@ _STAT_FIELDS = ("t_frame0", "t_basis", "t_gradient", "t_polar", "t_project", "t_
 _INFO_FIELDS = ("version_major", "version_minor", "nverts", "ntris", "nframes", "ncomponents", "bases",
                 "bases_requested", "bits", "frame0_bits", "iframe_period", "bytes_header", "bytes_mesh",
                 "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop", "intra_shift",
-                "residual_coder", "connectivity")
+                "residual_coder", "connectivity", "mixed_refs")
 
 
 def _frames_array(frames):
@@ -45,7 +45,7 @@ def _frames_array(frames):
 
 
 def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
-             target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0):
+             target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0, mixed_refs=8):
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
@@ -61,6 +61,9 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
     opts.iframe_period = int(iframe_period)
     opts.gop = int(gop)
     opts.fits = int(fits)
+    if not isinstance(mixed_refs, (int, np.integer)) or isinstance(mixed_refs, bool) or not 0 <= mixed_refs <= 16:
+        raise ValueError("mixed_refs must be an int in 0..16, got %r" % (mixed_refs,))
+    opts.mixed_refs = int(mixed_refs) if mixed_refs else -1  # C: 0 is the default, -1 none
     opts.polar = 1 if polar else 0
     opts.entropy_coding = 1 if entropy_coding else 0
     for name, value in (("step", step), ("target_kg", target_kg), ("target_sted", target_sted),
@@ -75,8 +78,8 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, progress=None, context=None,
-                        backend="auto"):
+                        target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, mixed_refs=8, progress=None,
+                        context=None, backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
     Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict). With
@@ -87,7 +90,7 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
     opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
-                    target_sted, target_bpvf, gop, fits, drift_max)
+                    target_sted, target_bpvf, gop, fits, drift_max, mixed_refs)
     keep = []
     vertex_map = None
     if reorder not in (False, True, "faces"):
@@ -140,7 +143,10 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
     smallest kept (1: the rigid fit alone, about 4 times faster to encode); drift_max (3
     steps; with both error targets, 3 or no cap, whichever codes smaller; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
-    shared error: a larger cap is cheaper at loose STED targets and lets KG grow.
+    shared error: a larger cap is cheaper at loose STED targets and lets KG grow; mixed_refs
+    (8; 0..16, 0: none) how many past anchors a frame may mix into its prediction (format 1.6:
+    the decoder fits each vertex's mix to its decoded neighbourhood; it holds that many past
+    frames).
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
     that order (encode_with_details gives the map). reorder="faces" (predictive mode): the

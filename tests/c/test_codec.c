@@ -170,6 +170,15 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     o.target_sted = -1;
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
           "a negative target accepted");
+    o.target_sted = 0;
+    for (int bad = 0; bad < 2; bad++) { /* format 1.6: -1 (none) .. 16 */
+        o.mixed_refs = bad ? 17 : -2;
+        CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+              "mixed_refs %d accepted", o.mixed_refs);
+        sac_context_last_error(ctx, msg, sizeof msg);
+        CHECK(strstr(msg, "mixed_refs") != NULL, "message names mixed_refs: %s", msg);
+    }
+    o.mixed_refs = 0;
     const char junk[] = "\x89SAC\r\n\x1a\n\x02\x00\x00\x00 a newer major version";
     sac_decoder *d = (sac_decoder *)1;
     CHECK(sac_decoder_create(ctx, junk, sizeof junk, &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version");

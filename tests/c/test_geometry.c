@@ -12,6 +12,7 @@
 
 #include "geometry/fields.h"
 #include "geometry/local_fit.h"
+#include "geometry/mix.h"
 #include "geometry/polar.h"
 #include "geometry/rotation.h"
 
@@ -642,6 +643,92 @@ static void test_local_fit(rng *r)
            e_centroid, e_ref, e_affine, e_normal);
 }
 
+/* The mix weights (geometry/mix.c) against the same problem posed another way: minimize
+ * beta^T G beta + mu sum_{j>=1} (beta_j - prior_j)^2 subject to sum beta = 1, by the KKT system
+ * [2 (G + mu D), 1; 1^T, 0] [beta; lambda] = [2 mu D prior; 1] (D = diag(0, 1, ..., 1)),
+ * solved by Gaussian elimination with partial pivoting. */
+static int kkt_reference(size_t k, const double *G, const double *prior, double mu, double *beta)
+{
+    const size_t n = k + 1;
+    double M[(SAC_MIX_MAX + 1) * (SAC_MIX_MAX + 2)];
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = 0; j <= n; j++) M[i * (n + 1) + j] = 0;
+    for (size_t i = 0; i < k; i++) {
+        for (size_t j = 0; j < k; j++) M[i * (n + 1) + j] = 2 * G[i * k + j] + (i == j && i > 0 ? 2 * mu : 0);
+        M[i * (n + 1) + k] = 1;
+        M[i * (n + 1) + n] = i > 0 ? 2 * mu * prior[i] : 0;
+        M[k * (n + 1) + i] = 1;
+    }
+    M[k * (n + 1) + n] = 1;
+    for (size_t c = 0; c < n; c++) {
+        size_t piv = c;
+        for (size_t i = c + 1; i < n; i++)
+            if (fabs(M[i * (n + 1) + c]) > fabs(M[piv * (n + 1) + c])) piv = i;
+        if (fabs(M[piv * (n + 1) + c]) < 1e-300) return 0;
+        for (size_t j = 0; j <= n; j++) {
+            double x = M[c * (n + 1) + j];
+            M[c * (n + 1) + j] = M[piv * (n + 1) + j];
+            M[piv * (n + 1) + j] = x;
+        }
+        for (size_t i = 0; i < n; i++) {
+            if (i == c) continue;
+            double f = M[i * (n + 1) + c] / M[c * (n + 1) + c];
+            for (size_t j = c; j <= n; j++) M[i * (n + 1) + j] -= f * M[c * (n + 1) + j];
+        }
+    }
+    for (size_t i = 0; i < k; i++) beta[i] = M[i * (n + 1) + n] / M[i * (n + 1) + i];
+    return 1;
+}
+
+static void test_mix_weights(rng *r)
+{
+    double worst = 0;
+    int solved = 0;
+    for (int trial = 0; trial < 300; trial++) {
+        const size_t k = 2 + (size_t)(trial % (SAC_MIX_MAX - 1)), m = 3 + (size_t)(trial % 40);
+        double E[SAC_MIX_MAX][48], G[SAC_MIX_MAX * SAC_MIX_MAX], prior[SAC_MIX_MAX], beta[SAC_MIX_MAX], ref[SAC_MIX_MAX];
+        for (size_t j = 0; j < k; j++) /* residual vectors, some nearly alike (references that agree) */
+            for (size_t x = 0; x < m; x++) E[j][x] = gauss(r) + (j > 0 && trial % 3 == 0 ? 3 * E[0][x] : 0);
+        for (size_t i = 0; i < k; i++)
+            for (size_t j = 0; j < k; j++) {
+                double g = 0;
+                for (size_t x = 0; x < m; x++) g += E[i][x] * E[j][x];
+                G[i * k + j] = g;
+            }
+        for (size_t j = 0; j < k; j++) prior[j] = 0;
+        if (trial % 2) prior[0] = 1; /* a P-frame */
+        else prior[0] = 0.25, prior[1] = 0.75; /* a B-frame */
+        const double rel_mu = trial % 4 == 0 ? 0.01 : 0.1;
+        double trace = 0;
+        for (size_t i = 0; i < k; i++) trace += G[i * k + i];
+        const int ok = sac__mix_weights(k, G, prior, rel_mu, 1e9, beta);
+        CHECK(ok, "mix: k=%zu m=%zu not solved", k, m);
+        CHECK(kkt_reference(k, G, prior, rel_mu * trace / (double)k, ref), "mix: the reference is singular");
+        double sum = 0;
+        for (size_t j = 0; j < k; j++) {
+            sum += beta[j];
+            const double e = fabs(beta[j] - ref[j]) / (1 + fabs(ref[j]));
+            if (e > worst) worst = e;
+        }
+        CHECK(fabs(sum - 1) < 1e-12, "mix: weights sum to %.17g", sum);
+        solved += ok;
+        /* a bound on the weights' absolute sum below theirs: the prior comes back */
+        double abs_sum = 0;
+        for (size_t j = 0; j < k; j++) abs_sum += fabs(ref[j]);
+        if (abs_sum > 1.001) {
+            CHECK(!sac__mix_weights(k, G, prior, rel_mu, abs_sum * 0.999, beta), "mix: the bound is ignored");
+            for (size_t j = 0; j < k; j++) CHECK(beta[j] == prior[j], "mix: refused weights are not the prior");
+        }
+    }
+    CHECK(worst < 1e-8, "mix: weights differ from the KKT reference by %.3g (relative)", worst);
+    /* degenerate input: nothing to fit (all residuals 0), a non-finite Gram matrix */
+    double G0[4] = {0, 0, 0, 0}, G1[4] = {NAN, 0, 0, 1}, pr[2] = {1, 0}, beta[2];
+    CHECK(!sac__mix_weights(2, G0, pr, 0.1, 8, beta) && beta[0] == 1 && beta[1] == 0, "mix: zero residuals");
+    CHECK(!sac__mix_weights(2, G1, pr, 0.1, 8, beta) && beta[0] == 1 && beta[1] == 0, "mix: NaN");
+    CHECK(!sac__mix_weights(1, G0, pr, 0.1, 8, beta), "mix: one predictor");
+    printf("mix weights: %d solved, against the KKT reference %.1e (relative)\n", solved, worst);
+}
+
 int main(void)
 {
     rng r = {0x5ac0ull};
@@ -651,6 +738,7 @@ int main(void)
     test_rotation(&r);
     test_fields(&r);
     test_local_fit(&r);
+    test_mix_weights(&r);
     if (failures) {
         printf("test_geometry: %d FAILURES\n", failures);
         return 1;

@@ -2,7 +2,8 @@
  * frame 0 first, every reference decoded before the frames that use it, B-frames bracketed
  * by their references, each segment contiguous and led by its anchor; gop 1 is format 1.0's
  * P-only order (frame order, each frame from the one before); where the residual models start
- * afresh (format 1.4); which B-frames no frame refers to. */
+ * afresh (format 1.4); which B-frames no frame refers to; each frame's further references
+ * (format 1.6) against a walk of the anchors written out here. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -56,6 +57,35 @@ static void check_plan(size_t t, unsigned gop, unsigned K)
         }
     }
     for (size_t f = 0; f < t; f++) CHECK(seen[f], "t=%zu gop=%u K=%u: frame %zu never coded", t, gop, K, f);
+    /* format 1.6: the further references, against the anchors listed from the definition:
+     * a P-frame's are the anchors before its reference, back to the latest frame coded on its
+     * own at or before it; a referenced B-frame's, its segment's anchors other than its
+     * references, then those before the segment's first anchor in the same way */
+    for (size_t i = 1; i < t; i++) {
+        const sac_gop_entry *e = &plan[i];
+        uint32_t got[20], want[20];
+        const size_t max = 1 + i % 9; /* 1..9, and 16 for some */
+        const size_t cap = i % 5 == 0 ? 16 : max;
+        size_t n = sac__gop_more_refs(plan, pos, e, cap, got), m = 0;
+        if (e->kind == SAC_GOP_B && !sac__gop_is_leaf(e)) {
+            if (e->seg_a != e->ref_a && m < cap) want[m++] = e->seg_a;
+            if (e->seg_b != e->ref_b && m < cap) want[m++] = e->seg_b;
+        }
+        if (e->kind == SAC_GOP_P || (e->kind == SAC_GOP_B && !sac__gop_is_leaf(e))) {
+            const uint32_t from = e->kind == SAC_GOP_P ? e->ref_a : e->seg_a;
+            /* every anchor below from, nearest first, down to the last intra frame <= from */
+            uint32_t stop = from;
+            while (!sac__gop_is_intra(K, stop)) stop--;
+            for (uint32_t x = from; x-- > stop && m < cap;)
+                if (sac__gop_is_anchor(t, gop, K, x)) want[m++] = x;
+        }
+        CHECK(n == m, "t=%zu gop=%u K=%u: frame %u has %zu further references, expected %zu", t, gop, K, e->frame, n, m);
+        for (size_t j = 0; j < n && j < m; j++)
+            CHECK(got[j] == want[j], "t=%zu gop=%u K=%u: frame %u further reference %zu is %u, expected %u", t, gop, K,
+                  e->frame, j, got[j], want[j]);
+        for (size_t j = 0; j < n; j++) /* a seeking decoder holds them: decoded before, never past an intra frame */
+            CHECK(pos[got[j]] < i && got[j] != e->ref_a && got[j] != e->ref_b, "frame %u: reference %u", e->frame, got[j]);
+    }
     if (gop == 1)
         for (size_t i = 1; i < t; i++) {
             CHECK(plan[i].frame == i, "gop 1: frame order");

@@ -17,7 +17,8 @@ Streams named *-v1.0-* were written by libsac 0.1.0 (format 1.0, P-frames only),
 libsac 0.3.0 (format 1.2: local fits; frame 0 on the inter grid), those named *-v1.3-* by
 libsac 0.4.0 (format 1.3: a finer frame 0, the traversal connectivity coder; the residual
 coder of 1.0 to 1.3), those named *-v1.4-* by libsac 0.5.0 (format 1.4: the residual coder
-that carries its models, the vertex numbering of reorder="faces"); all are frozen: this
+that carries its models, the vertex numbering of reorder="faces"), those named *-v1.5-* by
+libsac 0.6.1 (format 1.5: both orders kept as connectivity 3); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -120,6 +121,10 @@ def valid_streams():
         # scrambled, so that the triangle list costs more)
         f4, p4 = scrambled(f2, p2)
         yield "predictive-keep-orders", f4, p4, dict(mode="predictive")
+        # format 1.6: frames that mix their further references in (P-frames with a chain of
+        # past anchors behind their reference)
+        f5, p5 = sheet(5, 25)
+        yield "predictive-mixed", f5, p5, dict(mode="predictive", gop=4)
 
 
 def scrambled(faces, frames, seed=3):
@@ -134,12 +139,12 @@ def scrambled(faces, frames, seed=3):
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.4-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.5-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-"))]
 
 
 def damaged_predictive(base):
@@ -161,6 +166,28 @@ def damaged_predictive(base):
     b = bytearray(base)
     b[grid[2] + 36] = 2  # format 1.4: a residual coder that does not exist
     yield "grid-unknown-residual-coder", recrc(bytes(b))
+
+
+def fit_bytes(data):
+    """(frame, section type, fit byte offset) of each PFRAME (3) and BFRAME (6)."""
+    return [(struct.unpack_from("<I", data, pay)[0], typ, pay + 4) for _, typ, pay, _ in sections(data) if typ in (3, 6)]
+
+
+def damaged_mixed(base):
+    """Format 1.6: a leaf B-frame's fit byte claiming further references, and a GRID `more`
+    byte beyond 16."""
+    leaves = [(f, at) for f, typ, at in fit_bytes(base) if typ == 6 and f % 2 == 1]
+    frame, at = leaves[0]
+    b = bytearray(base)
+    b[at] |= 0x10
+    yield "fit-byte-mixes-without-references", recrc(bytes(b))
+    grid = [s for s in sections(base) if s[1] == 5][0]
+    b = bytearray(base)
+    b[grid[2] + 37] = 17
+    yield "grid-more-out-of-range", recrc(bytes(b))
+    b = bytearray(base)
+    struct.pack_into("<H", b, 10, 5)
+    yield "grid-of-format-1.6-in-format-1.5", recrc(bytes(b))
 
 
 def damaged_keep_orders(base):
@@ -242,7 +269,7 @@ def main():
              "# the last frame); sha256 of the decoded float32 frames (little-endian, frame-major)."]
     base = None
     lines += frozen_lines()
-    grouped = keep = None
+    grouped = keep = mixed = None
     for name, faces, frames, opts in valid_streams():
         res = sac.encode_with_details(faces, frames, backend="cpu", **opts)
         _, dec = sac.decode(res.data, backend="cpu")
@@ -262,8 +289,15 @@ def main():
             assert sac.info(res.data)["connectivity"] == 3, name
             assert np.array_equal(sac.decode(res.data, backend="cpu")[0], faces), name
             keep = res.data
+        if name == "predictive-mixed":
+            assert sac.info(res.data)["mixed_refs"] == 8, name
+            assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
+            mixed = res.data
     bad = list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else [])
-    bad += list(damaged_keep_orders(keep)) if keep else []
+    if keep:  # the frozen 1.5 stream: its 37-byte GRID is one a 1.4 stream may have
+        with open(os.path.join(HERE, "predictive-v1.5-keep-orders.sac"), "rb") as fh:
+            bad += list(damaged_keep_orders(fh.read()))
+    bad += list(damaged_mixed(mixed)) if mixed else []
     for name, data in bad:
         code, nok, _ = outcome(data)
         assert code != "ok", name

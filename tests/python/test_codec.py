@@ -347,8 +347,8 @@ def test_rate_control_meets_both_error_targets(sample):
 @pytest.mark.parametrize("kg_factor, uncapped_wins", [(0.7, False), (3.0, True)])
 def test_both_error_targets_choose_the_drift_cap(sample, kg_factor, uncapped_wins):
     # with both targets and the default cap the encoder also tries no cap and keeps the smaller
-    # stream: no cap wins where KG has room (measured here: 24966 bytes against 25172 with the
-    # cap), the cap where KG binds (28342 against 30354)
+    # stream: no cap wins where KG has room (measured here, libsac 0.7.0: 23416 bytes against
+    # 24993 with the cap), the cap where KG binds (27231 against 29781)
     faces, x = sample[0], sample[1][::5]
     kg = sac.kg_error(x, sac.encode_with_details(faces, x, backend="cpu", target_sted=0.03).reconstruction)
     targets = dict(target_sted=0.03, target_kg=kg_factor * kg)

@@ -25,6 +25,9 @@ def stretching_sheet(g=14, t=9):
     return faces, np.array(frames, dtype=np.float32)
 
 
+MIX = 0x10  # format 1.6: the fit byte's flag, the frame mixes its further references in
+
+
 def fit_bytes(data):
     """The fit byte of every inter-coded frame (after its u32 frame index), with its offset."""
     return [(at + 12, data[at + 12]) for at, typ, _ in stream_sections(data) if typ in INTER]
@@ -38,8 +41,8 @@ def test_affine_motion_costs_far_less_with_the_affine_fits():
     # frames cost about 0.38 of the rigid fit's (measured)
     inter = [sum(length for _, typ, length in stream_sections(r.data) if typ in INTER) for r in (every, rigid)]
     assert inter[0] < 0.55 * inter[1], inter
-    assert all(b == 0 for _, b in fit_bytes(rigid.data))
-    assert any(b > 0 for _, b in fit_bytes(every.data))
+    assert all(b & ~MIX == 0 for _, b in fit_bytes(rigid.data))
+    assert any(b & ~MIX > 0 for _, b in fit_bytes(every.data))
     for res in (rigid, every):
         _, dec = sac.decode(res.data, backend="cpu")
         assert np.array_equal(dec, res.reconstruction)
@@ -54,7 +57,7 @@ def test_each_inter_coded_frame_names_a_fit():
     faces, frames = stretching_sheet(t=12)
     data = sac.encode(faces, frames, step=0.01, gop=4, iframe_period=6, backend="cpu")
     fits = fit_bytes(data)
-    assert len(fits) >= 9 and all(b < 4 for _, b in fits), fits
+    assert len(fits) >= 9 and all(b & ~MIX < 4 for _, b in fits), fits
 
 
 @pytest.mark.parametrize("value", [4, 255])

@@ -19,7 +19,7 @@ DZ = (2 * 0.6 ** 2 + 0.75 ** 2) ** 0.5
 
 def grid(data):
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 37, "GRID: 37 bytes in format 1.4"
+    assert typ == 5 and length == 38, "GRID: 38 bytes in format 1.6"
     return at, length
 
 
@@ -46,7 +46,8 @@ def test_frame_0_and_iframes_lie_on_a_finer_grid(sample, rel_step):
     assert err[4].max() <= step * (3 + DZ) + slack
 
 
-@pytest.mark.parametrize("offset,value,what", [(34, 9, "intra shift"), (35, 4, "connectivity byte")])
+@pytest.mark.parametrize("offset,value,what", [(34, 9, "intra shift"), (35, 4, "connectivity byte"),
+                                               (37, 17, "further references")])
 def test_grid_bytes_out_of_range_are_refused(sample, offset, value, what):
     faces, frames = sample
     data = bytearray(sac.encode(faces, frames[:3], backend="cpu"))

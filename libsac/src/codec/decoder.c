@@ -43,15 +43,20 @@ struct sac_decoder {
     double intra_step;     /* predictive mode: frame 0's and the I-frames' grid step (format 1.3) */
     /* predictive mode: the coding plan (codec/gop.h) and the decoded frames of the segment
      * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
-     * residual sizes; a2 holds the anchor before seg_a (a P-frame's second reference). */
+     * residual sizes; hist holds the anchors before seg_a along the anchor chain, nearest
+     * first (a P-frame's second reference, and format 1.6's further references), hist_n of
+     * them, entry j in hist slot (hist_head + j) % hist_cap. */
     unsigned gop;
     sac_gop_entry *plan;
     uint32_t *plan_pos;
-    double *slot, *a2;
+    double *slot, *hist;
+    uint32_t *hist_frame;
+    size_t hist_cap, hist_n, hist_head;
+    unsigned more;         /* format 1.6: the further references a frame may mix in (GRID) */
     uint32_t *slot_rabs;
     uint8_t *slot_done;
     size_t seg_a, seg_b;
-    int seg_valid, a2_valid;
+    int seg_valid;
     size_t intact;
 };
 
@@ -71,6 +76,7 @@ typedef struct scan_result {
     int intra_shift;    /* predictive mode, format 1.3: frame 0 and I-frames on step / 2^intra_shift */
     int conn;           /* predictive mode, format 1.3: sac_pred_conn of the MESH section */
     int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
+    unsigned more;      /* predictive mode, format 1.6: further references a frame may mix in */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -100,9 +106,10 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_at = (size_t)(payload.data - data);
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
-        /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift, connectivity) */
+        /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift,
+         * connectivity); 37: 1.4 (+ coder); 38: 1.6 (+ further references) */
         const size_t gs = payload.size;
-        const int known = gs >= 32 && gs <= 37 && gs != 35;
+        const int known = gs >= 32 && gs <= 38 && gs != 35;
         if (known) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
         res->gop = known && gs >= 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
         res->v11 = known && gs >= 33;
@@ -110,6 +117,13 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->intra_shift = known && gs >= 36 ? payload.data[34] : 0;
         res->conn = known && gs >= 36 ? payload.data[35] : SAC_PRED_CONN_LIST;
         res->coder = known && gs >= 37 ? payload.data[36] : 0;
+        res->more = known && gs >= 38 ? payload.data[37] : 0;
+        if (gs >= 38 && res->h.version_minor < 6)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 38-byte GRID section in a format 1.%u stream (from 1.6 on)",
+                             (unsigned)res->h.version_minor);
+        if (res->more > SAC_PRED_MORE_MAX)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's further references are %u (0..%d)", res->more,
+                             SAC_PRED_MORE_MAX);
         if (res->fits > 1)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's fits byte is %d (0 or 1)", res->fits);
         if (res->intra_shift > SAC_PRED_INTRA_SHIFT_MAX)
@@ -239,6 +253,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.intra_shift = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->intra_shift : 0;
     i.residual_coder = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->coder : 0;
     i.connectivity = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->conn : 0;
+    i.mixed_refs = res->h.mode == SAC_MODE_PREDICTIVE ? res->more : 0;
     memcpy(info, &i, keep);
 }
 
@@ -282,7 +297,8 @@ void sac_decoder_destroy(sac_decoder *d)
     sac__free(a, d->plan);
     sac__free(a, d->plan_pos);
     sac__free(a, d->slot);
-    sac__free(a, d->a2);
+    sac__free(a, d->hist);
+    sac__free(a, d->hist_frame);
     sac__free(a, d->slot_rabs);
     sac__free(a, d->slot_done);
     sac__free(a, d);
@@ -337,6 +353,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (res->basis_len >= 34) (void)sac__get_u8(&gr); /* fits, read by scan */
     if (res->basis_len >= 36) (void)sac__get_u16(&gr); /* intra shift and connectivity, read by scan */
     if (res->basis_len >= 37) (void)sac__get_u8(&gr); /* coder, read by scan */
+    if (res->basis_len >= 38) (void)sac__get_u8(&gr); /* further references, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -362,11 +379,15 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     d->plan = sac__alloc(d->a, t, sizeof *d->plan);
     d->plan_pos = sac__alloc(d->a, t, sizeof *d->plan_pos);
     d->slot = sac__alloc(d->a, slots * 3 * n, sizeof(double));
-    d->a2 = sac__alloc(d->a, 3 * n, sizeof(double));
+    d->more = res->more;
+    d->hist_cap = res->more > 1 ? res->more : 1;
+    d->hist = sac__alloc(d->a, d->hist_cap * 3 * n, sizeof(double));
+    d->hist_frame = sac__alloc(d->a, d->hist_cap, sizeof *d->hist_frame);
     d->slot_rabs = sac__alloc(d->a, slots * n, sizeof *d->slot_rabs);
     d->slot_done = sac__calloc(d->a, slots, 1);
-    if (!d->plan || !d->plan_pos || !d->slot || !d->a2 || !d->slot_rabs || !d->slot_done)
-        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for %zu decoded frames of %zu vertices", slots + 1, n);
+    if (!d->plan || !d->plan_pos || !d->slot || !d->hist || !d->hist_frame || !d->slot_rabs || !d->slot_done)
+        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for %zu decoded frames of %zu vertices",
+                         slots + d->hist_cap, n);
     sac__gop_plan(t, d->gop, d->h.iframe_period, d->plan, d->plan_pos);
     err = sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step, &d->pred);
     if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
@@ -459,14 +480,18 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
     if (sac__reader_failed(&payload) || stored != f)
         return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "expected frame %zu, the stream holds frame %u", f, stored);
     const int inter = refs || type == SAC_SECTION_RFRAME;
-    unsigned fit = 0;
+    unsigned fit = 0, mix = 0;
     if (inter && d->fits) {
         fit = sac__get_u8(&payload);
+        mix = fit & SAC_PRED_FIT_MIX;
+        fit &= ~(unsigned)SAC_PRED_FIT_MIX;
         if (sac__reader_failed(&payload) || fit >= SAC_PRED_FITS)
             return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: local fit %u (0..%d)", f, fit, SAC_PRED_FITS - 1);
+        if (mix && !(refs && refs->nmore))
+            return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: its fit byte mixes further references it has none of", f);
     }
     if (!refs && type == SAC_SECTION_RFRAME) { /* a random-access frame from frame 0 */
-        const sac_pred_refs r0 = {d->pos0, NULL, NULL, NULL, 0.0, fit, 1};
+        const sac_pred_refs r0 = {.a = d->pos0, .fit = fit, .fresh = 1};
         err = sac__pred_inter_decode(d->pred, &d->msg, &r0, &payload, dst, rabs);
         memset(rabs, 0, d->h.nverts * sizeof *rabs);
     } else if (!refs) {
@@ -476,6 +501,7 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
     } else {
         sac_pred_refs rf = *refs;
         rf.fit = fit;
+        if (!mix) rf.nmore = 0;
         err = sac__pred_inter_decode(d->pred, &d->msg, &rf, &payload, dst, rabs);
     }
     if (err == SAC_OK && sac__reader_left(&payload) != 0)
@@ -486,23 +512,53 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
 static double *slot_pos(sac_decoder *d, size_t i) { return d->slot + i * 3 * (size_t)d->h.nverts; }
 static uint32_t *slot_rabs(sac_decoder *d, size_t i) { return d->slot_rabs + i * (size_t)d->h.nverts; }
 
+/* Predictive mode: where decoded frame x lies, in the segment's slots or the anchor history;
+ * NULL if the decoder does not hold it. */
+static const double *held_frame(sac_decoder *d, uint32_t x)
+{
+    if (d->seg_valid && x >= d->seg_a && x <= d->seg_b && d->slot_done[x - d->seg_a]) return slot_pos(d, x - d->seg_a);
+    for (size_t j = 0; j < d->hist_n; j++) {
+        const size_t hs = (d->hist_head + j) % d->hist_cap;
+        if (d->hist_frame[hs] == x) return d->hist + hs * 3 * (size_t)d->h.nverts;
+    }
+    return NULL;
+}
+
+/* Predictive mode: anchor slot 0 (frame seg_a) becomes the nearest entry of the history. */
+static void hist_push(sac_decoder *d)
+{
+    d->hist_head = (d->hist_head + d->hist_cap - 1) % d->hist_cap;
+    memcpy(d->hist + d->hist_head * 3 * (size_t)d->h.nverts, slot_pos(d, 0), 3 * (size_t)d->h.nverts * sizeof(double));
+    d->hist_frame[d->hist_head] = (uint32_t)d->seg_a;
+    if (d->hist_n < d->hist_cap) d->hist_n++;
+}
+
 /* Predictive mode: decodes plan entry e into slot sl of the current segment. */
 static sac_error pred_decode_entry(sac_decoder *d, const sac_gop_entry *e, size_t sl)
 {
     if (e->kind == SAC_GOP_INTRA) return pred_decode_frame(d, e->frame, NULL, slot_pos(d, sl), slot_rabs(d, sl));
     const size_t a = d->seg_a, ia = e->ref_a - a;
-    if (e->ref_a2 != SAC_GOP_NONE && !d->a2_valid)
+    const double *a2 = e->ref_a2 != SAC_GOP_NONE ? held_frame(d, e->ref_a2) : NULL;
+    if (e->ref_a2 != SAC_GOP_NONE && !a2)
         return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its second reference is not decoded", (unsigned)e->frame);
-    sac_pred_refs r = {slot_pos(d, ia), sac__gop_is_intra(d->h.iframe_period, e->ref_a) ? NULL : slot_rabs(d, ia),
-                       e->ref_a2 != SAC_GOP_NONE ? d->a2 : NULL, NULL, 0.0, 0, sac__gop_fresh_models(e, d->h.iframe_period)};
+    sac_pred_refs r = {.a = slot_pos(d, ia),
+                       .rabs_a = sac__gop_is_intra(d->h.iframe_period, e->ref_a) ? NULL : slot_rabs(d, ia),
+                       .a2 = a2,
+                       .fresh = sac__gop_fresh_models(e, d->h.iframe_period)};
     if (e->kind == SAC_GOP_B) {
         r.b = slot_pos(d, e->ref_b - a);
         r.alpha = (double)(e->frame - e->ref_a) / (double)(e->ref_b - e->ref_a);
     }
+    uint32_t more[SAC_PRED_MORE_MAX];
+    r.nmore = (unsigned)sac__gop_more_refs(d->plan, d->plan_pos, e, d->more, more);
+    for (unsigned j = 0; j < r.nmore; j++)
+        if (!(r.more[j] = held_frame(d, more[j])))
+            return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its reference %u is not decoded", (unsigned)e->frame,
+                             (unsigned)more[j]);
     return pred_decode_frame(d, e->frame, &r, slot_pos(d, sl), slot_rabs(d, sl));
 }
 
-/* Predictive mode: makes anchor a slot 0, with the anchor before it in a2: from the segment
+/* Predictive mode: makes anchor a slot 0, with the anchors before it in hist: from the segment
  * held when it ends at a (playback), else from the I-frame at or before a, anchor by anchor. */
 static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
 {
@@ -510,15 +566,14 @@ static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
     sac_error err = SAC_OK;
     if (!(d->seg_valid && d->seg_a == a)) {
         if (d->seg_valid && d->seg_b == a && d->slot_done[a - d->seg_a]) {
-            memcpy(d->a2, slot_pos(d, 0), n3 * sizeof(double));
-            d->a2_valid = 1;
+            hist_push(d);
             memmove(slot_pos(d, 0), slot_pos(d, a - d->seg_a), n3 * sizeof(double));
             memmove(slot_rabs(d, 0), slot_rabs(d, a - d->seg_a), n * sizeof(uint32_t));
         } else {
             const unsigned K = d->h.iframe_period;
             size_t s = K ? a / K * K : 0;
             d->seg_valid = 0;
-            d->a2_valid = 0;
+            d->hist_n = 0;
             if (s == 0) {
                 memcpy(slot_pos(d, 0), d->pos0, n3 * sizeof(double));
                 memset(slot_rabs(d, 0), 0, n * sizeof(uint32_t));
@@ -530,8 +585,7 @@ static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
                 const sac_gop_entry *e = &d->plan[d->plan_pos[d->seg_a + 1]];
                 const size_t next = e->seg_b;
                 if ((err = pred_decode_entry(d, &d->plan[d->plan_pos[next]], 1)) != SAC_OK) return err;
-                memcpy(d->a2, slot_pos(d, 0), n3 * sizeof(double));
-                d->a2_valid = 1;
+                hist_push(d);
                 memcpy(slot_pos(d, 0), slot_pos(d, 1), n3 * sizeof(double));
                 memcpy(slot_rabs(d, 0), slot_rabs(d, 1), n * sizeof(uint32_t));
                 d->seg_a = next;

@@ -78,21 +78,24 @@ typedef struct fit_trial {
 } fit_trial;
 
 /* Codes one inter-coded frame's fit byte and residuals into w: with choose, with each fit in
- * turn, keeping the smallest (fit records the choice), else with *fit. out and rabs receive
- * the decoded frame and its residual sizes. */
+ * turn, with and (format 1.6, where r has further references) without mixing them in, keeping
+ * the smallest (fit records the byte: the fit, and SAC_PRED_FIT_MIX), else with *fit. out and
+ * rabs receive the decoded frame and its residual sizes. */
 static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, const double *target, double dz_scale,
                             unsigned choices, int choose, uint8_t *fit, fit_trial *best, size_t n, sac_writer *w,
                             double *out, uint32_t *rabs)
 {
     sac_error err = SAC_OK;
-    if (choose && choices > 1) {
+    const unsigned nmore = r->nmore, mixes = nmore ? 2 : 1;
+    if (choose && choices * mixes > 1) {
         size_t best_size = SIZE_MAX;
         const int bframe = r->b != NULL;
         sac__pred_models_save(p, bframe, best->models_before);
-        for (unsigned c = 0; c < choices && err == SAC_OK; c++) {
+        for (unsigned c = 0; c < choices * mixes && err == SAC_OK; c++) {
             sac_writer *tw = best_size == SIZE_MAX ? &best->w : w; /* w is scratch until the end */
             size_t start = tw->size;
-            r->fit = c;
+            r->fit = c % choices;
+            r->nmore = c < choices ? nmore : 0; /* mixing first */
             sac__pred_models_load(p, bframe, best->models_before);
             err = sac__pred_inter_encode(p, msg, r, target, dz_scale, tw, out, rabs);
             if (err == SAC_ERROR_NUMERICAL && c > 0) { /* a fit that cannot code this frame is no candidate */
@@ -108,13 +111,14 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
                     sac__put_bytes(&best->w, w->data + start, size);
                 }
                 best_size = size;
-                *fit = (uint8_t)c;
+                *fit = (uint8_t)(r->fit | (r->nmore ? SAC_PRED_FIT_MIX : 0));
                 memcpy(best->out, out, 3 * n * sizeof(double));
                 memcpy(best->rabs, rabs, n * sizeof(uint32_t));
                 sac__pred_models_save(p, bframe, best->models_best);
             }
             if (tw == w) w->size = start;
         }
+        r->nmore = nmore;
         if (err == SAC_OK) {
             sac__put_u8(w, *fit);
             sac__put_bytes(w, best->w.data, best->w.size);
@@ -126,10 +130,14 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
         if (err == SAC_OK && sac__writer_error(&best->w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         return err;
     }
-    if (choose || *fit >= choices) *fit = 0;
-    r->fit = *fit;
+    if (choose || (*fit & 0x0F) >= choices) *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
+    if (!nmore) *fit &= 0x0F;
+    r->fit = *fit & 0x0F;
+    r->nmore = *fit & SAC_PRED_FIT_MIX ? nmore : 0;
     sac__put_u8(w, *fit);
-    return sac__pred_inter_encode(p, msg, r, target, dz_scale, w, out, rabs);
+    err = sac__pred_inter_encode(p, msg, r, target, dz_scale, w, out, rabs);
+    r->nmore = nmore;
+    return err;
 }
 
 /* One encode at absolute step; recon (t x n x 3 doubles) receives the decoded frames; fits
@@ -170,6 +178,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
                                             : SAC_PRED_CONN_LIST;
     sac__put_u8(&w, (uint8_t)conn); /* format 1.3: how MESH holds the faces */
     sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
+    const size_t nmore_max = o->mixed_refs < 0 ? 0 : o->mixed_refs == 0 ? SAC_PRED_MORE : (size_t)o->mixed_refs;
+    sac__put_u8(&w, (uint8_t)nmore_max); /* format 1.6: the further references frames may mix in */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
@@ -183,6 +193,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
+    uint32_t *plan_pos = sac__alloc(a, t, sizeof *plan_pos);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
     double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
     fit_trial trial;
@@ -191,9 +202,9 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     trial.rabs = sac__alloc(a, n, sizeof(uint32_t));
     trial.models_before = sac__alloc(a, 1, sac__pred_models_bytes());
     trial.models_best = sac__alloc(a, 1, sac__pred_models_bytes());
-    if (err == SAC_OK && (!plan || !rabs || !alt || !trial.out || !trial.rabs || !trial.models_before || !trial.models_best))
+    if (err == SAC_OK && (!plan || !plan_pos || !rabs || !alt || !trial.out || !trial.rabs || !trial.models_before || !trial.models_best))
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, NULL);
+    if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, plan_pos);
     st->bytes_pframes = st->bytes_iframes = 0;
     t0 = sac__now();
     for (size_t i = 1; i < t && err == SAC_OK; i++) {
@@ -211,7 +222,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__put_u32(&wr, (uint32_t)f);
             err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE, NULL, NULL,
                                          &wi, out);
-            sac_pred_refs r0 = {recon, NULL, NULL, NULL, 0.0, 0, 1};
+            sac_pred_refs r0 = {.a = recon, .fresh = 1};
             if (err == SAC_OK)
                 err = code_inter(p, msg, &r0, frames + f * 3 * n, 1.0, choices, choose, fits + f, &trial, n, &wr, alt,
                                  rabs + f * n);
@@ -231,11 +242,15 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
         } else {
             sec = sac__section_begin(&w, e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
             sac__put_u32(&w, (uint32_t)f);
-            sac_pred_refs r = {recon + (size_t)e->ref_a * 3 * n, sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
-                               e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
-                               e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
-                               e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0, 0,
-                               sac__gop_fresh_models(e, o->iframe_period)};
+            sac_pred_refs r = {.a = recon + (size_t)e->ref_a * 3 * n,
+                               .rabs_a = sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
+                               .a2 = e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
+                               .b = e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
+                               .alpha = e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0,
+                               .fresh = sac__gop_fresh_models(e, o->iframe_period)};
+            uint32_t more[SAC_PRED_MORE_MAX];
+            r.nmore = (unsigned)sac__gop_more_refs(plan, plan_pos, e, nmore_max, more);
+            for (unsigned j = 0; j < r.nmore; j++) r.more[j] = recon + (size_t)more[j] * 3 * n;
             const double dz = e->kind != SAC_GOP_B  ? 1.0
                               : sac__gop_is_leaf(e) ? SAC_PRED_B_LEAF_DEADZONE_SCALE
                                                     : SAC_PRED_B_DEADZONE_SCALE;
@@ -247,6 +262,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
         if (o->progress) o->progress(o->progress_user, i + 1, t);
     }
     sac__free(a, plan);
+    sac__free(a, plan_pos);
     sac__free(a, rabs);
     sac__free(a, alt);
     sac__writer_free(&trial.w);
@@ -357,6 +373,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     if (!(o->drift_max >= 0)) /* infinity is allowed: no cap */
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "drift_max must be >= 0 (0: the default, %g steps)", SAC_PRED_DRIFT_MAX_DEFAULT);
     if (o->gop > SAC_GOP_MAX) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "gop %u is above %d", o->gop, SAC_GOP_MAX);
+    if (o->mixed_refs < -1 || o->mixed_refs > SAC_PRED_MORE_MAX)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mixed_refs %d is not -1 (none), 0 (the default, %d) or 1..%d",
+                         o->mixed_refs, SAC_PRED_MORE, SAC_PRED_MORE_MAX);
     if (o->fits > SAC_PRED_FITS)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fits %u is above %d (the local fits format 1.2 defines)", o->fits, SAC_PRED_FITS);
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));

@@ -52,3 +52,27 @@ void sac__gop_plan(size_t t, unsigned gop, unsigned iframe_period, sac_gop_entry
     if (pos)
         for (size_t i = 0; i < t; i++) pos[plan[i].frame] = (uint32_t)i;
 }
+
+size_t sac__gop_more_refs(const sac_gop_entry *plan, const uint32_t *pos, const sac_gop_entry *e, size_t max,
+                          uint32_t *out)
+{
+    size_t c = 0;
+    uint32_t x;
+    if (e->kind == SAC_GOP_P) {
+        x = e->ref_a;
+    } else if (e->kind == SAC_GOP_B && !sac__gop_is_leaf(e)) {
+        if (e->seg_a != e->ref_a && c < max) out[c++] = e->seg_a;
+        if (e->seg_b != e->ref_b && c < max) out[c++] = e->seg_b;
+        x = e->seg_a;
+    } else {
+        return 0;
+    }
+    /* the anchor chain before x, back to the frame coded on its own that starts it */
+    while (c < max) {
+        const sac_gop_entry *ex = &plan[pos[x]];
+        if (ex->kind != SAC_GOP_P) break;
+        x = ex->ref_a;
+        out[c++] = x;
+    }
+    return c;
+}

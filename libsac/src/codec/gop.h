@@ -47,6 +47,16 @@ int sac__gop_fresh_models(const sac_gop_entry *e, unsigned iframe_period);
  * references are the frames next to it (the encoder affords such frames a wider dead zone). */
 int sac__gop_is_leaf(const sac_gop_entry *e);
 
+/* Format 1.6: the further references of entry e beside ref_a (and ref_b), nearest first, at
+ * most max of them, into out; returns how many. A P-frame's: the anchors before ref_a along the
+ * chain of P-frames, back to (and with) the frame coded on its own that starts it. A B-frame's
+ * that some frame refers to: its segment's anchors where they are not ref_a and ref_b, then the
+ * anchors before seg_a as for a P-frame. Leaves and frames coded on their own: none. A decoder
+ * that seeks holds them all: it walks the anchor chain from an I-frame. plan and pos as from
+ * sac__gop_plan. */
+size_t sac__gop_more_refs(const sac_gop_entry *plan, const uint32_t *pos, const sac_gop_entry *e, size_t max,
+                          uint32_t *out);
+
 /* Whether frame f (0 <= f < t) is an anchor. */
 int sac__gop_is_anchor(size_t t, unsigned gop, unsigned iframe_period, size_t f);
 

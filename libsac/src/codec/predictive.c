@@ -41,6 +41,7 @@
 #include "common/alloc.h"
 #include "geometry/gradient.h"
 #include "geometry/local_fit.h"
+#include "geometry/mix.h"
 
 #define MAX_CAND 6
 #define MAX_NB 8
@@ -368,11 +369,101 @@ static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pr
 
 static void predict_from(const sac_pred *p, size_t k, const double *ref, const double *ref2, double pred[3]);
 
+/* Format 1.6: v predicted from a mix of its references. Each reference's local fit carries v
+ * onto this frame, as predict_fit does; the mix is the one whose same mix of the fits best
+ * explains the decoded 2-ring itself (least squares over the ring's residuals, the weights
+ * summing to 1 and pulled toward the frame's own: all on ref a in a P-frame, the distance
+ * weights of a and b in a B-frame). A local shape is then predicted from several earlier
+ * ones: an elbow half bent is a mix of the frames where it was straight and where it was
+ * bent, which no single reference holds. The decoder fits the weights from what it has
+ * decoded: they cost no bits. Returns 0 where a fit of a or b fails (the caller's fallbacks
+ * apply); a further reference whose fit fails is left out. */
+#define MIX_REFS (2 + SAC_PRED_MORE_MAX)
+#if MIX_REFS > SAC_MIX_MAX
+#error "a mix of references takes more than SAC_MIX_MAX"
+#endif
+/* The pull toward the frame's own weights, relative to the references' mean squared ring
+ * residual. Measured under rate control at STED 0.02 and KG 0.5 % (order-free; bpvf with 0.01
+ * / 0.03 / 0.1 / 0.3 / 1): horse_collapse - / 1.875 / 1.852 / 1.838 / 1.826, the first 100
+ * frames of pdance - / 0.707 / 0.693 / 0.713 / -, all of pdance 0.738 (mixing in every frame
+ * that can) / - / 0.669 / - / 0.731. */
+#ifndef SAC_PRED_MIX_PRIOR /* bench/ablations_predictive.py builds with -DSAC_PRED_MIX_PRIOR=... */
+#define SAC_PRED_MIX_PRIOR 0.1
+#endif
+/* a mix whose weights add up in absolute value beyond this extrapolates too far to trust */
+#define MIX_MAX_ABS 8.0
+
+static int predict_mix(const sac_pred *p, size_t k, double pred[3])
+{
+    const sac_pred_refs *rf = p->refs;
+    const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
+    const size_t count = r1 - r0;
+    if (count < 3) return 0;
+    const double *refs[MIX_REFS];
+    double prior[MIX_REFS];
+    size_t nref = 0;
+    refs[nref] = rf->a, prior[nref++] = rf->b ? 1.0 - rf->alpha : 1.0;
+    if (rf->b) refs[nref] = rf->b, prior[nref++] = rf->alpha;
+    const size_t fixed = nref;
+    for (unsigned i = 0; i < rf->nmore && nref < MIX_REFS; i++) refs[nref] = rf->more[i], prior[nref++] = 0.0;
+    double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], sw[MAX_RING];
+    for (size_t i = 0; i < count; i++) {
+        const uint32_t u = p->ring[r0 + i];
+        w[i] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
+        sw[i] = sqrt(w[i]);
+        for (int r = 0; r < 3; r++) b[3 * i + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
+    }
+    const unsigned fit = rf->fit < SAC_PRED_FITS ? rf->fit : 0;
+    const uint32_t v = p->order[k];
+    double P[MIX_REFS][3], E[MIX_REFS][3 * MAX_RING], pr[MIX_REFS];
+    size_t used = 0;
+    for (size_t j = 0; j < nref; j++) {
+        const double *ref = refs[j];
+        for (size_t i = 0; i < count; i++)
+            for (int r = 0; r < 3; r++) a[3 * i + (size_t)r] = ref[3 * (size_t)p->ring[r0 + i] + (size_t)r];
+        double pc[3], qc[3], J[9];
+        if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) {
+            if (j < fixed) return 0;
+            continue;
+        }
+        const double *pv = ref + 3 * (size_t)v;
+        const double d[3] = {pv[0] - pc[0], pv[1] - pc[1], pv[2] - pc[2]};
+        for (int r = 0; r < 3; r++) P[used][r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
+        for (size_t i = 0; i < count; i++) {
+            const double *ai = a + 3 * i;
+            const double di[3] = {ai[0] - pc[0], ai[1] - pc[1], ai[2] - pc[2]};
+            for (int r = 0; r < 3; r++)
+                E[used][3 * i + (size_t)r] =
+                    sw[i] * (qc[r] + J[3 * r] * di[0] + J[3 * r + 1] * di[1] + J[3 * r + 2] * di[2] - b[3 * i + (size_t)r]);
+        }
+        pr[used++] = prior[j];
+    }
+    double beta[MIX_REFS];
+    memcpy(beta, pr, used * sizeof *beta);
+    if (used > fixed) {
+        double G[MIX_REFS * MIX_REFS];
+        for (size_t i = 0; i < used; i++)
+            for (size_t j = 0; j <= i; j++) {
+                double g = 0;
+                for (size_t x = 0; x < 3 * count; x++) g += E[i][x] * E[j][x];
+                G[i * used + j] = G[j * used + i] = g;
+            }
+        (void)sac__mix_weights(used, G, pr, SAC_PRED_MIX_PRIOR, MIX_MAX_ABS, beta);
+    }
+    for (int r = 0; r < 3; r++) {
+        double x = 0;
+        for (size_t j = 0; j < used; j++) x += beta[j] * P[j][r];
+        pred[r] = x;
+    }
+    return 1;
+}
+
 /* A B-frame: the local shape interpolated between the two references, each carried by the local fit
  * onto this frame's decoded 2-ring; where no fit exists, positions interpolated linearly. */
 static void predict(const sac_pred *p, size_t k, double pred[3])
 {
     const sac_pred_refs *rf = p->refs;
+    if (rf->nmore && predict_mix(p, k, pred)) return;
     if (!rf->b) {
         predict_from(p, k, rf->a, rf->a2, pred);
         return;

@@ -108,6 +108,22 @@ size_t sac__pred_models_bytes(void);
 void sac__pred_models_save(const sac_pred *p, int bframe, void *buf);
 void sac__pred_models_load(sac_pred *p, int bframe, const void *buf);
 
+/* Format 1.6: the most further references a frame's prediction mixes in (codec/gop.h,
+ * sac__gop_more_refs; the GRID section's byte says how many a stream's frames take). */
+#define SAC_PRED_MORE_MAX 16
+/* How many the encoder offers (0: none, the predictor of format 1.5). Measured under rate
+ * control at STED 0.02 and KG 0.5 % (order-free): 16 against 8 saves 1.3 % on pdance's first
+ * 100 frames (0.684 against 0.693 bpvf) and 1.8 % on chickencrossing (1.065 against 1.085),
+ * for twice the decoder's memory of past anchors. */
+#ifndef SAC_PRED_MORE /* bench/ablations_predictive.py builds with -DSAC_PRED_MORE=... */
+#define SAC_PRED_MORE 8
+#endif
+#if SAC_PRED_MORE > SAC_PRED_MORE_MAX
+#error "SAC_PRED_MORE exceeds SAC_PRED_MORE_MAX"
+#endif
+/* The fit byte's flag (format 1.6): the frame mixes its further references in. */
+#define SAC_PRED_FIT_MIX 0x10
+
 /* What an inter-coded frame is predicted from (all decoded frames, n x 3; see codec/gop.h). */
 typedef struct sac_pred_refs {
     const double *a;         /* P: the anchor before; B: the reference before */
@@ -119,6 +135,11 @@ typedef struct sac_pred_refs {
     unsigned fit;            /* the local fit, 0 .. SAC_PRED_FITS - 1 (format 1.2: the frame's fit byte) */
     int fresh;               /* format 1.4: the frame's entropy models start afresh
                                 (sac__gop_fresh_models; RFRAMEs: always) */
+    /* format 1.6: with nmore > 0 (the frame's fit byte says so) each vertex is predicted from
+     * a mix of a, b and these further decoded frames (sac__gop_more_refs), its weights fitted
+     * to the decoded 2-ring (predictive.c, predict_mix) */
+    const double *more[SAC_PRED_MORE_MAX];
+    unsigned nmore;
 } sac_pred_refs;
 
 /* The local fits a vertex's prediction may use (format 1.2; one per inter-coded frame, chosen
