@@ -8,8 +8,10 @@
  * map pulled toward the rigid one, as the frame's fit byte says (the encoder codes the frame
  * with each of the SAC_PRED_FITS fits and keeps the smallest). A P-frame has one reference
  * (the anchor before); a B-frame has one on each side and takes the mean of the two
- * predictions weighted by distance, which interpolates the local shape between them. Where
- * no fit exists, the
+ * predictions weighted by distance, which interpolates the local shape between them. From
+ * format 1.6 a frame may also mix in the anchors before its references (predict_mix): each
+ * vertex's mix is fitted to its decoded 2-ring, so a pose that comes back is predicted from
+ * where it was seen before. Where no fit exists, the
  * deformation gradient of a decoded neighbouring triangle carries v (Sumner's fourth vertex,
  * geometry/gradient.c); failing that v moves with its decoded neighbours (P) or is
  * interpolated (B); a component's first vertex moves with constant velocity (P).
