@@ -334,7 +334,9 @@ SAC_API sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_
 typedef struct sac_decoder sac_decoder;
 
 /* Parses the stream, decodes frame 0 and rebuilds the basis. The decoder keeps its own
- * copy of data. On failure *out is NULL and the context holds the message. */
+ * copy of data. On failure *out is NULL and the context holds the message. Predictive mode:
+ * it holds gop + 1 decoded frames of the current group and max(1, mixed_refs) past anchors,
+ * 24 bytes per vertex each (sac_stream_info says both). */
 SAC_API sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size,
                                      sac_decoder **out);
 SAC_API void sac_decoder_destroy(sac_decoder *dec);
