@@ -105,3 +105,25 @@ def stream_recrc(data, offset, length):
     import zlib
     body = bytes(data[offset:offset + 8 + length])
     data[offset + 8 + length:offset + 12 + length] = zlib.crc32(body).to_bytes(4, "little")
+
+
+def check_every_prefix(data, reconstruction, cuts=300):
+    """Cuts a predictive stream at about `cuts` places through it: each prefix is refused, or
+    decodes frames equal to the encoder's reconstruction until it fails cleanly (a SacError),
+    and only a prefix that lacks no more than the END section decodes every frame."""
+    import sac
+    nframes = len(reconstruction)
+    for cut in range(len(data) - 1, 0, -max(1, len(data) // cuts)):
+        try:
+            d = sac.Decoder(data[:cut], backend="cpu")
+        except sac.SacError:
+            continue
+        got = 0
+        try:
+            for f in range(nframes):
+                assert np.array_equal(d.next_frame(), reconstruction[f]), (cut, f)
+                got += 1
+        except sac.SacError:
+            pass
+        d.close()
+        assert got < nframes or cut >= len(data) - 16, cut

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sac
-from conftest import stream_recrc, stream_sections
+from conftest import check_every_prefix, stream_recrc, stream_sections
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz"
@@ -66,23 +66,8 @@ def test_a_stream_declaring_a_bad_gop_is_refused(sample, value):
 def test_every_prefix_of_a_grouped_stream_fails_cleanly_or_decodes_exactly(sample):
     faces, frames = sample
     res = sac.encode_with_details(faces, frames[:10], gop=4, step=0.05, backend="cpu")
-    data = res.data
     # every cut through the frame sections, in steps that land in every section
-    for cut in range(len(data) - 1, 0, -max(1, len(data) // 300)):
-        try:
-            d = sac.Decoder(data[:cut], backend="cpu")
-        except sac.SacError:
-            continue
-        got = 0
-        try:
-            for f in range(10):
-                frame = d.next_frame()
-                assert np.array_equal(frame, res.reconstruction[f]), (cut, f)
-                got += 1
-        except sac.SacError:
-            pass
-        d.close()
-        assert got < 10 or cut >= len(data) - 16, cut
+    check_every_prefix(res.data, res.reconstruction)
 
 
 def test_random_access_frames_from_frame_0_are_chosen_when_smaller(sample):

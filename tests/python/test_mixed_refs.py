@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sac
-from conftest import grid_sheet, stream_recrc, stream_sections
+from conftest import check_every_prefix, grid_sheet, stream_recrc, stream_sections
 
 INTER = (3, 6)  # PFRAME, BFRAME
 MIX = 0x10
@@ -74,22 +74,8 @@ def test_seeking_decodes_the_frames_playback_does(sheet):
 def test_every_prefix_of_a_mixed_stream_fails_cleanly_or_decodes_exactly(sheet):
     faces, frames = sheet
     res = sac.encode_with_details(faces, frames[:30], step=0.03, gop=4, backend="cpu")
-    data = res.data
-    assert any(b & MIX for b in flagged(data).values())
-    for cut in range(len(data) - 1, 0, -max(1, len(data) // 200)):
-        try:
-            d = sac.Decoder(data[:cut], backend="cpu")
-        except sac.SacError:
-            continue
-        got = 0
-        try:
-            for f in range(30):
-                assert np.array_equal(d.next_frame(), res.reconstruction[f]), (cut, f)
-                got += 1
-        except sac.SacError:
-            pass
-        d.close()
-        assert got < 30 or cut >= len(data) - 16, cut
+    assert any(b & MIX for b in flagged(res.data).values())
+    check_every_prefix(res.data, res.reconstruction, cuts=200)
 
 
 def test_fewer_references_hold_the_decoder_to_them(sheet):

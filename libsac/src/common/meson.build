@@ -1,1 +1,1 @@
-sac_sources += files('alloc.c', 'error.c', 'bytes.c', 'crc32.c')
+sac_sources += files('alloc.c', 'error.c', 'bytes.c', 'crc32.c', 'cholesky.c')

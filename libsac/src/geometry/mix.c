@@ -4,34 +4,7 @@
 #include <math.h>
 #include <string.h>
 
-/* Solves the n x n symmetric positive definite A x = y in place (A destroyed, x in y) by
- * Cholesky; 0 if A is not positive definite. */
-static int solve_spd(size_t n, double *A, double *y)
-{
-    for (size_t j = 0; j < n; j++) {
-        double d = A[j * n + j];
-        for (size_t k = 0; k < j; k++) d -= A[j * n + k] * A[j * n + k];
-        if (!(d > 0)) return 0;
-        d = sqrt(d);
-        A[j * n + j] = d;
-        for (size_t i = j + 1; i < n; i++) {
-            double x = A[i * n + j];
-            for (size_t k = 0; k < j; k++) x -= A[i * n + k] * A[j * n + k];
-            A[i * n + j] = x / d;
-        }
-    }
-    for (size_t i = 0; i < n; i++) {
-        double x = y[i];
-        for (size_t k = 0; k < i; k++) x -= A[i * n + k] * y[k];
-        y[i] = x / A[i * n + i];
-    }
-    for (size_t i = n; i-- > 0;) {
-        double x = y[i];
-        for (size_t k = i + 1; k < n; k++) x -= A[k * n + i] * y[k];
-        y[i] = x / A[i * n + i];
-    }
-    return 1;
-}
+#include "common/cholesky.h"
 
 int sac__mix_weights(size_t k, const double *G, const double *prior, double rel_mu, double max_abs, double *beta)
 {
@@ -53,7 +26,8 @@ int sac__mix_weights(size_t k, const double *G, const double *prior, double rel_
         A[i * n + i] += mu;
         y[i] = -(Gp[i + 1] - Gp[0]);
     }
-    if (!solve_spd(n, A, y)) return 0;
+    if (sac__chol_dense(n, A)) return 0;
+    sac__chol_solve(n, A, y);
     double abs_sum = 0;
     for (size_t i = 0; i < n; i++) beta[i + 1] += y[i], beta[0] -= y[i];
     for (size_t i = 0; i < k; i++) abs_sum += fabs(beta[i]);

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "common/alloc.h"
+#include "common/cholesky.h"
 #include "mesh/laplacian.h"
 
 void sac__projection_free(const sac_allocator *a, sac_projection *p)
@@ -58,23 +59,6 @@ static cholmod_sparse *build_ctc(const sac_allocator *a, size_t nverts, size_t n
 }
 
 /* Cholesky of the l x l SPD matrix G in place (lower triangle, row-major); -1 if not SPD */
-static int chol_dense(size_t l, double *G)
-{
-    for (size_t j = 0; j < l; j++) {
-        double s = G[j * l + j];
-        for (size_t k = 0; k < j; k++) s -= G[j * l + k] * G[j * l + k];
-        if (!(s > 0.0)) return -1;
-        double d = sqrt(s);
-        G[j * l + j] = d;
-        for (size_t i = j + 1; i < l; i++) {
-            double t = G[i * l + j];
-            for (size_t k = 0; k < j; k++) t -= G[i * l + k] * G[j * l + k];
-            G[i * l + j] = t / d;
-        }
-    }
-    return 0;
-}
-
 static sac_error build_vertex(const sac_allocator *a, cholmod_common *cc, size_t nverts,
                               size_t ntris, const uint32_t *faces, const double *positions,
                               const sac_mhb *basis, double *PmT, sac_message *msg)
@@ -146,21 +130,13 @@ static sac_error build_lsq(const sac_allocator *a, size_t ntris, size_t l, const
             G[k1 * l + k2] = G[k2 * l + k1] = s;
         }
     sac_error err = SAC_OK;
-    if (chol_dense(l, G)) {
+    if (sac__chol_dense(l, G)) {
         err = sac__fail(msg, SAC_ERROR_NUMERICAL, "projection: (C H)^T (C H) is singular");
     } else {
         /* row j of Pm^T = G^-1 (row j of R) */
         for (size_t j = 0; j < m; j++) {
-            for (size_t i = 0; i < l; i++) {
-                double s = Rt[i * m + j];
-                for (size_t k = 0; k < i; k++) s -= G[i * l + k] * x[k];
-                x[i] = s / G[i * l + i];
-            }
-            for (size_t i = l; i-- > 0;) {
-                double s = x[i];
-                for (size_t k = i + 1; k < l; k++) s -= G[k * l + i] * x[k];
-                x[i] = s / G[i * l + i];
-            }
+            for (size_t i = 0; i < l; i++) x[i] = Rt[i * m + j];
+            sac__chol_solve(l, G, x);
             memcpy(PmT + j * l, x, l * sizeof *x);
         }
     }
