@@ -244,8 +244,9 @@ typedef struct sac_encode_options {
     uint32_t *vertex_map;
     /* Predictive mode: how far, in steps, the encoder may follow the error its decoded
      * neighbours share (STED hardly sees a shared error, and following it saves bits; KG sees
-     * it). 0 = the default, 3 steps, and with both error targets (target_kg and target_sted)
-     * whichever of 3 steps and no cap gives the smaller stream (two searches; the stream does
+     * it). 0 = the default, 3 steps; with both error targets (target_kg and target_sted) the
+     * encoder also searches under other caps and keeps the smallest stream: no cap where STED
+     * binds under 3 steps, 1.5 (then 1) where KG binds (two or three searches; the stream does
      * not record which, and with no cap the bounds do not hold: set 3 to keep them);
      * INFINITY = no cap. The error bounds above grow with it:
      * drift_max + 1.14 steps in P-frames, drift_max + 3.97 in B-frames. At loose targets a

@@ -61,6 +61,11 @@ static unsigned pass_gop(const sac_encode_options *o, double s)
  * 10 % window left up to 5 % of the rate on the table). */
 #define SAC_RATE_TIGHT 0.97
 #define SAC_RATE_PASSES 10
+/* A search that starts from a nearby search's step (another drift cap) moves by this factor
+ * until it brackets the target, not by 4. */
+#define SAC_RATE_WARM_SPREAD 1.25
+/* The tighter drift cap tried where KG binds (see sac__encode_predictive). */
+#define SAC_RATE_KG_CAP 1.5
 
 typedef struct pass_result {
     uint8_t *data;
@@ -309,12 +314,15 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
 static sac_error rate_search(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
                              size_t t, const uint32_t *faces, const double *frames, size_t ncomp, double unit,
                              uint8_t *fits, const uint32_t *ids, const uint32_t *trav, double *recon, double *best_recon,
-                             pass_result *best, double *best_s, sac_encode_stats *st)
+                             pass_result *best, double *best_s, double spread, sac_encode_stats *st)
 {
     sac_error err = SAC_OK;
     /* Errors grow with the step, the rate falls: the side that meets the target is the
      * small steps for an error target and the large ones for a bpvf target. Keep the
-     * step nearest the other side that still meets it. */
+     * step nearest the other side that still meets it. spread: the factor the step moves by
+     * until the target is bracketed: 4 from a guess; less from a nearby search's step, which
+     * then is not kept without a look at the other side (it meets the target, a step on the
+     * other side of its last one may too). */
     const int err_target = o->target_bpvf <= 0;
     double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0, s_chosen = 0;
     pass_result cur;
@@ -344,17 +352,53 @@ static sac_error rate_search(const sac_allocator *a, sac_message *msg, const sac
         } else {
             sac__free(a, cur.data);
         }
-        if (meets && r >= SAC_RATE_TIGHT) break;
+        if (meets && r >= SAC_RATE_TIGHT && (passes > 1 || spread == 4.0)) break; /* a warm start brackets first */
         if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
         if (meets) s_ok = s;
         else s_bad = s;
         if (s_ok > 0 && s_bad > 0) s = sqrt(s_ok * s_bad);
-        else if (s_ok > 0) s = err_target ? s * 4 : s / 4;
-        else s = err_target ? s / 4 : s * 4;
+        else if (s_ok > 0) s = err_target ? s * spread : s / spread;
+        else s = err_target ? s / spread : s * spread;
         if (s < 1e-6 || s > 1e4) break;
     }
     st->rate_iterations += passes;
     return err;
+}
+
+/* The rate control's search again with drift cap `cap`, starting from the step best_s of the
+ * search that made best (if any); the smaller stream that meets the targets ends in best,
+ * best_s and best_recon (*best_recon swapped with scratch, not copied). */
+static sac_error rate_search_cap(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, double cap,
+                                 size_t n, size_t m, size_t t, const uint32_t *faces, const double *frames, size_t ncomp,
+                                 double unit, uint8_t *fits, const uint32_t *ids, const uint32_t *trav, double *recon,
+                                 double **best_recon, pass_result *best, double *best_s, sac_encode_stats *st)
+{
+    sac_encode_options alt_o = *o;
+    alt_o.drift_max = cap;
+    if (best->data) alt_o.step = *best_s; /* a nearby cap's step is close: bracket it finely */
+    pass_result alt = {0};
+    double alt_s = 0, *alt_recon = sac__alloc(a, t * 3 * n, sizeof(double));
+    if (!alt_recon) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    sac_error err = rate_search(a, msg, &alt_o, n, m, t, faces, frames, ncomp, unit, fits, ids, trav, recon, alt_recon,
+                                &alt, &alt_s, best->data ? SAC_RATE_WARM_SPREAD : 4.0, st);
+    if (err == SAC_OK && alt.data && (!best->data || alt.size < best->size)) {
+        sac__free(a, best->data);
+        *best = alt;
+        alt.data = NULL;
+        *best_s = alt_s;
+        double *swap = *best_recon;
+        *best_recon = alt_recon;
+        alt_recon = swap;
+    }
+    sac__free(a, alt.data);
+    sac__free(a, alt_recon);
+    return err;
+}
+
+/* Which of the two error targets binds in r: 1 if KG (its share of its target is the larger). */
+static int kg_binds(const sac_encode_options *o, const pass_result *r)
+{
+    return r->kg / o->target_kg > r->sted / o->target_sted;
 }
 
 sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
@@ -405,37 +449,26 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
                           trav, recon, &best, st);
         st->rate_iterations = 1;
     } else {
-        /* With both error targets and the default cap the encoder also tries no cap and keeps
-         * the smaller stream: measured under rate control (libsac 0.6.1, bench/README.md), no
-         * cap wins where STED binds and KG has room (KG <= 1 %, STED <= 0.03: 4 to 7 % fewer
-         * bits on four of the five shared animations), the cap where KG binds. */
+        /* With both error targets and the default cap the encoder also searches with no cap,
+         * then, where KG binds in the smaller stream, with a tighter cap, and keeps the
+         * smallest. No cap wins where STED binds and KG has room: measured under rate control
+         * (libsac 0.6.1, bench/README.md) at KG <= 1 %, STED <= 0.03 by 4 to 7 % on four of the
+         * five shared animations, and on samba even at KG 0.5 %, STED 0.02, where KG binds
+         * (libsac 0.7.1, order-free: 0.973 bpvf against 0.998 with a cap of 1.5). A tighter
+         * cap (SAC_RATE_KG_CAP) trades STED room for KG: on chickencrossing there (KG binding
+         * under 3 steps, 1.085 bpvf) 2 gives 1.058, 1.5 1.046 (both targets nearly binding),
+         * 1.25 1.052 and 1 1.083 (STED binding). */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
         double best_s = 0;
         st->rate_iterations = 0;
         err = rate_search(a, msg, o, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav, recon, best_recon,
-                          &best, &best_s, st);
-        if (err == SAC_OK && auto_cap) {
-            sac_encode_options uncapped = *o;
-            uncapped.drift_max = INFINITY;
-            if (best.data) uncapped.step = best_s; /* its search starts where the capped one ended */
-            pass_result alt = {0};
-            double alt_s = 0, *alt_recon = sac__alloc(a, t * 3 * n, sizeof(double));
-            if (!alt_recon) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-            if (err == SAC_OK)
-                err = rate_search(a, msg, &uncapped, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav, recon,
-                                  alt_recon, &alt, &alt_s, st);
-            if (err == SAC_OK && alt.data && (!best.data || alt.size < best.size)) {
-                sac__free(a, best.data);
-                best = alt;
-                alt.data = NULL;
-                best_s = alt_s;
-                double *swap = best_recon; /* the winner's reconstruction, without a copy */
-                best_recon = alt_recon;
-                alt_recon = swap;
-            }
-            sac__free(a, alt.data);
-            sac__free(a, alt_recon);
-        }
+                          &best, &best_s, 4.0, st);
+        if (err == SAC_OK && auto_cap)
+            err = rate_search_cap(a, msg, o, INFINITY, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav,
+                                  recon, &best_recon, &best, &best_s, st);
+        if (err == SAC_OK && auto_cap && best.data && kg_binds(o, &best))
+            err = rate_search_cap(a, msg, o, SAC_RATE_KG_CAP, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids,
+                                  trav, recon, &best_recon, &best, &best_s, st);
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {
