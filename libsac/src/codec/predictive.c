@@ -343,29 +343,54 @@ static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
  * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
  * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. Returns
  * 0 with fewer than 3 points. */
-static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pred[3])
+/* v's decoded 2-ring in this frame: b its positions, w its weights (neighbours corrected in
+ * this frame, a non-zero residual, carry this frame's measured motion, the others only echo
+ * their prediction: the corrected ones weigh 3 times more; measured: 2.5 % fewer bits at equal
+ * STED on pdance and horse_collapse, 1/4 costs 10 % more, 10 costs 3 % more). Returns the
+ * ring's size. */
+static size_t ring_current(const sac_pred *p, size_t k, double b[3 * MAX_RING], double w[MAX_RING])
 {
     const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
-    if (r1 - r0 < 3) return 0;
-    const double *pv = ref + 3 * (size_t)p->order[k];
-    /* neighbours corrected in this frame (a non-zero residual) carry this frame's measured
-     * motion, the others only echo their prediction: the corrected ones weigh 3 times more
-     * (measured: 2.5 % fewer bits at equal STED on pdance and horse_collapse; 1/4 costs 10 %
-     * more, 10 costs 3 % more) */
-    double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], pc[3], qc[3], J[9];
-    size_t count = 0;
-    for (uint32_t i = r0; i < r1; i++, count++) {
+    for (uint32_t i = r0; i < r1; i++) {
         const uint32_t u = p->ring[i];
-        w[count] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
-        for (int r = 0; r < 3; r++) {
-            a[3 * count + (size_t)r] = ref[3 * (size_t)u + (size_t)r];
-            b[3 * count + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
-        }
+        const size_t j = i - r0;
+        w[j] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
+        for (int r = 0; r < 3; r++) b[3 * j + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
     }
+    return r1 - r0;
+}
+
+/* The same ring's positions in the reference frame ref. */
+static void ring_ref(const sac_pred *p, size_t k, const double *ref, double a[3 * MAX_RING])
+{
+    const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
+    for (uint32_t i = r0; i < r1; i++)
+        for (int r = 0; r < 3; r++) a[3 * (i - r0) + (size_t)r] = ref[3 * (size_t)p->ring[i] + (size_t)r];
+}
+
+/* x carried by the local fit (pc, qc, J) of geometry/local_fit.h: qc + J (x - pc). */
+static void fit_apply(const double pc[3], const double qc[3], const double J[9], const double x[3], double out[3])
+{
+    const double d[3] = {x[0] - pc[0], x[1] - pc[1], x[2] - pc[2]};
+    for (int r = 0; r < 3; r++) out[r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
+}
+
+/* The local motion that best maps v's decoded 2-ring from the reference frame to this frame
+ * (geometry/local_fit.c), applied to v. Fit 0: the rigid motion (Kabsch). Fitting over up to
+ * 16 decoded vertices averages out their quantization noise, which a single triangle's
+ * deformation gradient amplifies. Fits 1..3: an affine map with a ridge toward the rigid one,
+ * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
+ * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. Returns
+ * 0 with fewer than 3 points. */
+static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pred[3])
+{
+    if (p->ring_start[k + 1] - p->ring_start[k] < 3) return 0;
+    double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], pc[3], qc[3], J[9];
+    const size_t count = ring_current(p, k, b, w);
+    ring_ref(p, k, ref, a);
     const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
     if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) return 0;
-    double d[3] = {pv[0] - pc[0], pv[1] - pc[1], pv[2] - pc[2]};
-    for (int r = 0; r < 3; r++) pred[r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
+    fit_apply(pc, qc, J, ref + 3 * (size_t)p->order[k], pred);
     return 1;
 }
 
@@ -409,34 +434,25 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
     const size_t fixed = nref;
     for (unsigned i = 0; i < rf->nmore && nref < MIX_REFS; i++) refs[nref] = rf->more[i], prior[nref++] = 0.0;
     double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], sw[MAX_RING];
-    for (size_t i = 0; i < count; i++) {
-        const uint32_t u = p->ring[r0 + i];
-        w[i] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
-        sw[i] = sqrt(w[i]);
-        for (int r = 0; r < 3; r++) b[3 * i + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
-    }
+    ring_current(p, k, b, w);
+    for (size_t i = 0; i < count; i++) sw[i] = sqrt(w[i]);
     const unsigned fit = rf->fit < SAC_PRED_FITS ? rf->fit : 0;
     const uint32_t v = p->order[k];
     double P[MIX_REFS][3], E[MIX_REFS][3 * MAX_RING], pr[MIX_REFS];
     size_t used = 0;
     for (size_t j = 0; j < nref; j++) {
         const double *ref = refs[j];
-        for (size_t i = 0; i < count; i++)
-            for (int r = 0; r < 3; r++) a[3 * i + (size_t)r] = ref[3 * (size_t)p->ring[r0 + i] + (size_t)r];
+        ring_ref(p, k, ref, a);
         double pc[3], qc[3], J[9];
         if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) {
             if (j < fixed) return 0;
             continue;
         }
-        const double *pv = ref + 3 * (size_t)v;
-        const double d[3] = {pv[0] - pc[0], pv[1] - pc[1], pv[2] - pc[2]};
-        for (int r = 0; r < 3; r++) P[used][r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
-        for (size_t i = 0; i < count; i++) {
-            const double *ai = a + 3 * i;
-            const double di[3] = {ai[0] - pc[0], ai[1] - pc[1], ai[2] - pc[2]};
-            for (int r = 0; r < 3; r++)
-                E[used][3 * i + (size_t)r] =
-                    sw[i] * (qc[r] + J[3 * r] * di[0] + J[3 * r + 1] * di[1] + J[3 * r + 2] * di[2] - b[3 * i + (size_t)r]);
+        fit_apply(pc, qc, J, ref + 3 * (size_t)v, P[used]);
+        for (size_t i = 0; i < count; i++) { /* the fit's residual on the ring, sqrt-weighted */
+            double ai[3];
+            fit_apply(pc, qc, J, a + 3 * i, ai);
+            for (int r = 0; r < 3; r++) E[used][3 * i + (size_t)r] = sw[i] * (ai[r] - b[3 * i + (size_t)r]);
         }
         pr[used++] = prior[j];
     }
