@@ -307,50 +307,65 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
     return kg > sted ? kg : sted;
 }
 
+/* What every pass of a rate-controlled encode shares: the input, the scratch (recon, the
+ * frames' fit choices fits) and the step and group size of the pass whose fit choices later
+ * passes reuse (chosen_step, chosen_gop). */
+typedef struct rate_job {
+    const sac_allocator *a;
+    sac_message *msg;
+    size_t n, m, t, ncomp;
+    const uint32_t *faces, *ids, *trav;
+    const double *frames;
+    double unit, *recon;
+    uint8_t *fits;
+    double chosen_step;
+    unsigned chosen_gop;
+    sac_encode_stats *st;
+} rate_job;
+
 /* The rate control's search under o's targets and drift cap: best receives the stream of the
  * step kept (best->data NULL if none met the target), best_recon its reconstruction, *best_s
- * the step; recon is scratch, fits the frames' fit choices (shared between passes); adds its
- * passes to st->rate_iterations. */
-static sac_error rate_search(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
-                             size_t t, const uint32_t *faces, const double *frames, size_t ncomp, double unit,
-                             uint8_t *fits, const uint32_t *ids, const uint32_t *trav, double *recon, double *best_recon,
-                             pass_result *best, double *best_s, double spread, sac_encode_stats *st)
+ * the step; adds its passes to st->rate_iterations. spread: the factor the step moves by until
+ * the target is bracketed: 4 from a guess; less from a nearby search's step, which then is not
+ * kept without a look at the other side (it meets the target, a step on the other side of its
+ * last one may too). */
+static sac_error rate_search(rate_job *j, const sac_encode_options *o, double spread, double *best_recon,
+                             pass_result *best, double *best_s)
 {
     sac_error err = SAC_OK;
+    const size_t n = j->n, t = j->t;
     /* Errors grow with the step, the rate falls: the side that meets the target is the
      * small steps for an error target and the large ones for a bpvf target. Keep the
-     * step nearest the other side that still meets it. spread: the factor the step moves by
-     * until the target is bracketed: 4 from a guess; less from a nearby search's step, which
-     * then is not kept without a look at the other side (it meets the target, a step on the
-     * other side of its last one may too). */
+     * step nearest the other side that still meets it. */
     const int err_target = o->target_bpvf <= 0;
-    double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0, s_chosen = 0;
+    double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0;
     pass_result cur;
-    unsigned gop_chosen = 0;
     unsigned passes = 0;
     while (passes < MAX_PASSES) {
         /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
-         * choices of an earlier one within a factor 2 of its step (the best fit depends on
-         * the motion far more than on the step). */
+         * choices of an earlier one within a factor 2 of its step with the same group size,
+         * under any drift cap (the best fit depends on the motion far more than on the step or
+         * the cap; libsac 0.7.1 shares them between the searches of the caps: bench/README.md). */
         const unsigned gop = pass_gop(o, s);
-        const int choose = !(s_chosen > 0 && s < 2 * s_chosen && s > s_chosen / 2 && gop == gop_chosen);
-        if (choose) s_chosen = s, gop_chosen = gop;
-        err = encode_pass(a, msg, o, n, m, t, faces, frames, ncomp, s * unit, gop, fits, choose, ids, trav, recon, &cur, st);
-        if (err == SAC_OK) err = measure(msg, o, n, m, t, faces, frames, recon, &cur);
+        const int choose = !(j->chosen_step > 0 && s < 2 * j->chosen_step && s > j->chosen_step / 2 && gop == j->chosen_gop);
+        if (choose) j->chosen_step = s, j->chosen_gop = gop;
+        err = encode_pass(j->a, j->msg, o, n, j->m, t, j->faces, j->frames, j->ncomp, s * j->unit, gop, j->fits, choose,
+                          j->ids, j->trav, j->recon, &cur, j->st);
+        if (err == SAC_OK) err = measure(j->msg, o, n, j->m, t, j->faces, j->frames, j->recon, &cur);
         passes++;
         if (err != SAC_OK) {
-            sac__free(a, cur.data);
+            sac__free(j->a, cur.data);
             break;
         }
         double r = ratio(o, &cur, n, t);
         int meets = r <= 1.0;
         if (meets && (!best->data || (err_target ? s > *best_s : s < *best_s))) {
-            sac__free(a, best->data);
+            sac__free(j->a, best->data);
             *best = cur;
             *best_s = s;
-            memcpy(best_recon, recon, t * 3 * n * sizeof(double));
+            memcpy(best_recon, j->recon, t * 3 * n * sizeof(double));
         } else {
-            sac__free(a, cur.data);
+            sac__free(j->a, cur.data);
         }
         if (meets && r >= SAC_RATE_TIGHT && (passes > 1 || spread == 4.0)) break; /* a warm start brackets first */
         if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
@@ -361,28 +376,25 @@ static sac_error rate_search(const sac_allocator *a, sac_message *msg, const sac
         else s = err_target ? s / spread : s * spread;
         if (s < 1e-6 || s > 1e4) break;
     }
-    st->rate_iterations += passes;
+    j->st->rate_iterations += passes;
     return err;
 }
 
 /* The rate control's search again with drift cap `cap`, starting from the step best_s of the
  * search that made best (if any); the smaller stream that meets the targets ends in best,
  * best_s and best_recon (*best_recon swapped with scratch, not copied). */
-static sac_error rate_search_cap(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, double cap,
-                                 size_t n, size_t m, size_t t, const uint32_t *faces, const double *frames, size_t ncomp,
-                                 double unit, uint8_t *fits, const uint32_t *ids, const uint32_t *trav, double *recon,
-                                 double **best_recon, pass_result *best, double *best_s, sac_encode_stats *st)
+static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, double cap, double **best_recon,
+                                 pass_result *best, double *best_s)
 {
     sac_encode_options alt_o = *o;
     alt_o.drift_max = cap;
     if (best->data) alt_o.step = *best_s; /* a nearby cap's step is close: bracket it finely */
     pass_result alt = {0};
-    double alt_s = 0, *alt_recon = sac__alloc(a, t * 3 * n, sizeof(double));
-    if (!alt_recon) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    sac_error err = rate_search(a, msg, &alt_o, n, m, t, faces, frames, ncomp, unit, fits, ids, trav, recon, alt_recon,
-                                &alt, &alt_s, best->data ? SAC_RATE_WARM_SPREAD : 4.0, st);
+    double alt_s = 0, *alt_recon = sac__alloc(j->a, j->t * 3 * j->n, sizeof(double));
+    if (!alt_recon) return sac__fail(j->msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    sac_error err = rate_search(j, &alt_o, best->data ? SAC_RATE_WARM_SPREAD : 4.0, alt_recon, &alt, &alt_s);
     if (err == SAC_OK && alt.data && (!best->data || alt.size < best->size)) {
-        sac__free(a, best->data);
+        sac__free(j->a, best->data);
         *best = alt;
         alt.data = NULL;
         *best_s = alt_s;
@@ -390,8 +402,8 @@ static sac_error rate_search_cap(const sac_allocator *a, sac_message *msg, const
         *best_recon = alt_recon;
         alt_recon = swap;
     }
-    sac__free(a, alt.data);
-    sac__free(a, alt_recon);
+    sac__free(j->a, alt.data);
+    sac__free(j->a, alt_recon);
     return err;
 }
 
@@ -461,14 +473,12 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
         double best_s = 0;
         st->rate_iterations = 0;
-        err = rate_search(a, msg, o, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav, recon, best_recon,
-                          &best, &best_s, 4.0, st);
-        if (err == SAC_OK && auto_cap)
-            err = rate_search_cap(a, msg, o, INFINITY, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids, trav,
-                                  recon, &best_recon, &best, &best_s, st);
+        rate_job job = {.a = a, .msg = msg, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents, .faces = faces,
+                        .ids = ids, .trav = trav, .frames = frames, .unit = unit, .recon = recon, .fits = fits, .st = st};
+        err = rate_search(&job, o, 4.0, best_recon, &best, &best_s);
+        if (err == SAC_OK && auto_cap) err = rate_search_cap(&job, o, INFINITY, &best_recon, &best, &best_s);
         if (err == SAC_OK && auto_cap && best.data && kg_binds(o, &best))
-            err = rate_search_cap(a, msg, o, SAC_RATE_KG_CAP, n, m, t, faces, frames, topo->ncomponents, unit, fits, ids,
-                                  trav, recon, &best_recon, &best, &best_s, st);
+            err = rate_search_cap(&job, o, SAC_RATE_KG_CAP, &best_recon, &best, &best_s);
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {
