@@ -39,7 +39,7 @@ extern "C" {
 
 #define SAC_VERSION_MAJOR 0
 #define SAC_VERSION_MINOR 7
-#define SAC_VERSION_PATCH 0
+#define SAC_VERSION_PATCH 1
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
 
@@ -245,9 +245,9 @@ typedef struct sac_encode_options {
     /* Predictive mode: how far, in steps, the encoder may follow the error its decoded
      * neighbours share (STED hardly sees a shared error, and following it saves bits; KG sees
      * it). 0 = the default, 3 steps; with both error targets (target_kg and target_sted) the
-     * encoder also searches under other caps and keeps the smallest stream: no cap where STED
-     * binds under 3 steps, 1.5 (then 1) where KG binds (two or three searches; the stream does
-     * not record which, and with no cap the bounds do not hold: set 3 to keep them);
+     * encoder also searches with no cap and then, where KG binds in the smaller stream, with
+     * 1.5 steps, and keeps the smallest (two or three searches; the stream does not record
+     * which, and with no cap the bounds do not hold: set 3 to keep them);
      * INFINITY = no cap. The error bounds above grow with it:
      * drift_max + 1.14 steps in P-frames, drift_max + 3.97 in B-frames. At loose targets a
      * larger cap is cheaper: with no cap, STED 0.1 costs 2 to 15 % fewer bits on the shared

@@ -47,9 +47,9 @@ def _encode_args(p):
                    help="predictive mode: local fits tried per frame, 1..4 (default 0: all; 1: rigid only, fastest)")
     p.add_argument("--drift-max", type=float, default=0.0,
                    help="predictive mode: how far (steps) the encoder may follow its neighbours' shared error "
-                        "(default 0: 3; with both --target-kg and --target-sted also no cap where STED binds, "
-                        "1.5 then 1 where KG binds, the smallest kept; inf: no cap; larger is cheaper at "
-                        "loose STED targets, KG grows)")
+                        "(default 0: 3; with both --target-kg and --target-sted also no cap, then 1.5 where "
+                        "KG binds, the smallest kept; inf: no cap; larger is cheaper at loose STED "
+                        "targets, KG grows)")
     p.add_argument("--mixed-refs", type=int, default=8,
                    help="predictive mode: past anchors a frame may mix into its prediction, 0..16 (default 8; 0: "
                         "none; the decoder holds that many past frames)")

@@ -142,8 +142,8 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
     only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
     smallest kept (1: the rigid fit alone, about 4 times faster to encode); drift_max (3
-    steps; with both error targets the encoder also tries no cap where STED binds and 1.5
-    (then 1) where KG binds, keeping the smallest; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
+    steps; with both error targets the encoder also tries no cap, then 1.5 where KG binds,
+    keeping the smallest; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
     shared error: a larger cap is cheaper at loose STED targets and lets KG grow; mixed_refs
     (8; 0..16, 0: none) how many past anchors a frame may mix into its prediction (format 1.6:
     the decoder fits each vertex's mix to its decoded neighbourhood; it holds that many past
