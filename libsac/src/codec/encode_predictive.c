@@ -359,7 +359,9 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, double sp
         }
         double r = ratio(o, &cur, n, t);
         int meets = r <= 1.0;
-        if (meets && (!best->data || (err_target ? s > *best_s : s < *best_s))) {
+        /* of the passes that meet an error target the smallest stream is kept, not the largest
+         * step: the error is not quite monotonic in the step (dead zones, fit choices) */
+        if (meets && (!best->data || (err_target ? cur.size < best->size : s < *best_s))) {
             sac__free(j->a, best->data);
             *best = cur;
             *best_s = s;
