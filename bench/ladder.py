@@ -4,6 +4,7 @@ one stream kind, appended to a CSV with rd.py's columns (a rerun skips the rows 
 
     python3 bench/ladder.py OUT.csv [--kind kept|free|faces] [--animations a,b] [--kg 0.5]
                                     [--cell 0.02,0.5[;0.1,5]] [--cell-nocap] [--no-ladder]
+                                    [--drift-max 1.5[,2]]
 
 --kind: kept (the default options, both orders kept), free (reorder=True), faces
 (reorder="faces"). --kg adds a target_kg run per animation (the Pareto cell needs KG <= 0.5 %
@@ -11,7 +12,8 @@ too, which a STED target does not promise). --cell STED,KG adds one run with bot
 (libsac 0.6.1: the largest step that meets both, the Pareto cell in one run; several cells
 separated by ";"), --cell-nocap the same runs with drift_max=inf too (cheaper at loose levels,
 where a STED target alone lets KG pass the level's bound); --no-ladder runs only the --kg and
---cell rows. Run it from a frozen copy of the tree with
+--cell rows; --drift-max runs the --cell rows with each of the given caps instead of the
+encoder's own choice (the sweeps of bench/README.md's libsac 0.7.1). Run it from a frozen copy of the tree with
 SAC_LIBRARY and PYTHONPATH set to compare builds; bench/README.md has what it measured.
 """
 import argparse
@@ -36,6 +38,7 @@ def main():
     ap.add_argument("--cell", default="", help="STED,KG: one run with both error targets")
     ap.add_argument("--cell-nocap", action="store_true", help="the --cell runs also with drift_max=inf")
     ap.add_argument("--no-ladder", action="store_true", help="only the --kg and --cell rows")
+    ap.add_argument("--drift-max", default="", help="comma-separated caps: the --cell rows with each")
     ap.add_argument("--data", default=str(rd.DATA), help="the animations' folder (default: ../shared/data)")
     a = ap.parse_args()
     ladder = libsac.LADDER_STED
@@ -46,7 +49,9 @@ def main():
     rows += [{"target_kg": float(k)} for k in a.kg.split(",") if k]
     for cell in filter(None, a.cell.split(";")):
         sted, kg = (float(x) for x in cell.split(","))
-        rows.append({"target_sted": sted, "target_kg": kg})
+        caps = [float(c) for c in a.drift_max.split(",") if c]
+        rows += [{"target_sted": sted, "target_kg": kg, "drift_max": c} for c in caps] if caps else \
+            [{"target_sted": sted, "target_kg": kg}]
         if a.cell_nocap:
             rows.append({"target_sted": sted, "target_kg": kg, "drift_max": float("inf")})
     rows = [dict(r, **KINDS[a.kind]) for r in rows]

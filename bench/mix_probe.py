@@ -74,6 +74,16 @@ def fit(P, Q, w, ridge=0.03):
     return pc, qc, A
 
 
+def load(animation, step, noise):
+    """faces, the true frames, the frames with uniform noise of +-noise steps (the same seed
+    every time) and the step's length: step mean edge lengths of frame 0."""
+    d = np.load(DATA / (animation + ".npz"))
+    faces, X0 = d["faces"].astype(np.int64), d["frames"].astype(np.float64)
+    h = step * np.linalg.norm(X0[0][faces[:, 0]] - X0[0][faces[:, 1]], axis=1).mean()
+    X = X0 + np.random.default_rng(1).uniform(-noise * h, noise * h, X0.shape) if noise else X0
+    return faces, X0, X, h
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("animation")
@@ -81,12 +91,8 @@ def main():
     ap.add_argument("--noise", type=float, default=0.0, help="uniform noise on the references and rings, in steps")
     ap.add_argument("--mu", type=float, default=0.1, help="the pull toward the anchor before (SAC_PRED_MIX_PRIOR)")
     a = ap.parse_args()
-    d = np.load(DATA / (a.animation + ".npz"))
-    faces, X0 = d["faces"].astype(np.int64), d["frames"].astype(np.float64)
+    faces, X0, X, h = load(a.animation, a.step, a.noise)
     t, n, _ = X0.shape
-    h = a.step * np.linalg.norm(X0[0][faces[:, 0]] - X0[0][faces[:, 1]], axis=1).mean()
-    rng = np.random.default_rng(1)
-    X = X0 + rng.uniform(-a.noise * h, a.noise * h, X0.shape) if a.noise else X0
     ring, w = rings(faces, n)
     ok = w.sum(1) >= 4
     errs = {k: [] for k in SETS}
