@@ -84,17 +84,29 @@ def load(animation, step, noise):
     return faces, X0, X, h
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def probe_parser(doc, noise):
+    """The probes' command line: ANIMATION STEP [--noise N] (noise: the default)."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("animation")
     ap.add_argument("step", type=float, help="the grid step in mean edge lengths (the unit of the errors)")
-    ap.add_argument("--noise", type=float, default=0.0, help="uniform noise on the references and rings, in steps")
+    ap.add_argument("--noise", type=float, default=noise, help="uniform noise on the references and rings, in steps")
+    return ap
+
+
+def probe_setup(a):
+    """faces, true frames, noisy frames, the step's length, each vertex's ring and its weights,
+    and which vertices have a ring to fit (at least 4 vertices)."""
+    faces, X0, X, h = load(a.animation, a.step, a.noise)
+    ring, w = rings(faces, X0.shape[1])
+    return faces, X0, X, h, ring, w, w.sum(1) >= 4
+
+
+def main():
+    ap = probe_parser(__doc__, 0.0)
     ap.add_argument("--mu", type=float, default=0.1, help="the pull toward the anchor before (SAC_PRED_MIX_PRIOR)")
     a = ap.parse_args()
-    faces, X0, X, h = load(a.animation, a.step, a.noise)
+    faces, X0, X, h, ring, w, ok = probe_setup(a)
     t, n, _ = X0.shape
-    ring, w = rings(faces, n)
-    ok = w.sum(1) >= 4
     errs = {k: [] for k in SETS}
     for f in range(16, t, 8):
         cache = {}

@@ -10,11 +10,9 @@ follow the decoded ring.
 
 Prints, per spacing (1: the leaves, 2 and 4: the referenced B-frames), the RMS error in steps.
 """
-import argparse
-
 import numpy as np
 
-from mix_probe import fit, load, rings
+from mix_probe import fit, probe_parser, probe_setup
 
 STENCILS = [("linear", [-1, 1]), ("cubic", [-3, -1, 1, 3]), ("quadratic, left", [-3, -1, 1]),
             ("quadratic, right", [-1, 1, 3])]
@@ -25,15 +23,9 @@ def lagrange(nodes, x):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("animation")
-    ap.add_argument("step", type=float, help="the grid step in mean edge lengths (the unit of the errors)")
-    ap.add_argument("--noise", type=float, default=0.5, help="uniform noise on the references and rings, in steps")
-    a = ap.parse_args()
-    faces, X0, X, h = load(a.animation, a.step, a.noise)
-    t, n, _ = X0.shape
-    ring, w = rings(faces, n)
-    ok = w.sum(1) >= 4
+    a = probe_parser(__doc__, 0.5).parse_args()
+    faces, X0, X, h, ring, w, ok = probe_setup(a)
+    t = len(X0)
     print("%s, step %g, noise %g steps" % (a.animation, a.step, a.noise))
     for spacing in (1, 2, 4):
         errs = {k: [] for k, _ in STENCILS}
