@@ -309,7 +309,7 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
 
 /* What every pass of a rate-controlled encode shares: the input, the scratch (recon, the
  * frames' fit choices fits) and the step and group size of the pass whose fit choices later
- * passes reuse (chosen_step, chosen_gop). */
+ * passes of the same search reuse (chosen_step, chosen_gop; 0: none yet). */
 typedef struct rate_job {
     const sac_allocator *a;
     sac_message *msg;
@@ -343,9 +343,8 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, double sp
     unsigned passes = 0;
     while (passes < MAX_PASSES) {
         /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
-         * choices of an earlier one within a factor 2 of its step with the same group size,
-         * under any drift cap (the best fit depends on the motion far more than on the step or
-         * the cap; libsac 0.7.1 shares them between the searches of the caps: bench/README.md). */
+         * choices of an earlier one of the same search within a factor 2 of its step, with the
+         * same group size (the best fit depends on the motion far more than on the step). */
         const unsigned gop = pass_gop(o, s);
         const int choose = !(j->chosen_step > 0 && s < 2 * j->chosen_step && s > j->chosen_step / 2 && gop == j->chosen_gop);
         if (choose) j->chosen_step = s, j->chosen_gop = gop;
@@ -390,6 +389,9 @@ static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, doubl
 {
     sac_encode_options alt_o = *o;
     alt_o.drift_max = cap;
+    /* the fits are chosen afresh under this cap: choices shared with the default cap's search
+     * cost samba (order-free, KG 0.5 %, STED 0.02) 1.017 bpvf against 0.998 */
+    j->chosen_step = 0;
     if (best->data) alt_o.step = *best_s; /* a nearby cap's step is close: bracket it finely */
     pass_result alt = {0};
     double alt_s = 0, *alt_recon = sac__alloc(j->a, j->t * 3 * j->n, sizeof(double));
