@@ -349,7 +349,7 @@ def test_both_error_targets_choose_the_drift_cap(sample, kg_factor, other_cap):
     # with both targets and the default cap the encoder also searches with no cap and, where KG
     # binds, with a cap of 1.5, and keeps the smallest stream: no cap wins where KG has room
     # (measured here, libsac 0.7.1: 24669 bytes against 24993 with the cap of 3), 1.5 where KG
-    # binds (25684 against 27231; no cap: 29781)
+    # binds (25684 against 27231; no cap: 29733)
     faces, x = sample[0], sample[1][::5]
     kg = sac.kg_error(x, sac.encode_with_details(faces, x, backend="cpu", target_sted=0.03).reconstruction)
     targets = dict(target_sted=0.03, target_kg=kg_factor * kg)
