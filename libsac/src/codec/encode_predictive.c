@@ -325,13 +325,14 @@ typedef struct rate_job {
 
 /* The rate control's search under o's targets and drift cap: best receives the stream of the
  * step kept (best->data NULL if none met the target), best_recon its reconstruction, *best_s
- * the step; adds its passes to st->rate_iterations. spread: the factor the step moves by until
- * the target is bracketed: 4 from a guess; less from a nearby search's step, which then is not
- * kept without a look at the other side (it meets the target, a step on the other side of its
- * last one may too). */
-static sac_error rate_search(rate_job *j, const sac_encode_options *o, double spread, double *best_recon,
+ * the step; adds its passes to st->rate_iterations. The step moves by a factor 4 until the
+ * target is bracketed, from o->step (a guess) or, warm, by less from a nearby search's step,
+ * which then is not kept without a look at the other side (it meets the target, a step on the
+ * other side of its last one may too). */
+static sac_error rate_search(rate_job *j, const sac_encode_options *o, int warm, double *best_recon,
                              pass_result *best, double *best_s)
 {
+    const double spread = warm ? SAC_RATE_WARM_SPREAD : 4.0;
     sac_error err = SAC_OK;
     const size_t n = j->n, t = j->t;
     /* Errors grow with the step, the rate falls: the side that meets the target is the
@@ -368,7 +369,7 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, double sp
         } else {
             sac__free(j->a, cur.data);
         }
-        if (meets && r >= SAC_RATE_TIGHT && (passes > 1 || spread == 4.0)) break; /* a warm start brackets first */
+        if (meets && r >= SAC_RATE_TIGHT && (passes > 1 || !warm)) break; /* a warm start brackets first */
         if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
         if (meets) s_ok = s;
         else s_bad = s;
@@ -396,7 +397,7 @@ static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, doubl
     pass_result alt = {0};
     double alt_s = 0, *alt_recon = sac__alloc(j->a, j->t * 3 * j->n, sizeof(double));
     if (!alt_recon) return sac__fail(j->msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    sac_error err = rate_search(j, &alt_o, best->data ? SAC_RATE_WARM_SPREAD : 4.0, alt_recon, &alt, &alt_s);
+    sac_error err = rate_search(j, &alt_o, best->data != NULL, alt_recon, &alt, &alt_s);
     if (err == SAC_OK && alt.data && (!best->data || alt.size < best->size)) {
         sac__free(j->a, best->data);
         *best = alt;
@@ -469,17 +470,16 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
          * then, where KG binds in the smaller stream, with a tighter cap, and keeps the
          * smallest. No cap wins where STED binds and KG has room: measured under rate control
          * (libsac 0.6.1, bench/README.md) at KG <= 1 %, STED <= 0.03 by 4 to 7 % on four of the
-         * five shared animations, and on samba even at KG 0.5 %, STED 0.02, where KG binds
-         * (libsac 0.7.1, order-free: 0.973 bpvf against 0.998 with a cap of 1.5). A tighter
-         * cap (SAC_RATE_KG_CAP) trades STED room for KG: on chickencrossing there (KG binding
-         * under 3 steps, 1.085 bpvf) 2 gives 1.058, 1.5 1.046 (both targets nearly binding),
-         * 1.25 1.052 and 1 1.083 (STED binding). */
+         * five shared animations. A tighter cap (SAC_RATE_KG_CAP) trades STED room for KG: on
+         * chickencrossing at KG 0.5 %, STED 0.02 (order-free, libsac 0.7.0; KG binding under 3
+         * steps, 1.085 bpvf) 2 gives 1.058, 1.5 1.046 (both targets nearly binding), 1.25
+         * 1.052 and 1 1.083 (STED binding). */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
         double best_s = 0;
         st->rate_iterations = 0;
         rate_job job = {.a = a, .msg = msg, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents, .faces = faces,
                         .ids = ids, .trav = trav, .frames = frames, .unit = unit, .recon = recon, .fits = fits, .st = st};
-        err = rate_search(&job, o, 4.0, best_recon, &best, &best_s);
+        err = rate_search(&job, o, 0, best_recon, &best, &best_s);
         if (err == SAC_OK && auto_cap) err = rate_search_cap(&job, o, INFINITY, &best_recon, &best, &best_s);
         if (err == SAC_OK && auto_cap && best.data && kg_binds(o, &best))
             err = rate_search_cap(&job, o, SAC_RATE_KG_CAP, &best_recon, &best, &best_s);
