@@ -344,8 +344,8 @@ def test_rate_control_meets_both_error_targets(sample):
         sac.encode(faces, frames, backend="cpu", target_kg=1.0, target_bpvf=2.0)
 
 
-@pytest.mark.parametrize("kg_factor, other_cap", [(0.7, 1.5), (3.0, float("inf"))])
-def test_both_error_targets_choose_the_drift_cap(sample, kg_factor, other_cap):
+@pytest.mark.parametrize("kg_factor", [0.7, 3.0])
+def test_both_error_targets_choose_the_drift_cap(sample, kg_factor):
     # with both targets and the default cap the encoder also searches with no cap and, where KG
     # binds, with a cap of 1.5, and keeps the smallest stream: no cap wins where KG has room
     # (measured here, libsac 0.7.1: 24669 bytes against 24993 with the cap of 3), 1.5 where KG
@@ -358,12 +358,11 @@ def test_both_error_targets_choose_the_drift_cap(sample, kg_factor, other_cap):
     assert sac.kg_error(x, res.reconstruction) <= targets["target_kg"]
     assert sac.sted(faces, x, res.reconstruction) <= 0.03
     assert len(res.data) < len(capped), (len(res.data), len(capped))
-    if kg_factor < 1:
+    if kg_factor < 1:  # KG binds
         uncapped = sac.encode(faces, x, backend="cpu", drift_max=float("inf"), **targets)
         assert len(uncapped) > len(capped), (len(uncapped), len(capped))
-    # the stream meets the bound of the cap it was coded with (sac.h: drift_max + 3.97 steps in
-    # B-frames; the step is in mean edge lengths of frame 0)
-    if other_cap < 3:
+        # the stream meets the bound of the cap of 1.5 (sac.h: drift_max + 3.97 steps in
+        # B-frames; the step is in mean edge lengths of frame 0), which one coded with 3 breaks
         unit = np.mean(np.linalg.norm(x[0][faces] - x[0][np.roll(faces, 1, axis=1)], axis=2))
         worst = np.abs(res.reconstruction.astype(np.float64) - x).max() / (res.stats["step"] * unit)
         assert worst <= 1.5 + 3.97, worst

@@ -336,13 +336,6 @@ static unsigned bucket_prev(uint32_t r) { return r == 0 ? 0 : r <= 2 ? 1 : 2; }
  * c differs between animations and between frames). */
 static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
 
-/* The local motion that best maps v's decoded 2-ring from the reference frame to this frame
- * (geometry/local_fit.c), applied to v. Fit 0: the rigid motion (Kabsch). Fitting over up to
- * 16 decoded vertices averages out their quantization noise, which a single triangle's
- * deformation gradient amplifies. Fits 1..3: an affine map with a ridge toward the rigid one,
- * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
- * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. Returns
- * 0 with fewer than 3 points. */
 /* v's decoded 2-ring in this frame: b its positions, w its weights (neighbours corrected in
  * this frame, a non-zero residual, carry this frame's measured motion, the others only echo
  * their prediction: the corrected ones weigh 3 times more; measured: 2.5 % fewer bits at equal
@@ -384,9 +377,9 @@ static void fit_apply(const double pc[3], const double qc[3], const double J[9],
  * 0 with fewer than 3 points. */
 static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pred[3])
 {
-    if (p->ring_start[k + 1] - p->ring_start[k] < 3) return 0;
     double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], pc[3], qc[3], J[9];
     const size_t count = ring_current(p, k, b, w);
+    if (count < 3) return 0;
     ring_ref(p, k, ref, a);
     const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
     if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) return 0;
