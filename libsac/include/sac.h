@@ -38,8 +38,8 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 7
-#define SAC_VERSION_PATCH 1
+#define SAC_VERSION_MINOR 8
+#define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
 
@@ -261,6 +261,13 @@ typedef struct sac_encode_options {
      * by default) and spends about 2.5 times as long on the frames that mix; on the shared
      * animations the default needs 3 to 36 % fewer bits at STED 0.02 and KG 0.5 % than none. */
     int mixed_refs;
+    /* Predictive mode, format 1.7: 0 = the default, each connected component after the first
+     * is predicted, where its own decoded surface is still too small (its first vertices),
+     * from the surface of the earlier components nearest its first vertex in frame 0 (no
+     * bits; the decoder finds the link itself); -1: not (the predictor of format 1.6). On
+     * chickencrossing (41 components) the default needs 32 % fewer bits at step 0.035, and
+     * the error is lower; with one component the stream is the same. */
+    int component_links;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);
@@ -326,6 +333,10 @@ typedef struct sac_stream_info {
      * frame may mix into its prediction; 0 before 1.6 and in the paper mode (libsac 0.7.0
      * writes 8) */
     unsigned mixed_refs;
+    /* predictive mode, format 1.7: 1 if each connected component after the first is
+     * predicted, where its own decoded surface is too small, from the surface of the
+     * components before it nearest its first vertex (libsac 0.8.0 writes 1); else 0 */
+    unsigned component_links;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

@@ -99,6 +99,7 @@ typedef struct sac_encode_options {
     uint32_t *vertex_map;
     double drift_max;
     int mixed_refs;
+    int component_links;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);
@@ -146,6 +147,7 @@ typedef struct sac_stream_info {
     unsigned residual_coder;
     unsigned connectivity;
     unsigned mixed_refs;
+    unsigned component_links;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -18,7 +18,7 @@ _STAT_FIELDS = ("t_frame0", "t_basis", "t_gradient", "t_polar", "t_project", "t_
 _INFO_FIELDS = ("version_major", "version_minor", "nverts", "ntris", "nframes", "ncomponents", "bases",
                 "bases_requested", "bits", "frame0_bits", "iframe_period", "bytes_header", "bytes_mesh",
                 "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop", "intra_shift",
-                "residual_coder", "connectivity", "mixed_refs")
+                "residual_coder", "connectivity", "mixed_refs", "component_links")
 
 
 def _frames_array(frames):
@@ -45,7 +45,8 @@ def _frames_array(frames):
 
 
 def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
-             target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0, mixed_refs=8):
+             target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0, mixed_refs=8,
+             component_links=True):
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
@@ -64,6 +65,9 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
     if not isinstance(mixed_refs, (int, np.integer)) or isinstance(mixed_refs, bool) or not 0 <= mixed_refs <= 16:
         raise ValueError("mixed_refs must be an int in 0..16, got %r" % (mixed_refs,))
     opts.mixed_refs = int(mixed_refs) if mixed_refs else -1  # C: 0 is the default, -1 none
+    if not isinstance(component_links, (bool, np.bool_)):
+        raise ValueError("component_links must be True or False, got %r" % (component_links,))
+    opts.component_links = 0 if component_links else -1  # C: 0 is the default (linked), -1 not
     opts.polar = 1 if polar else 0
     opts.entropy_coding = 1 if entropy_coding else 0
     for name, value in (("step", step), ("target_kg", target_kg), ("target_sted", target_sted),
@@ -78,7 +82,8 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, mixed_refs=8, progress=None,
+                        target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, mixed_refs=8, component_links=True,
+                        progress=None,
                         context=None, backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
@@ -90,7 +95,7 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
     opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
-                    target_sted, target_bpvf, gop, fits, drift_max, mixed_refs)
+                    target_sted, target_bpvf, gop, fits, drift_max, mixed_refs, component_links)
     keep = []
     vertex_map = None
     if reorder not in (False, True, "faces"):
@@ -147,7 +152,9 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     shared error: a larger cap is cheaper at loose STED targets and lets KG grow; mixed_refs
     (8; 0..16, 0: none) how many past anchors a frame may mix into its prediction (format 1.6:
     the decoder fits each vertex's mix to its decoded neighbourhood; it holds that many past
-    frames).
+    frames); component_links (True; format 1.7) predicts the first vertices of each connected
+    component after the first from the surface of the earlier ones nearest it (False: the
+    predictor of format 1.6).
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
     that order (encode_with_details gives the map). reorder="faces" (predictive mode): the

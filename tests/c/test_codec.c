@@ -179,6 +179,14 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
         CHECK(strstr(msg, "mixed_refs") != NULL, "message names mixed_refs: %s", msg);
     }
     o.mixed_refs = 0;
+    for (int bad = 0; bad < 2; bad++) { /* format 1.7: 0 (linked) or -1 (not) */
+        o.component_links = bad ? 1 : -2;
+        CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+              "component_links %d accepted", o.component_links);
+        sac_context_last_error(ctx, msg, sizeof msg);
+        CHECK(strstr(msg, "component_links") != NULL, "message names component_links: %s", msg);
+    }
+    o.component_links = 0;
     const char junk[] = "\x89SAC\r\n\x1a\n\x02\x00\x00\x00 a newer major version";
     sac_decoder *d = (sac_decoder *)1;
     CHECK(sac_decoder_create(ctx, junk, sizeof junk, &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version");

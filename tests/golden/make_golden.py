@@ -18,7 +18,8 @@ libsac 0.3.0 (format 1.2: local fits; frame 0 on the inter grid), those named *-
 libsac 0.4.0 (format 1.3: a finer frame 0, the traversal connectivity coder; the residual
 coder of 1.0 to 1.3), those named *-v1.4-* by libsac 0.5.0 (format 1.4: the residual coder
 that carries its models, the vertex numbering of reorder="faces"), those named *-v1.5-* by
-libsac 0.6.1 (format 1.5: both orders kept as connectivity 3); all are frozen: this
+libsac 0.6.1 (format 1.5: both orders kept as connectivity 3), those named *-v1.6-* by libsac
+0.7.1 (format 1.6: mixed references); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -125,6 +126,9 @@ def valid_streams():
         # past anchors behind their reference)
         f5, p5 = sheet(5, 25)
         yield "predictive-mixed", f5, p5, dict(mode="predictive", gop=4)
+        # format 1.7: four small components linked to the surface next to them
+        f6, p6 = sheet(3, 9, components=5)
+        yield "predictive-linked", f6, p6, dict(mode="predictive", gop=4)
 
 
 def scrambled(faces, frames, seed=3):
@@ -139,12 +143,12 @@ def scrambled(faces, frames, seed=3):
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.5-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.6-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-", "-v1.6-"))]
 
 
 def damaged_predictive(base):
@@ -185,7 +189,19 @@ def damaged_mixed(base):
     b = bytearray(base)
     b[grid[2] + 37] = 17
     yield "grid-more-out-of-range", recrc(bytes(b))
+
+
+def damaged_links(base, frozen16):
+    """Format 1.7: a GRID `links` byte beyond 1, a 39-byte GRID in a stream that says 1.6, and
+    (from the frozen 1.6 stream) a 38-byte GRID in one that says 1.5."""
+    grid = [s for s in sections(base) if s[1] == 5][0]
     b = bytearray(base)
+    b[grid[2] + 38] = 2
+    yield "grid-links-out-of-range", recrc(bytes(b))
+    b = bytearray(base)
+    struct.pack_into("<H", b, 10, 6)
+    yield "grid-of-format-1.7-in-format-1.6", recrc(bytes(b))
+    b = bytearray(frozen16)
     struct.pack_into("<H", b, 10, 5)
     yield "grid-of-format-1.6-in-format-1.5", recrc(bytes(b))
 
@@ -269,7 +285,7 @@ def main():
              "# the last frame); sha256 of the decoded float32 frames (little-endian, frame-major)."]
     base = None
     lines += frozen_lines()
-    grouped = keep = mixed = None
+    grouped = keep = mixed = linked = None
     for name, faces, frames, opts in valid_streams():
         res = sac.encode_with_details(faces, frames, backend="cpu", **opts)
         _, dec = sac.decode(res.data, backend="cpu")
@@ -293,11 +309,17 @@ def main():
             assert sac.info(res.data)["mixed_refs"] == 8, name
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
+        if name == "predictive-linked":
+            assert sac.info(res.data)["component_links"] == 1 and sac.info(res.data)["ncomponents"] == 5, name
+            linked = res.data
     bad = list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else [])
     if keep:  # the frozen 1.5 stream: its 37-byte GRID is one a 1.4 stream may have
         with open(os.path.join(HERE, "predictive-v1.5-keep-orders.sac"), "rb") as fh:
             bad += list(damaged_keep_orders(fh.read()))
     bad += list(damaged_mixed(mixed)) if mixed else []
+    if linked:
+        with open(os.path.join(HERE, "predictive-v1.6-mixed.sac"), "rb") as fh:
+            bad += list(damaged_links(linked, fh.read()))
     for name, data in bad:
         code, nok, _ = outcome(data)
         assert code != "ok", name

@@ -185,6 +185,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
     const size_t nmore_max = o->mixed_refs < 0 ? 0 : o->mixed_refs == 0 ? SAC_PRED_MORE : (size_t)o->mixed_refs;
     sac__put_u8(&w, (uint8_t)nmore_max); /* format 1.6: the further references frames may mix in */
+    sac__put_u8(&w, o->component_links < 0 ? 0 : 1); /* format 1.7: later components linked to the surface near them */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
@@ -195,6 +196,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
     if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, &p);
+    if (err == SAC_OK && o->component_links >= 0) err = sac__pred_link(p, msg, recon);
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
@@ -437,6 +439,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     if (o->mixed_refs < -1 || o->mixed_refs > SAC_PRED_MORE_MAX)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mixed_refs %d is not -1 (none), 0 (the default, %d) or 1..%d",
                          o->mixed_refs, SAC_PRED_MORE, SAC_PRED_MORE_MAX);
+    if (o->component_links < -1 || o->component_links > 0)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "component_links %d is not 0 (the default: linked) or -1 (not)",
+                         o->component_links);
     if (o->fits > SAC_PRED_FITS)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fits %u is above %d (the local fits format 1.2 defines)", o->fits, SAC_PRED_FITS);
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));

@@ -128,6 +128,30 @@ void sac__pred_destroy(sac_pred *p)
 
 static int has_vertex(const uint32_t *f, uint32_t v) { return f[0] == v || f[1] == v || f[2] == v; }
 
+/* The faces of each vertex (CSR: vf_start n + 1, vf 3 m), in face order. NULLs if out of memory. */
+static void vertex_faces(const sac_allocator *a, size_t n, size_t m, const uint32_t *F, uint32_t **vf_start_out,
+                         uint32_t **vf_out)
+{
+    uint32_t *vf_start = sac__calloc(a, n + 1, sizeof *vf_start), *vf = sac__alloc(a, 3 * m + 1, sizeof *vf);
+    uint32_t *fill = sac__calloc(a, n + 1, sizeof *fill);
+    if (vf_start && vf && fill) {
+        for (size_t j = 0; j < 3 * m; j++) vf_start[F[j] + 1]++;
+        for (size_t v = 0; v < n; v++) vf_start[v + 1] += vf_start[v];
+        for (size_t j = 0; j < m; j++)
+            for (int k = 0; k < 3; k++) {
+                const uint32_t v = F[3 * j + (size_t)k];
+                vf[vf_start[v] + fill[v]++] = (uint32_t)j;
+            }
+    } else {
+        sac__free(a, vf_start);
+        sac__free(a, vf);
+        vf_start = vf = NULL;
+    }
+    sac__free(a, fill);
+    *vf_start_out = vf_start;
+    *vf_out = vf;
+}
+
 /* Builds the order and, per vertex, its predictor faces and decoded neighbours. */
 static sac_error build_plan(sac_pred *p, sac_message *msg)
 {
@@ -135,7 +159,8 @@ static sac_error build_plan(sac_pred *p, sac_message *msg)
     const size_t n = p->n, m = p->m;
     const uint32_t *F = p->faces;
     sac_error err = SAC_OK;
-    uint32_t *vf_start = sac__calloc(a, n + 1, sizeof *vf_start), *vf = sac__alloc(a, 3 * m, sizeof *vf);
+    uint32_t *vf_start, *vf;
+    vertex_faces(a, n, m, F, &vf_start, &vf);
     uint32_t *rank = sac__alloc(a, n, sizeof *rank), *queue = sac__alloc(a, n, sizeof *queue);
     p->order = sac__alloc(a, n, sizeof *p->order);
     p->cand_start = sac__alloc(a, n + 1, sizeof *p->cand_start);
@@ -149,15 +174,6 @@ static sac_error build_plan(sac_pred *p, sac_message *msg)
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }
-    /* vertex -> faces */
-    for (size_t j = 0; j < 3 * m; j++) vf_start[F[j] + 1]++;
-    for (size_t v = 0; v < n; v++) vf_start[v + 1] += vf_start[v];
-    memset(rank, 0, n * sizeof *rank);
-    for (size_t j = 0; j < m; j++)
-        for (int k = 0; k < 3; k++) {
-            uint32_t v = F[3 * j + (size_t)k];
-            vf[vf_start[v] + rank[v]++] = (uint32_t)j;
-        }
     /* breadth-first order; rank[v] = position in the order (UINT32_MAX: not yet) */
     for (size_t v = 0; v < n; v++) rank[v] = UINT32_MAX;
     size_t count = 0;
@@ -252,6 +268,89 @@ done:
     sac__free(a, vf);
     sac__free(a, rank);
     sac__free(a, queue);
+    return err;
+}
+
+/* Format 1.7 (GRID's links byte): a component's first vertices have almost no decoded ring
+ * of their own, so they fell back to weak predictions (the first to constant velocity over a
+ * whole group of frames, the next ones to their decoded neighbours' translation), and their
+ * error carried the whole component (on chickencrossing, 41 components: over half of the
+ * decoded error was each component's own translation). Each component after the first, up to
+ * the SAC_PRED_LINK_MAX-th, is linked to the vertex of the components before it nearest to
+ * its first vertex in frame 0; that vertex and the next ones a breadth-first walk over the
+ * mesh from it meets (SAC_PRED_LINK_PROXY in all, every one decoded before the component)
+ * join the decoded 2-ring of each of the component's vertices whose own has fewer than
+ * SAC_PRED_LINK_RING vertices (up to MAX_RING), so they move with the surface next to them.
+ * Components are contiguous in the order, so the walk stays among decoded vertices.
+ * Measured on chickencrossing at step 0.035 (order-free): 0.700 bpvf against 1.000, KG 0.547
+ * against 0.576 %, STED 0.0148 against 0.0173 (a proxy of 3 / 4 / 7 / 9 / 16 with rings under
+ * 3: 0.712 / 0.698 / 0.698 / 0.699 / 0.720; 7 with rings under 4 / 5 / 6 / 8: 0.682 / 0.683 /
+ * 0.699 / 0.962: a ring that holds enough of its own surface is better without). Cost:
+ * SAC_PRED_LINK_MAX x nverts distances at most, once. */
+#define SAC_PRED_LINK_RING 5
+#define SAC_PRED_LINK_PROXY 7
+#define SAC_PRED_LINK_MAX 256
+
+sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0)
+{
+    const sac_allocator *a = p->a;
+    const size_t n = p->n;
+    const uint32_t *F = p->faces;
+    sac_error err = SAC_OK;
+    uint32_t *vf_start, *vf;
+    vertex_faces(a, n, p->m, F, &vf_start, &vf);
+    uint32_t *rank = sac__alloc(a, n + 1, sizeof *rank), *seen = sac__calloc(a, n + 1, sizeof *seen);
+    uint32_t *ring_start = sac__alloc(a, n + 1, sizeof *ring_start), *ring = sac__alloc(a, n * MAX_RING + 1, sizeof *ring);
+    if (!vf_start || !vf || !rank || !seen || !ring_start || !ring) {
+        err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+        goto done;
+    }
+    for (size_t k = 0; k < n; k++) rank[p->order[k]] = (uint32_t)k;
+    uint32_t proxy[SAC_PRED_LINK_PROXY];
+    size_t nproxy = 0, nr = 0, roots = 0;
+    for (size_t k = 0; k < n; k++) {
+        if (p->nb_start[k] == p->nb_start[k + 1]) { /* a component's first vertex */
+            nproxy = 0;
+            if (k > 0 && roots++ < SAC_PRED_LINK_MAX) {
+                const double *x = pos0 + 3 * (size_t)p->order[k];
+                double best = INFINITY;
+                for (size_t i = 0; i < k; i++) { /* ties: the first in the order */
+                    const double *y = pos0 + 3 * (size_t)p->order[i];
+                    const double d = (x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) + (x[2] - y[2]) * (x[2] - y[2]);
+                    if (d < best) best = d, proxy[0] = p->order[i], nproxy = 1;
+                }
+                if (nproxy) seen[proxy[0]] = (uint32_t)k;
+                for (size_t h = 0; h < nproxy && nproxy < SAC_PRED_LINK_PROXY; h++) {
+                    const uint32_t u = proxy[h];
+                    for (uint32_t s = vf_start[u]; s < vf_start[u + 1] && nproxy < SAC_PRED_LINK_PROXY; s++)
+                        for (int e = 0; e < 3 && nproxy < SAC_PRED_LINK_PROXY; e++) {
+                            const uint32_t w = F[3 * (size_t)vf[s] + (size_t)e];
+                            if (seen[w] == (uint32_t)k || rank[w] >= k) continue;
+                            seen[w] = (uint32_t)k;
+                            proxy[nproxy++] = w;
+                        }
+                }
+            }
+        }
+        const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
+        ring_start[k] = (uint32_t)nr;
+        for (uint32_t i = r0; i < r1; i++) ring[nr++] = p->ring[i];
+        if (r1 - r0 < SAC_PRED_LINK_RING)
+            for (size_t i = 0; i < nproxy && nr - ring_start[k] < MAX_RING; i++) ring[nr++] = proxy[i];
+    }
+    ring_start[n] = (uint32_t)nr;
+    sac__free(a, p->ring_start);
+    sac__free(a, p->ring);
+    p->ring_start = ring_start;
+    p->ring = ring;
+    ring_start = ring = NULL;
+done:
+    sac__free(a, vf_start);
+    sac__free(a, vf);
+    sac__free(a, rank);
+    sac__free(a, seen);
+    sac__free(a, ring_start);
+    sac__free(a, ring);
     return err;
 }
 

@@ -20,6 +20,10 @@ typedef struct sac_pred sac_pred;
 sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                            const uint32_t *faces, const double origin[3], double step, sac_pred **out);
 void sac__pred_destroy(sac_pred *p);
+/* Format 1.7 (GRID's links byte 1): links each later component's first vertices to the
+ * surface nearest them in frame 0 (pos0: decoded frame 0, in the coded order), for the
+ * encoder and the decoder alike; once, after sac__pred_create. */
+sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0);
 
 /* How frame 0's payload holds the faces (format 1.3: the GRID section's connectivity byte). */
 typedef enum sac_pred_conn {
