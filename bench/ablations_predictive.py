@@ -31,7 +31,13 @@ STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 
 #: name, -D overrides, gop, fits, what it shows[, reorder]
 VARIANTS = [
-    ("default", {}, 8, 0, "the default encoder (format 1.6, gop 8, the order kept)"),
+    ("default", {}, 8, 0, "the default encoder (format 1.7, gop 8, the order kept)"),
+    ("breadth-first order", {"SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0}, 8, 0,
+     "the vertices coded breadth-first, as in formats 1.0 to 1.6 (libsac 0.8.0: most decoded first)"),
+    ("equal ring weights", {"SAC_PRED_NEAR_DEFAULT": 0}, 8, 0,
+     "a ring's decoded neighbours weigh as much as the rest of the 2-ring, as in formats 1.0 to 1.6"),
+    ("no component links", {"SAC_PRED_LINKS_DEFAULT": 0}, 8, 0,
+     "component_links -1: a component's first vertices predicted from its own surface alone (format 1.6)"),
     ("no mixed references", {"SAC_PRED_MORE": 0}, 8, 0,
      "mixed_refs -1: every frame predicted from its references alone (libsac 0.6.1's predictor)"),
     ("order-free", {}, 8, 0, "reorder: the traversal connectivity coder (format 1.3)", 1),
@@ -52,7 +58,8 @@ VARIANTS = [
     ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, 0, "the encoder aims at the input itself"),
     ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, 0, "drift following without its 3-step cap"),
     ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75, "SAC_PRED_INTRA_SHIFT": 0,
-                       "SAC_PRED_FACE_ORDER": 0, "SAC_PRED_MORE": 0}, 1, 1,
+                       "SAC_PRED_FACE_ORDER": 0, "SAC_PRED_MORE": 0, "SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0,
+                       "SAC_PRED_LINKS_DEFAULT": 0, "SAC_PRED_NEAR_DEFAULT": 0}, 1, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 

@@ -337,6 +337,12 @@ typedef struct sac_stream_info {
      * predicted, where its own decoded surface is too small, from the surface of the
      * components before it nearest its first vertex (libsac 0.8.0 writes 1); else 0 */
     unsigned component_links;
+    /* predictive mode, format 1.7: the order inter-coded frames code the vertices in: 1, the
+     * vertex with the most decoded neighbours first (libsac 0.8.0 writes 1); 0, breadth-first */
+    unsigned coding_order;
+    /* predictive mode, format 1.7: 1 if the local fits weigh a vertex's decoded neighbours
+     * 2.5 times more than the rest of its decoded 2-ring (libsac 0.8.0 writes 1); else 0 */
+    unsigned near_weight;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

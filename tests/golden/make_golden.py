@@ -126,7 +126,9 @@ def valid_streams():
         # past anchors behind their reference)
         f5, p5 = sheet(5, 25)
         yield "predictive-mixed", f5, p5, dict(mode="predictive", gop=4)
-        # format 1.7: four small components linked to the surface next to them
+        # format 1.7: the vertex order "most decoded neighbours first" and the decoded
+        # neighbours' weight (every stream above),
+        # and four small components linked to the surface next to them
         f6, p6 = sheet(3, 9, components=5)
         yield "predictive-linked", f6, p6, dict(mode="predictive", gop=4)
 
@@ -192,12 +194,12 @@ def damaged_mixed(base):
 
 
 def damaged_links(base, frozen16):
-    """Format 1.7: a GRID `links` byte beyond 1, a 39-byte GRID in a stream that says 1.6, and
-    (from the frozen 1.6 stream) a 38-byte GRID in one that says 1.5."""
+    """Format 1.7: a GRID `plan` byte with a reserved bit, a 39-byte GRID in a stream that says
+    1.6, and (from the frozen 1.6 stream) a 38-byte GRID in one that says 1.5."""
     grid = [s for s in sections(base) if s[1] == 5][0]
     b = bytearray(base)
-    b[grid[2] + 38] = 2
-    yield "grid-links-out-of-range", recrc(bytes(b))
+    b[grid[2] + 38] |= 0x08
+    yield "grid-plan-reserved-bit", recrc(bytes(b))
     b = bytearray(base)
     struct.pack_into("<H", b, 10, 6)
     yield "grid-of-format-1.7-in-format-1.6", recrc(bytes(b))
@@ -310,7 +312,9 @@ def main():
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
         if name == "predictive-linked":
-            assert sac.info(res.data)["component_links"] == 1 and sac.info(res.data)["ncomponents"] == 5, name
+            info = sac.info(res.data)
+            assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1, name
+            assert info["ncomponents"] == 5, name
             linked = res.data
     bad = list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else [])
     if keep:  # the frozen 1.5 stream: its 37-byte GRID is one a 1.4 stream may have

@@ -92,3 +92,31 @@ def test_the_linked_stream_decodes_on_every_prefix(feathered):
     faces, frames = feathered
     res = sac.encode_with_details(faces, frames[:12], step=0.05, backend="cpu")
     check_every_prefix(res.data, res.reconstruction, cuts=60)
+
+
+def test_the_stream_names_its_vertex_order_and_the_decoder_follows_it(feathered):
+    """Format 1.7's plan byte (GRID's last): bit 1, the vertex order "most decoded first", and
+    bit 2, the decoded neighbours' weight, which libsac 0.8.0 always writes; a 1.6 stream
+    (38-byte GRID) is breadth-first. Coded in
+    one order and decoded in the other, the frames come out different (or the stream is
+    refused): the order is part of the format, and a wrong one is never silently the same."""
+    import pathlib
+    from conftest import stream_recrc, stream_sections
+    faces, frames = feathered
+    res = sac.encode_with_details(faces, frames[:9], step=0.03, backend="cpu")
+    assert sac.info(res.data)["coding_order"] == 1
+    golden = pathlib.Path(__file__).resolve().parents[1] / "golden" / "predictive-v1.6-mixed.sac"
+    old = golden.read_bytes()
+    assert sac.info(old)["coding_order"] == 0 and sac.info(old)["component_links"] == 0
+    at, typ, length = stream_sections(res.data)[0]
+    assert typ == 5 and length == 39 and res.data[at + 8 + 38] == 0x07
+    flipped = bytearray(res.data)
+    flipped[at + 8 + 38] ^= 0x02
+    stream_recrc(flipped, at, length)
+    assert sac.info(bytes(flipped))["coding_order"] == 0
+    try:
+        _, dec = sac.decode(bytes(flipped), backend="cpu")
+    except sac.SacError:
+        return
+    assert not np.array_equal(dec[1:], res.reconstruction[1:])
+    assert np.array_equal(dec[0], res.reconstruction[0])  # frame 0 does not depend on it

@@ -77,7 +77,7 @@ typedef struct scan_result {
     int conn;           /* predictive mode, format 1.3: sac_pred_conn of the MESH section */
     int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
     unsigned more;      /* predictive mode, format 1.6: further references a frame may mix in */
-    int links;          /* predictive mode, format 1.7: later components linked (sac__pred_link) */
+    int plan;           /* predictive mode, format 1.7: SAC_PRED_PLAN_* (the vertex order, component links) */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -108,7 +108,7 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
         /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift,
-         * connectivity); 37: 1.4 (+ coder); 38: 1.6 (+ further references); 39: 1.7 (+ links) */
+         * connectivity); 37: 1.4 (+ coder); 38: 1.6 (+ further references); 39: 1.7 (+ plan) */
         const size_t gs = payload.size;
         const int known = gs >= 32 && gs <= 39 && gs != 35;
         if (known) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
@@ -119,15 +119,16 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->conn = known && gs >= 36 ? payload.data[35] : SAC_PRED_CONN_LIST;
         res->coder = known && gs >= 37 ? payload.data[36] : 0;
         res->more = known && gs >= 38 ? payload.data[37] : 0;
-        res->links = known && gs >= 39 ? payload.data[38] : 0;
+        res->plan = known && gs >= 39 ? payload.data[38] : 0;
         if (gs >= 38 && res->h.version_minor < 6)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 38-byte GRID section in a format 1.%u stream (from 1.6 on)",
                              (unsigned)res->h.version_minor);
         if (gs >= 39 && res->h.version_minor < 7)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 39-byte GRID section in a format 1.%u stream (from 1.7 on)",
                              (unsigned)res->h.version_minor);
-        if (res->links > 1)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's links byte is %d (0 or 1)", res->links);
+        if (res->plan & ~SAC_PRED_PLAN_ALL)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's plan byte 0x%02x sets reserved bits (0x%02x)",
+                             res->plan, res->plan & ~SAC_PRED_PLAN_ALL);
         if (res->more > SAC_PRED_MORE_MAX)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's further references are %u (0..%d)", res->more,
                              SAC_PRED_MORE_MAX);
@@ -261,7 +262,9 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.residual_coder = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->coder : 0;
     i.connectivity = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->conn : 0;
     i.mixed_refs = res->h.mode == SAC_MODE_PREDICTIVE ? res->more : 0;
-    i.component_links = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->links : 0;
+    i.component_links = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_LINKS) ? 1 : 0;
+    i.coding_order = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_ORDER) ? 1 : 0;
+    i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
     memcpy(info, &i, keep);
 }
 
@@ -362,7 +365,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (res->basis_len >= 36) (void)sac__get_u16(&gr); /* intra shift and connectivity, read by scan */
     if (res->basis_len >= 37) (void)sac__get_u8(&gr); /* coder, read by scan */
     if (res->basis_len >= 38) (void)sac__get_u8(&gr); /* further references, read by scan */
-    if (res->basis_len >= 39) (void)sac__get_u8(&gr); /* links, read by scan */
+    if (res->basis_len >= 39) (void)sac__get_u8(&gr); /* plan, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -398,8 +401,9 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
         return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for %zu decoded frames of %zu vertices",
                          slots + d->hist_cap, n);
     sac__gop_plan(t, d->gop, d->h.iframe_period, d->plan, d->plan_pos);
-    err = sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step, &d->pred);
-    if (err == SAC_OK && res->links) err = sac__pred_link(d->pred, msg, d->pos0);
+    err = sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step,
+                           (unsigned)res->plan, &d->pred);
+    if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
     if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
     return err;
 }

@@ -50,6 +50,23 @@
 #define SAC_AUTO_GOP_FINE 8
 #define SAC_AUTO_GOP_COARSE 16
 
+/* Format 1.7: the vertex order the encoder writes (codec/pred_order.h); 0 builds an encoder
+ * that keeps formats 1.0 to 1.6's breadth-first order (the ablation of bench/README.md,
+ * libsac 0.8.0). */
+#ifndef SAC_PRED_ORDER_MOST_DECODED_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_ORDER_MOST_DECODED_DEFAULT=0 */
+#define SAC_PRED_ORDER_MOST_DECODED_DEFAULT 1
+#endif
+/* Format 1.7: whether the encoder weighs a ring's decoded neighbours more (SAC_PRED_PLAN_NEAR);
+ * 0 builds one that does not (the ablation). */
+#ifndef SAC_PRED_NEAR_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_NEAR_DEFAULT=0 */
+#define SAC_PRED_NEAR_DEFAULT 1
+#endif
+/* Format 1.7: whether component_links 0 (the default) links the components; 0 builds an
+ * encoder whose default does not (the ablation; component_links -1 does the same at run time). */
+#ifndef SAC_PRED_LINKS_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_LINKS_DEFAULT=0 */
+#define SAC_PRED_LINKS_DEFAULT 1
+#endif
+
 static unsigned pass_gop(const sac_encode_options *o, double s)
 {
     return o->gop ? o->gop : s >= SAC_AUTO_GOP_STEP ? SAC_AUTO_GOP_COARSE : SAC_AUTO_GOP_FINE;
@@ -185,7 +202,10 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, SAC_PRED_CODER); /* format 1.4: the residual coder */
     const size_t nmore_max = o->mixed_refs < 0 ? 0 : o->mixed_refs == 0 ? SAC_PRED_MORE : (size_t)o->mixed_refs;
     sac__put_u8(&w, (uint8_t)nmore_max); /* format 1.6: the further references frames may mix in */
-    sac__put_u8(&w, o->component_links < 0 ? 0 : 1); /* format 1.7: later components linked to the surface near them */
+    const unsigned pred_plan = (SAC_PRED_ORDER_MOST_DECODED_DEFAULT ? SAC_PRED_PLAN_ORDER : 0u) |
+                               (SAC_PRED_NEAR_DEFAULT ? SAC_PRED_PLAN_NEAR : 0u) |
+                               (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS);
+    sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the components' links */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
@@ -195,8 +215,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__section_end(&w, sec);
     st->bytes_mesh = w.size - sec;
     st->t_frame0 = sac__now() - t0;
-    if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, &p);
-    if (err == SAC_OK && o->component_links >= 0) err = sac__pred_link(p, msg, recon);
+    if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, pred_plan, &p);
+    if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(p, msg, recon);
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);

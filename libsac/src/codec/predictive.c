@@ -1,7 +1,8 @@
 /* predictive.c - the predictive mode (see predictive.h and codec/gop.h).
  *
- * Traversal: vertices in breadth-first order from the lowest vertex of each component, so
- * every vertex but a component's first has decoded neighbours when it is coded.
+ * Traversal: one component at a time from its lowest vertex, breadth-first or (format 1.7)
+ * the vertex with the most decoded neighbours first (codec/pred_order.c), so every vertex
+ * but a component's first has decoded neighbours when it is coded.
  * Prediction of vertex v in an inter-coded frame: the local motion that best maps v's
  * decoded 2-ring in the reference frame onto the same vertices already decoded in this
  * frame, applied to v's reference position: rigid (Kabsch), or from format 1.2 on an affine
@@ -29,6 +30,7 @@
  * it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
  * finer (format 1.3) and coded spatially. */
 #include "codec/predictive.h"
+#include "codec/pred_order.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -82,6 +84,13 @@
  * hard bound. At loose targets KG has room to spare: at STED 0.1 no cap codes pjump in 0.519
  * bpvf against 0.566 (KG 2.8 % against 1.6 %), samba in 0.538 against 0.577. */
 #define SAC_PRED_MOVED_WEIGHT 3.0
+/* Format 1.7 (GRID's plan, SAC_PRED_PLAN_NEAR): a ring's decoded neighbours, nearer the vertex
+ * than the rest of its 2-ring, weigh this much more in the local fits and the mixes. Measured
+ * at step 0.03 (order-free, the vertex order most decoded first), bpvf against 1: horse_collapse
+ * 1.814 / 1.812 / 1.802 / 1.804 with 2 / 2.5 / 3 / 5 against 1.856 (0.5: 1.914), pdance 0.712
+ * / - / 0.707 with 2 / 2.5 / 3 against 0.728, samba 0.969 with 2.5 against 1.016; STED within
+ * 1.5 %. */
+#define SAC_PRED_NEAR_WEIGHT 2.5
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
 #define SAC_MESH_MAX_GRID_BITS 30
 
@@ -91,6 +100,7 @@ struct sac_pred {
     uint32_t *faces;
     double origin[3], step;
     double drift_max;           /* encoder only: in steps */
+    double near_weight;         /* format 1.7: the weight of a ring's decoded neighbours (1 before) */
     uint32_t *order;            /* n */
     uint32_t *cand_start, *cand; /* CSR by order position: predictor faces */
     uint32_t *nb_start, *nb;     /* CSR by order position: decoded neighbours */
@@ -153,7 +163,7 @@ static void vertex_faces(const sac_allocator *a, size_t n, size_t m, const uint3
 }
 
 /* Builds the order and, per vertex, its predictor faces and decoded neighbours. */
-static sac_error build_plan(sac_pred *p, sac_message *msg)
+static sac_error build_plan(sac_pred *p, sac_message *msg, sac_pred_order_rule rule)
 {
     const sac_allocator *a = p->a;
     const size_t n = p->n, m = p->m;
@@ -161,7 +171,7 @@ static sac_error build_plan(sac_pred *p, sac_message *msg)
     sac_error err = SAC_OK;
     uint32_t *vf_start, *vf;
     vertex_faces(a, n, m, F, &vf_start, &vf);
-    uint32_t *rank = sac__alloc(a, n, sizeof *rank), *queue = sac__alloc(a, n, sizeof *queue);
+    uint32_t *rank = sac__alloc(a, n + 1, sizeof *rank);
     p->order = sac__alloc(a, n, sizeof *p->order);
     p->cand_start = sac__alloc(a, n + 1, sizeof *p->cand_start);
     p->nb_start = sac__alloc(a, n + 1, sizeof *p->nb_start);
@@ -169,33 +179,13 @@ static sac_error build_plan(sac_pred *p, sac_message *msg)
     p->nb = sac__alloc(a, n * MAX_NB + 1, sizeof *p->nb);
     p->ring_start = sac__alloc(a, n + 1, sizeof *p->ring_start);
     p->ring = sac__alloc(a, n * MAX_RING + 1, sizeof *p->ring);
-    if (!vf_start || !vf || !rank || !queue || !p->order || !p->cand_start || !p->nb_start || !p->cand || !p->nb ||
+    if (!vf_start || !vf || !rank || !p->order || !p->cand_start || !p->nb_start || !p->cand || !p->nb ||
         !p->ring_start || !p->ring) {
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
     }
-    /* breadth-first order; rank[v] = position in the order (UINT32_MAX: not yet) */
-    for (size_t v = 0; v < n; v++) rank[v] = UINT32_MAX;
-    size_t count = 0;
-    for (size_t seed = 0; seed < n; seed++) {
-        if (rank[seed] != UINT32_MAX) continue;
-        size_t head = count;
-        rank[seed] = (uint32_t)count;
-        p->order[count++] = (uint32_t)seed;
-        queue[head] = (uint32_t)seed;
-        size_t qh = head, qt = head + 1;
-        while (qh < qt) {
-            uint32_t v = queue[qh++];
-            for (uint32_t s = vf_start[v]; s < vf_start[v + 1]; s++)
-                for (int k = 0; k < 3; k++) {
-                    uint32_t u = F[3 * (size_t)vf[s] + (size_t)k];
-                    if (rank[u] != UINT32_MAX) continue;
-                    rank[u] = (uint32_t)count;
-                    p->order[count++] = u;
-                    queue[qt++] = u;
-                }
-        }
-    }
+    /* rank[v] = position in the order */
+    if ((err = sac__pred_order(a, msg, rule, n, m, F, vf_start, vf, p->order, rank)) != SAC_OK) goto done;
     /* per vertex: predictor faces, then decoded neighbours */
     size_t nc = 0, nn = 0;
     for (size_t k = 0; k < n; k++) {
@@ -267,7 +257,6 @@ done:
     sac__free(a, vf_start);
     sac__free(a, vf);
     sac__free(a, rank);
-    sac__free(a, queue);
     return err;
 }
 
@@ -363,7 +352,8 @@ static void models_init(sac_pred *p, int set)
 }
 
 sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
-                           const uint32_t *faces, const double origin[3], double step, sac_pred **out)
+                           const uint32_t *faces, const double origin[3], double step, unsigned plan,
+                           sac_pred **out)
 {
     *out = NULL;
     if (!(step > 0) || !isfinite(step)) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "grid step %g is not positive", step);
@@ -375,6 +365,7 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     memcpy(p->origin, origin, sizeof p->origin);
     p->step = step;
     p->drift_max = SAC_PRED_DRIFT_MAX_DEFAULT;
+    p->near_weight = plan & SAC_PRED_PLAN_NEAR ? SAC_PRED_NEAR_WEIGHT : 1.0;
     p->faces = sac__alloc(a, 3 * ntris, sizeof *p->faces);
     p->cur = sac__alloc(a, 3 * nverts, sizeof(double));
     p->normal = sac__alloc(a, 3 * nverts, sizeof(double));
@@ -385,7 +376,7 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) {
         memcpy(p->faces, faces, 3 * ntris * sizeof *faces);
-        err = build_plan(p, msg);
+        err = build_plan(p, msg, plan & SAC_PRED_PLAN_ORDER ? SAC_PRED_ORDER_MOST_DECODED : SAC_PRED_ORDER_BREADTH_FIRST);
     }
     /* valid models from the start, whatever order the frames come in */
     models_init(p, 0);
@@ -443,10 +434,12 @@ static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
 static size_t ring_current(const sac_pred *p, size_t k, double b[3 * MAX_RING], double w[MAX_RING])
 {
     const uint32_t r0 = p->ring_start[k], r1 = p->ring_start[k + 1];
+    const uint32_t near = p->nb_start[k + 1] - p->nb_start[k]; /* the ring starts with them */
     for (uint32_t i = r0; i < r1; i++) {
         const uint32_t u = p->ring[i];
         const size_t j = i - r0;
         w[j] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
+        if (j < near) w[j] *= p->near_weight;
         for (int r = 0; r < 3; r++) b[3 * j + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
     }
     return r1 - r0;

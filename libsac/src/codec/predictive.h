@@ -16,11 +16,20 @@
 
 typedef struct sac_pred sac_pred;
 
-/* The traversal and predictor plan of a mesh, and the grid. faces must be valid. */
+/* The traversal and predictor plan of a mesh, and the grid. faces must be valid; plan: GRID's
+ * plan byte (format 1.7, SAC_PRED_PLAN_*; 0 before): the vertex order and the ring weights
+ * (the component links come later, from sac__pred_link). */
 sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
-                           const uint32_t *faces, const double origin[3], double step, sac_pred **out);
+                           const uint32_t *faces, const double origin[3], double step, unsigned plan,
+                           sac_pred **out);
 void sac__pred_destroy(sac_pred *p);
-/* Format 1.7 (GRID's links byte 1): links each later component's first vertices to the
+/* GRID's plan byte (format 1.7): what the plan of the stream's predictor holds. */
+#define SAC_PRED_PLAN_LINKS 0x01 /* sac__pred_link */
+#define SAC_PRED_PLAN_ORDER 0x02 /* the vertex order SAC_PRED_ORDER_MOST_DECODED, else breadth-first */
+#define SAC_PRED_PLAN_NEAR 0x04  /* a ring's decoded neighbours weigh SAC_PRED_NEAR_WEIGHT times more */
+#define SAC_PRED_PLAN_ALL 0x07   /* other bits are reserved */
+
+/* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): links each later component's first vertices to the
  * surface nearest them in frame 0 (pos0: decoded frame 0, in the coded order), for the
  * encoder and the decoder alike; once, after sac__pred_create. */
 sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0);
