@@ -36,6 +36,8 @@ VARIANTS = [
      "the vertices coded breadth-first, as in formats 1.0 to 1.6 (libsac 0.8.0: most decoded first)"),
     ("equal ring weights", {"SAC_PRED_NEAR_DEFAULT": 0}, 8, 0,
      "a ring's decoded neighbours weigh as much as the rest of the 2-ring, as in formats 1.0 to 1.6"),
+    ("no distance weights", {"SAC_PRED_DIST_DEFAULT": 0}, 8, 0,
+     "a ring vertex's weight does not fall with its distance from the vertex (format 1.7 has it)"),
     ("no component links", {"SAC_PRED_LINKS_DEFAULT": 0}, 8, 0,
      "component_links -1: a component's first vertices predicted from its own surface alone (format 1.6)"),
     ("no mixed references", {"SAC_PRED_MORE": 0}, 8, 0,
@@ -59,7 +61,8 @@ VARIANTS = [
     ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, 0, "drift following without its 3-step cap"),
     ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75, "SAC_PRED_INTRA_SHIFT": 0,
                        "SAC_PRED_FACE_ORDER": 0, "SAC_PRED_MORE": 0, "SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0,
-                       "SAC_PRED_LINKS_DEFAULT": 0, "SAC_PRED_NEAR_DEFAULT": 0}, 1, 1,
+                       "SAC_PRED_LINKS_DEFAULT": 0, "SAC_PRED_NEAR_DEFAULT": 0,
+                       "SAC_PRED_DIST_DEFAULT": 0}, 1, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 

@@ -343,6 +343,9 @@ typedef struct sac_stream_info {
     /* predictive mode, format 1.7: 1 if the local fits weigh a vertex's decoded neighbours
      * 2.5 times more than the rest of its decoded 2-ring (libsac 0.8.0 writes 1); else 0 */
     unsigned near_weight;
+    /* predictive mode, format 1.7: 1 if the local fits' weights fall with each ring vertex's
+     * distance from the vertex in the reference frame (libsac 0.8.0 writes 1); else 0 */
+    unsigned distance_weight;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

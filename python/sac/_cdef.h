@@ -150,6 +150,7 @@ typedef struct sac_stream_info {
     unsigned component_links;
     unsigned coding_order;
     unsigned near_weight;
+    unsigned distance_weight;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -18,7 +18,7 @@ _STAT_FIELDS = ("t_frame0", "t_basis", "t_gradient", "t_polar", "t_project", "t_
 _INFO_FIELDS = ("version_major", "version_minor", "nverts", "ntris", "nframes", "ncomponents", "bases",
                 "bases_requested", "bits", "frame0_bits", "iframe_period", "bytes_header", "bytes_mesh",
                 "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop", "intra_shift",
-                "residual_coder", "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight")
+                "residual_coder", "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight")
 
 
 def _frames_array(frames):

@@ -198,7 +198,7 @@ def damaged_links(base, frozen16):
     1.6, and (from the frozen 1.6 stream) a 38-byte GRID in one that says 1.5."""
     grid = [s for s in sections(base) if s[1] == 5][0]
     b = bytearray(base)
-    b[grid[2] + 38] |= 0x08
+    b[grid[2] + 38] |= 0x10
     yield "grid-plan-reserved-bit", recrc(bytes(b))
     b = bytearray(base)
     struct.pack_into("<H", b, 10, 6)
@@ -313,7 +313,7 @@ def main():
             mixed = res.data
         if name == "predictive-linked":
             info = sac.info(res.data)
-            assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1, name
+            assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1 and info["distance_weight"] == 1, name
             assert info["ncomponents"] == 5, name
             linked = res.data
     bad = list(damaged(base)) + (list(damaged_predictive(grouped)) if grouped else [])

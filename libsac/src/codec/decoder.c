@@ -265,6 +265,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.component_links = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_LINKS) ? 1 : 0;
     i.coding_order = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_ORDER) ? 1 : 0;
     i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
+    i.distance_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_DIST) ? 1 : 0;
     memcpy(info, &i, keep);
 }
 

@@ -61,6 +61,11 @@
 #ifndef SAC_PRED_NEAR_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_NEAR_DEFAULT=0 */
 #define SAC_PRED_NEAR_DEFAULT 1
 #endif
+/* Format 1.7: whether the encoder lets the ring weights fall with the distance
+ * (SAC_PRED_PLAN_DIST); 0 builds one that does not (the ablation). */
+#ifndef SAC_PRED_DIST_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_DIST_DEFAULT=0 */
+#define SAC_PRED_DIST_DEFAULT 1
+#endif
 /* Format 1.7: whether component_links 0 (the default) links the components; 0 builds an
  * encoder whose default does not (the ablation; component_links -1 does the same at run time). */
 #ifndef SAC_PRED_LINKS_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_LINKS_DEFAULT=0 */
@@ -204,6 +209,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     sac__put_u8(&w, (uint8_t)nmore_max); /* format 1.6: the further references frames may mix in */
     const unsigned pred_plan = (SAC_PRED_ORDER_MOST_DECODED_DEFAULT ? SAC_PRED_PLAN_ORDER : 0u) |
                                (SAC_PRED_NEAR_DEFAULT ? SAC_PRED_PLAN_NEAR : 0u) |
+                               (SAC_PRED_DIST_DEFAULT ? SAC_PRED_PLAN_DIST : 0u) |
                                (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS);
     sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the components' links */
     sac__section_end(&w, sec);

@@ -88,8 +88,12 @@
  * than the rest of its 2-ring, weigh this much more in the local fits and the mixes. Measured
  * at step 0.03 (order-free, the vertex order most decoded first), bpvf against 1: horse_collapse
  * 1.814 / 1.812 / 1.802 / 1.804 with 2 / 2.5 / 3 / 5 against 1.856 (0.5: 1.914), pdance 0.712
- * / - / 0.707 with 2 / 2.5 / 3 against 0.728, samba 0.969 with 2.5 against 1.016; STED within
- * 1.5 %. */
+ * / - / 0.707 with 2 / 2.5 / 3 against 0.728, samba 0.969 with 2.5 against 1.016, pjump 1.327
+ * against 1.383; STED within 1.5 %. With it (SAC_PRED_PLAN_DIST), each ring vertex's weight is
+ * also divided by its distance from the vertex in the reference frame (relative to the ring's
+ * mean): horse_collapse 1.771 against 1.812, samba 0.953 against 0.969, pjump 1.310 against
+ * 1.327, pdance 0.704 (STED 0.0161) against 0.707 (0.0160) with 3; the distance squared: horse
+ * 1.787, pdance 0.714. */
 #define SAC_PRED_NEAR_WEIGHT 2.5
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
 #define SAC_MESH_MAX_GRID_BITS 30
@@ -101,6 +105,7 @@ struct sac_pred {
     double origin[3], step;
     double drift_max;           /* encoder only: in steps */
     double near_weight;         /* format 1.7: the weight of a ring's decoded neighbours (1 before) */
+    int dist_weight;            /* format 1.7: weights fall with the distance (SAC_PRED_PLAN_DIST) */
     uint32_t *order;            /* n */
     uint32_t *cand_start, *cand; /* CSR by order position: predictor faces */
     uint32_t *nb_start, *nb;     /* CSR by order position: decoded neighbours */
@@ -366,6 +371,7 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     p->step = step;
     p->drift_max = SAC_PRED_DRIFT_MAX_DEFAULT;
     p->near_weight = plan & SAC_PRED_PLAN_NEAR ? SAC_PRED_NEAR_WEIGHT : 1.0;
+    p->dist_weight = (plan & SAC_PRED_PLAN_DIST) != 0;
     p->faces = sac__alloc(a, 3 * ntris, sizeof *p->faces);
     p->cur = sac__alloc(a, 3 * nverts, sizeof(double));
     p->normal = sac__alloc(a, 3 * nverts, sizeof(double));
@@ -441,6 +447,18 @@ static size_t ring_current(const sac_pred *p, size_t k, double b[3 * MAX_RING], 
         w[j] = p->rabs[u] == 0 ? 1.0 : SAC_PRED_MOVED_WEIGHT;
         if (j < near) w[j] *= p->near_weight;
         for (int r = 0; r < 3; r++) b[3 * j + (size_t)r] = p->cur[3 * (size_t)u + (size_t)r];
+    }
+    if (p->dist_weight && r1 > r0) { /* w_i times mean(d) / (d_i + mean(d) / 1000), d in frame a */
+        const double *ref = p->refs->a, *x = ref + 3 * (size_t)p->order[k];
+        double d[MAX_RING], mean = 0;
+        for (uint32_t i = r0; i < r1; i++) {
+            const double *y = ref + 3 * (size_t)p->ring[i];
+            d[i - r0] = sqrt((x[0] - y[0]) * (x[0] - y[0]) + (x[1] - y[1]) * (x[1] - y[1]) + (x[2] - y[2]) * (x[2] - y[2]));
+            mean += d[i - r0];
+        }
+        mean /= (double)(r1 - r0);
+        if (mean > 0 && isfinite(mean)) /* else (a collapsed or overflowing ring) the weights stay */
+            for (uint32_t i = r0; i < r1; i++) w[i - r0] *= mean / (d[i - r0] + 1e-3 * mean);
     }
     return r1 - r0;
 }

@@ -27,7 +27,8 @@ void sac__pred_destroy(sac_pred *p);
 #define SAC_PRED_PLAN_LINKS 0x01 /* sac__pred_link */
 #define SAC_PRED_PLAN_ORDER 0x02 /* the vertex order SAC_PRED_ORDER_MOST_DECODED, else breadth-first */
 #define SAC_PRED_PLAN_NEAR 0x04  /* a ring's decoded neighbours weigh SAC_PRED_NEAR_WEIGHT times more */
-#define SAC_PRED_PLAN_ALL 0x07   /* other bits are reserved */
+#define SAC_PRED_PLAN_DIST 0x08  /* a ring vertex's weight falls with its distance from the vertex */
+#define SAC_PRED_PLAN_ALL 0x0F   /* other bits are reserved */
 
 /* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): links each later component's first vertices to the
  * surface nearest them in frame 0 (pos0: decoded frame 0, in the coded order), for the
