@@ -171,22 +171,20 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
           "a negative target accepted");
     o.target_sted = 0;
-    for (int bad = 0; bad < 2; bad++) { /* format 1.6: -1 (none) .. 16 */
-        o.mixed_refs = bad ? 17 : -2;
-        CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
-              "mixed_refs %d accepted", o.mixed_refs);
-        sac_context_last_error(ctx, msg, sizeof msg);
-        CHECK(strstr(msg, "mixed_refs") != NULL, "message names mixed_refs: %s", msg);
-    }
-    o.mixed_refs = 0;
-    for (int bad = 0; bad < 2; bad++) { /* format 1.7: 0 (linked) or -1 (not) */
-        o.component_links = bad ? 1 : -2;
-        CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
-              "component_links %d accepted", o.component_links);
-        sac_context_last_error(ctx, msg, sizeof msg);
-        CHECK(strstr(msg, "component_links") != NULL, "message names component_links: %s", msg);
-    }
-    o.component_links = 0;
+    const struct {
+        const char *name;
+        int *field, bad[2];
+    } ints[] = {{"mixed_refs", &o.mixed_refs, {-2, 17}},          /* format 1.6: -1 (none) .. 16 */
+                {"component_links", &o.component_links, {-2, 1}}}; /* format 1.7: 0 (linked) or -1 (not) */
+    for (size_t f = 0; f < sizeof ints / sizeof ints[0]; f++)
+        for (int bad = 0; bad < 2; bad++) {
+            *ints[f].field = ints[f].bad[bad];
+            CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+                  "%s %d accepted", ints[f].name, *ints[f].field);
+            sac_context_last_error(ctx, msg, sizeof msg);
+            CHECK(strstr(msg, ints[f].name) != NULL, "message names %s: %s", ints[f].name, msg);
+            *ints[f].field = 0;
+        }
     const char junk[] = "\x89SAC\r\n\x1a\n\x02\x00\x00\x00 a newer major version";
     sac_decoder *d = (sac_decoder *)1;
     CHECK(sac_decoder_create(ctx, junk, sizeof junk, &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version");

@@ -37,8 +37,9 @@ static sac_error most_decoded(const sac_allocator *a, sac_message *msg, size_t n
 {
     const size_t cap = 6 * m + n + 1;
     uint32_t *cnt = sac__calloc(a, n + 1, sizeof *cnt), *ent_v = sac__alloc(a, cap, sizeof *ent_v);
-    uint32_t *ent_next = sac__alloc(a, cap, sizeof *ent_next);
-    if (!cnt || !ent_v || !ent_next) {
+    uint32_t *ent_next = sac__alloc(a, cap, sizeof *ent_next), *stamp = sac__calloc(a, n + 1, sizeof *stamp);
+    if (!cnt || !ent_v || !ent_next || !stamp) {
+        sac__free(a, stamp);
         sac__free(a, cnt);
         sac__free(a, ent_v);
         sac__free(a, ent_next);
@@ -66,14 +67,10 @@ static sac_error most_decoded(const sac_allocator *a, sac_message *msg, size_t n
             for (uint32_t s = vf_start[v]; s < vf_start[v + 1]; s++)
                 for (int k = 0; k < 3; k++) {
                     const uint32_t u = F[3 * (size_t)vf[s] + (size_t)k];
-                    if (rank[u] != UINT32_MAX) continue; /* v itself, or decoded */
-                    int seen = 0; /* u counts v once, however many faces they share */
-                    for (uint32_t s2 = vf_start[v]; s2 < s && !seen; s2++) {
-                        const uint32_t *g = F + 3 * (size_t)vf[s2];
-                        seen = g[0] == u || g[1] == u || g[2] == u;
-                    }
-                    for (int k2 = 0; k2 < k && !seen; k2++) seen = F[3 * (size_t)vf[s] + (size_t)k2] == u;
-                    if (seen) continue;
+                    /* v itself, decoded, or already counted for v (u counts v once, however many
+                     * faces they share): the stamp is v's position + 1 */
+                    if (rank[u] != UINT32_MAX || stamp[u] == (uint32_t)count) continue;
+                    stamp[u] = (uint32_t)count;
                     cnt[u]++;
                     const int q = cnt[u] < NQ ? (int)cnt[u] : NQ - 1;
                     if (used >= cap) continue; /* cannot happen (see above); keeps the pool in bounds */
@@ -85,6 +82,7 @@ static sac_error most_decoded(const sac_allocator *a, sac_message *msg, size_t n
                 }
         }
     }
+    sac__free(a, stamp);
     sac__free(a, cnt);
     sac__free(a, ent_v);
     sac__free(a, ent_next);

@@ -265,7 +265,7 @@ done:
     return err;
 }
 
-/* Format 1.7 (GRID's links byte): a component's first vertices have almost no decoded ring
+/* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): a component's first vertices have almost no decoded ring
  * of their own, so they fell back to weak predictions (the first to constant velocity over a
  * whole group of frames, the next ones to their decoded neighbours' translation), and their
  * error carried the whole component (on chickencrossing, 41 components: over half of the
@@ -276,8 +276,8 @@ done:
  * join the decoded 2-ring of each of the component's vertices whose own has fewer than
  * SAC_PRED_LINK_RING vertices (up to MAX_RING), so they move with the surface next to them.
  * Components are contiguous in the order, so the walk stays among decoded vertices.
- * Measured on chickencrossing at step 0.035 (order-free): 0.700 bpvf against 1.000, KG 0.547
- * against 0.576 %, STED 0.0148 against 0.0173 (a proxy of 3 / 4 / 7 / 9 / 16 with rings under
+ * Measured on chickencrossing at step 0.035 (order-free, breadth-first): 0.683 bpvf against
+ * 1.000, KG 0.547 against 0.576 %, STED 0.0148 against 0.0173 (a proxy of 3 / 4 / 7 / 9 / 16 with rings under
  * 3: 0.712 / 0.698 / 0.698 / 0.699 / 0.720; 7 with rings under 4 / 5 / 6 / 8: 0.682 / 0.683 /
  * 0.699 / 0.962: a ring that holds enough of its own surface is better without). Cost:
  * SAC_PRED_LINK_MAX x nverts distances at most, once. */
