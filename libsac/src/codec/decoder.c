@@ -77,7 +77,7 @@ typedef struct scan_result {
     int conn;           /* predictive mode, format 1.3: sac_pred_conn of the MESH section */
     int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
     unsigned more;      /* predictive mode, format 1.6: further references a frame may mix in */
-    int plan;           /* predictive mode, format 1.7: SAC_PRED_PLAN_* (the vertex order, component links) */
+    int plan;           /* predictive mode, format 1.7: SAC_PRED_PLAN_* (the order, the weights, the links) */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL

@@ -211,7 +211,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
                                (SAC_PRED_NEAR_DEFAULT ? SAC_PRED_PLAN_NEAR : 0u) |
                                (SAC_PRED_DIST_DEFAULT ? SAC_PRED_PLAN_DIST : 0u) |
                                (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS);
-    sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the components' links */
+    sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the ring weights, the links */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
