@@ -483,12 +483,13 @@ static void fit_apply(const double pc[3], const double qc[3], const double J[9],
  * 16 decoded vertices averages out their quantization noise, which a single triangle's
  * deformation gradient amplifies. Fits 1..3: an affine map with a ridge toward the rigid one,
  * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
- * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. Returns
- * 0 with fewer than 3 points. */
-static int predict_fit(const sac_pred *p, size_t k, const double *ref, double pred[3])
+ * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. count,
+ * b, w: the ring in this frame (ring_current, computed once for both of a B-frame's
+ * references). Returns 0 with fewer than 3 points. */
+static int predict_fit(const sac_pred *p, size_t k, const double *ref, size_t count, const double b[3 * MAX_RING],
+                       const double w[MAX_RING], double pred[3])
 {
-    double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], pc[3], qc[3], J[9];
-    const size_t count = ring_current(p, k, b, w);
+    double a[3 * MAX_RING], pc[3], qc[3], J[9];
     if (count < 3) return 0;
     ring_ref(p, k, ref, a);
     const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
@@ -591,7 +592,9 @@ static void predict(const sac_pred *p, size_t k, double pred[3])
     }
     const uint32_t v = p->order[k];
     double pa[3], pb[3];
-    if (predict_fit(p, k, rf->a, pa) && predict_fit(p, k, rf->b, pb)) {
+    double b[3 * MAX_RING], w[MAX_RING]; /* the ring in this frame, once for both references */
+    const size_t count = ring_current(p, k, b, w);
+    if (predict_fit(p, k, rf->a, count, b, w, pa) && predict_fit(p, k, rf->b, count, b, w, pb)) {
         for (int r = 0; r < 3; r++) pred[r] = (1 - rf->alpha) * pa[r] + rf->alpha * pb[r];
         return;
     }
@@ -604,7 +607,9 @@ static void predict_from(const sac_pred *p, size_t k, const double *ref, const d
 {
     const uint32_t v = p->order[k];
     const double *pv = ref + 3 * (size_t)v;
-    if (predict_fit(p, k, ref, pred)) return;
+    double b[3 * MAX_RING], w[MAX_RING];
+    const size_t count = ring_current(p, k, b, w);
+    if (predict_fit(p, k, ref, count, b, w, pred)) return;
     double acc[3] = {0, 0, 0};
     int cnt = 0;
     for (uint32_t i = p->cand_start[k]; i < p->cand_start[k + 1]; i++) {
