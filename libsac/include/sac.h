@@ -39,7 +39,7 @@ extern "C" {
 
 #define SAC_VERSION_MAJOR 0
 #define SAC_VERSION_MINOR 8
-#define SAC_VERSION_PATCH 0
+#define SAC_VERSION_PATCH 1
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
 
@@ -205,8 +205,9 @@ typedef struct sac_encode_options {
      * on their own (on a grid twice as fine); errors never accumulate;
      * or a target: target_kg (percent) and/or target_sted (both set: the largest step that
      * meets both), or target_bpvf alone; the encoder then searches the step that meets it from
-     * below (within 3 % where ten passes reach it, within 10 % always; with both error
-     * targets, the binding one). */
+     * below (within 1.5 % where the error is smooth enough in the step, within 10 % always;
+     * with both error targets, the binding one), and codes the frames once more at the step
+     * found with the local fits chosen afresh (error targets). */
     double step;
     double target_kg;
     double target_sted;

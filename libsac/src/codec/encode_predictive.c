@@ -2,9 +2,9 @@
  *
  * One pass codes every frame on a grid of the given step (predictive.c). With a target
  * (KG, STED or bpvf) the encoder searches the step: the error grows and the rate falls
- * monotonically with the step (up to quantization noise), so a bracketing search on
- * log(step) finds one that meets the target from below within 3 % in about ten passes (within
- * 10 % always). */
+ * monotonically with the step (up to quantization noise), about as a power of it, so a secant
+ * search on log(step) against log(error) finds one that meets the target from below within
+ * 1.5 % in a few passes (within 10 % always). */
 #include <math.h>
 #include <string.h>
 #include <stdlib.h>
@@ -78,13 +78,22 @@ static unsigned pass_gop(const sac_encode_options *o, double s)
 }
 
 #define MAX_PASSES 24
-/* Rate control stops at a pass within 3 % below the target, or after SAC_RATE_PASSES passes
+/* Rate control stops at a pass within 1.5 % below the target, or after SAC_RATE_PASSES passes
  * at one within 10 %: closer to the target is fewer bits for the same promise (at STED 0.02 a
- * 10 % window left up to 5 % of the rate on the table). */
-#define SAC_RATE_TIGHT 0.97
+ * 10 % window left up to 5 % of the rate on the table; 0.8.0's 3 % window landed pjump at
+ * 0.985 of its STED target, 2.5 % of its bits). */
+#define SAC_RATE_TIGHT 0.985
 #define SAC_RATE_PASSES 10
-/* A search that starts from a nearby search's step (another drift cap) moves by this factor
- * until it brackets the target, not by 4. */
+/* The next step is the one the last two passes' power law (error or rate against step, a line
+ * in log-log) puts at SAC_RATE_AIM of the target, the middle of the window: a secant in
+ * log-log, kept inside the bracket once there is one. Before two passes it assumes
+ * SAC_RATE_SLOPE_ERROR (the errors grow about like the step: STED as step^0.76 and KG as
+ * step^1.06 on pjump near STED 0.02) or SAC_RATE_SLOPE_BPVF. */
+#define SAC_RATE_AIM 0.993
+#define SAC_RATE_SLOPE_ERROR 1.0
+#define SAC_RATE_SLOPE_BPVF (-1.5)
+/* A search moves by at most a factor 4 per pass until it brackets the target; one that starts
+ * from a nearby search's step (another drift cap) by at most this factor. */
 #define SAC_RATE_WARM_SPREAD 1.25
 /* The tighter drift cap tried where KG binds (see sac__encode_predictive). */
 #define SAC_RATE_KG_CAP 1.5
@@ -335,6 +344,20 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
     return kg > sted ? kg : sted;
 }
 
+/* Rate control promises a pass within 10 % of the target (SAC_RATE_WINDOW): of two passes that
+ * meet it, one inside the window beats one below it; else, for an error target the smaller
+ * stream wins (the error is not quite monotonic in the step: dead zones, fit choices), for a
+ * bpvf target the smaller step. */
+#define SAC_RATE_WINDOW 0.9
+static int better_pass(const sac_encode_options *o, const pass_result *cur, double s_cur, const pass_result *best,
+                       double s_best, size_t n, size_t t)
+{
+    if (!best->data) return 1;
+    const int in_cur = ratio(o, cur, n, t) >= SAC_RATE_WINDOW, in_best = ratio(o, best, n, t) >= SAC_RATE_WINDOW;
+    if (in_cur != in_best) return in_cur;
+    return o->target_bpvf <= 0 ? cur->size < best->size : s_cur < s_best;
+}
+
 /* What every pass of a rate-controlled encode shares: the input, the scratch (recon, the
  * frames' fit choices fits) and the step and group size of the pass whose fit choices later
  * passes of the same search reuse (chosen_step, chosen_gop; 0: none yet). */
@@ -351,14 +374,52 @@ typedef struct rate_job {
     sac_encode_stats *st;
 } rate_job;
 
+/* log(r) against log(step) between two passes; 0 where they do not give a slope of the sign
+ * the target's kind has (errors grow with the step, the rate falls). */
+static double log_slope(double s0, double r0, double s1, double r1, int err_target)
+{
+    if (!(s0 > 0 && s1 > 0 && r0 > 0 && r1 > 0) || s0 == s1) return 0.0;
+    const double k = log(r1 / r0) / log(s1 / s0);
+    return isfinite(k) && (err_target ? k > 0 : k < 0) ? k : 0.0;
+}
+
+/* The next step inside the bracket (s_ok meets the target at r_ok, s_bad does not): the secant
+ * in log-log toward SAC_RATE_AIM, kept within the bracket's inner 80 % (in log step) so that
+ * every pass narrows it; the bracket's middle where the two give no slope. */
+static double next_step_bracketed(double s_ok, double r_ok, double s_bad, double r_bad, int err_target)
+{
+    const double k = log_slope(s_ok, r_ok, s_bad, r_bad, err_target);
+    double t = 0.5;
+    if (k != 0.0) t = log(SAC_RATE_AIM / r_ok) / k / log(s_bad / s_ok);
+    if (!(t >= 0.1)) t = 0.1;
+    if (t > 0.9) t = 0.9;
+    return s_ok * pow(s_bad / s_ok, t);
+}
+
+/* The next step before the target is bracketed: toward SAC_RATE_AIM along the slope of the
+ * last two passes (s_prev 0: none yet, or no usable slope: the kind's typical slope), by at
+ * least 2 % and at most a factor spread, in the direction that reaches the other side. */
+static double next_step_open(double s, double r, double s_prev, double r_prev, int err_target, double spread)
+{
+    double k = log_slope(s_prev, r_prev, s, r, err_target);
+    if (k == 0.0) k = err_target ? SAC_RATE_SLOPE_ERROR : SAC_RATE_SLOPE_BPVF;
+    double f = r > 0 ? pow(SAC_RATE_AIM / r, 1.0 / k) : INFINITY; /* r 0: no error at all */
+    if (!(f > 0)) f = 1.0;
+    const int up = (r <= 1.0) == (err_target != 0); /* meets an error target: a larger step */
+    if (up) f = f < 1.02 ? 1.02 : f > spread ? spread : f;
+    else f = f > 1 / 1.02 ? 1 / 1.02 : f < 1 / spread ? 1 / spread : f;
+    return s * f;
+}
+
 /* The rate control's search under o's targets and drift cap: best receives the stream of the
- * step kept (best->data NULL if none met the target), best_recon its reconstruction, *best_s
- * the step; adds its passes to st->rate_iterations. The step moves by a factor 4 until the
- * target is bracketed, from o->step (a guess) or, warm, by less from a nearby search's step,
- * which then is not kept without a look at the other side (it meets the target, a step on the
- * other side of its last one may too). */
+ * pass kept (best->data NULL if none met the target; better_pass), best_recon its
+ * reconstruction, *best_s its step, *best_fresh whether that pass chose its own fits; adds its
+ * passes to st->rate_iterations. The step moves along the secant (next_step_open, by at most
+ * a factor 4) until the target is bracketed, from o->step (a guess) or, warm, by at most
+ * SAC_RATE_WARM_SPREAD from a nearby search's step, which then is not kept without a look at
+ * the other side (it meets the target, a step on the other side of its last one may too). */
 static sac_error rate_search(rate_job *j, const sac_encode_options *o, int warm, double *best_recon,
-                             pass_result *best, double *best_s)
+                             pass_result *best, double *best_s, int *best_fresh)
 {
     const double spread = warm ? SAC_RATE_WARM_SPREAD : 4.0;
     sac_error err = SAC_OK;
@@ -367,7 +428,7 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, int warm,
      * small steps for an error target and the large ones for a bpvf target. Keep the
      * step nearest the other side that still meets it. */
     const int err_target = o->target_bpvf <= 0;
-    double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0;
+    double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0, r_ok = 0, r_bad = 0, s_last = 0, r_last = 0;
     pass_result cur;
     unsigned passes = 0;
     while (passes < MAX_PASSES) {
@@ -387,34 +448,39 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, int warm,
         }
         double r = ratio(o, &cur, n, t);
         int meets = r <= 1.0;
-        /* of the passes that meet an error target the smallest stream is kept, not the largest
-         * step: the error is not quite monotonic in the step (dead zones, fit choices) */
-        if (meets && (!best->data || (err_target ? cur.size < best->size : s < *best_s))) {
+        if (meets && better_pass(o, &cur, s, best, *best_s, n, t)) {
             sac__free(j->a, best->data);
             *best = cur;
             *best_s = s;
+            *best_fresh = choose;
             memcpy(best_recon, j->recon, t * 3 * n * sizeof(double));
         } else {
             sac__free(j->a, cur.data);
         }
         if (meets && r >= SAC_RATE_TIGHT && (passes > 1 || !warm)) break; /* a warm start brackets first */
-        if (meets && r >= 0.9 && passes >= SAC_RATE_PASSES) break; /* within 10 %: enough after that many */
-        if (meets) s_ok = s;
-        else s_bad = s;
-        if (s_ok > 0 && s_bad > 0) s = sqrt(s_ok * s_bad);
-        else if (s_ok > 0) s = err_target ? s * spread : s / spread;
-        else s = err_target ? s / spread : s * spread;
+        if (meets && r >= SAC_RATE_WINDOW && passes >= SAC_RATE_PASSES) break; /* enough after that many */
+        const double s_prev = s_last, r_prev = r_last;
+        s_last = s, r_last = r;
+        if (meets) s_ok = s, r_ok = r;
+        else s_bad = s, r_bad = r;
+        if (s_ok > 0 && s_bad > 0) {
+            if (fabs(log(s_bad / s_ok)) < 1e-3) break; /* the bracket is as tight as the error's noise */
+            s = next_step_bracketed(s_ok, r_ok, s_bad, r_bad, err_target);
+        } else {
+            s = next_step_open(s, r, s_prev, r_prev, err_target, spread);
+        }
         if (s < 1e-6 || s > 1e4) break;
     }
     j->st->rate_iterations += passes;
     return err;
 }
 
-/* The rate control's search again with drift cap `cap`, starting from the step best_s of the
- * search that made best (if any); the smaller stream that meets the targets ends in best,
- * best_s and best_recon (*best_recon swapped with scratch, not copied). */
+/* The rate control's search again with drift cap `cap`, its fits chosen afresh, starting from
+ * the step best_s of the search that made best (if any); the better pass (better_pass) ends in
+ * best, best_s, best_fresh, best_cap and best_recon (*best_recon swapped with scratch, not
+ * copied). */
 static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, double cap, double **best_recon,
-                                 pass_result *best, double *best_s)
+                                 pass_result *best, double *best_s, int *best_fresh, double *best_cap)
 {
     sac_encode_options alt_o = *o;
     alt_o.drift_max = cap;
@@ -424,13 +490,16 @@ static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, doubl
     if (best->data) alt_o.step = *best_s; /* a nearby cap's step is close: bracket it finely */
     pass_result alt = {0};
     double alt_s = 0, *alt_recon = sac__alloc(j->a, j->t * 3 * j->n, sizeof(double));
+    int alt_fresh = 0;
     if (!alt_recon) return sac__fail(j->msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    sac_error err = rate_search(j, &alt_o, best->data != NULL, alt_recon, &alt, &alt_s);
-    if (err == SAC_OK && alt.data && (!best->data || alt.size < best->size)) {
+    sac_error err = rate_search(j, &alt_o, best->data != NULL, alt_recon, &alt, &alt_s, &alt_fresh);
+    if (err == SAC_OK && alt.data && better_pass(o, &alt, alt_s, best, *best_s, j->n, j->t)) {
         sac__free(j->a, best->data);
         *best = alt;
         alt.data = NULL;
         *best_s = alt_s;
+        *best_fresh = alt_fresh;
+        *best_cap = cap;
         double *swap = *best_recon;
         *best_recon = alt_recon;
         alt_recon = swap;
@@ -506,14 +575,24 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
          * steps, 1.085 bpvf) 2 gives 1.058, 1.5 1.046 (both targets nearly binding), 1.25
          * 1.052 and 1 1.083 (STED binding). */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
-        double best_s = 0;
+        double best_s = 0, best_cap = o->drift_max;
+        int best_fresh = 0;
         st->rate_iterations = 0;
         rate_job job = {.a = a, .msg = msg, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents, .faces = faces,
                         .ids = ids, .trav = trav, .frames = frames, .unit = unit, .recon = recon, .fits = fits, .st = st};
-        err = rate_search(&job, o, 0, best_recon, &best, &best_s);
-        if (err == SAC_OK && auto_cap) err = rate_search_cap(&job, o, INFINITY, &best_recon, &best, &best_s);
+        err = rate_search(&job, o, 0, best_recon, &best, &best_s, &best_fresh);
+        if (err == SAC_OK && auto_cap)
+            err = rate_search_cap(&job, o, INFINITY, &best_recon, &best, &best_s, &best_fresh, &best_cap);
         if (err == SAC_OK && auto_cap && best.data && kg_binds(o, &best))
-            err = rate_search_cap(&job, o, SAC_RATE_KG_CAP, &best_recon, &best, &best_s);
+            err = rate_search_cap(&job, o, SAC_RATE_KG_CAP, &best_recon, &best, &best_s, &best_fresh, &best_cap);
+        /* The kept pass may reuse fit choices made at another step (within a factor 2): a
+         * last search under its cap chooses them afresh at its step and searches on from
+         * there (error targets only: with a bpvf target fewer bytes is not the aim).
+         * Measured on samba (order-free, KG 0.5 %, STED 0.02, mixed_refs 8): its first pass
+         * alone, kept where it meets the target in fewer bytes, gave 0.7930 bpvf at STED
+         * 0.0194 against 0.8039 at 0.01975. */
+        if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
+            err = rate_search_cap(&job, o, best_cap, &best_recon, &best, &best_s, &best_fresh, &best_cap);
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {
