@@ -206,8 +206,8 @@ typedef struct sac_encode_options {
      * or a target: target_kg (percent) and/or target_sted (both set: the largest step that
      * meets both), or target_bpvf alone; the encoder then searches the step that meets it from
      * below (within 1.5 % where the error is smooth enough in the step, within 10 % always;
-     * with both error targets, the binding one), and codes the frames once more at the step
-     * found with the local fits chosen afresh (error targets). */
+     * with both error targets, the binding one); for error targets it then searches once
+     * more from the step found, with the local fits chosen afresh there. */
     double step;
     double target_kg;
     double target_sted;
