@@ -205,9 +205,10 @@ typedef struct sac_encode_options {
      * on their own (on a grid twice as fine); errors never accumulate;
      * or a target: target_kg (percent) and/or target_sted (both set: the largest step that
      * meets both), or target_bpvf alone; the encoder then searches the step that meets it from
-     * below (within 1.5 % where the error is smooth enough in the step, within 10 % always;
-     * with both error targets, the binding one); for error targets it then searches once
-     * more from the step found, with the local fits chosen afresh there. */
+     * below (a search stops at a pass within 1.5 %; of its passes within 10 % the smallest
+     * stream is kept, which may lie further below the target: the error is not quite
+     * monotonic in the step; with both error targets, the binding one); for error targets it
+     * then searches once more from the step found, with the local fits chosen afresh there. */
     double step;
     double target_kg;
     double target_sted;

@@ -3,8 +3,8 @@
  * One pass codes every frame on a grid of the given step (predictive.c). With a target
  * (KG, STED or bpvf) the encoder searches the step: the error grows and the rate falls
  * monotonically with the step (up to quantization noise), about as a power of it, so a secant
- * search on log(step) against log(error) finds one that meets the target from below within
- * 1.5 % in a few passes (within 10 % always). */
+ * search on log(step) against log(error) reaches a pass within 1.5 % below the target in a
+ * few passes; the smallest stream of the passes within 10 % is kept (better_pass). */
 #include <math.h>
 #include <string.h>
 #include <stdlib.h>
