@@ -425,8 +425,8 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, int warm,
     sac_error err = SAC_OK;
     const size_t n = j->n, t = j->t;
     /* Errors grow with the step, the rate falls: the side that meets the target is the
-     * small steps for an error target and the large ones for a bpvf target. Keep the
-     * step nearest the other side that still meets it. */
+     * small steps for an error target and the large ones for a bpvf target. better_pass
+     * decides which of the passes that meet it is kept. */
     const int err_target = o->target_bpvf <= 0;
     double s = o->step > 0 ? o->step : DEFAULT_STEP, s_ok = 0, s_bad = 0, r_ok = 0, r_bad = 0, s_last = 0, r_last = 0;
     pass_result cur;
@@ -588,9 +588,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         /* The kept pass may reuse fit choices made at another step (within a factor 2): a
          * last search under its cap chooses them afresh at its step and searches on from
          * there (error targets only: with a bpvf target fewer bytes is not the aim).
-         * Measured on samba (order-free, KG 0.5 %, STED 0.02, mixed_refs 8): its first pass
-         * alone, kept where it meets the target in fewer bytes, gave 0.7930 bpvf at STED
-         * 0.0194 against 0.8039 at 0.01975. */
+         * Measured on samba (order-free, KG 0.5 %, STED 0.02, mixed_refs 8): 0.7864 bpvf at
+         * STED 0.0198 against 0.8039 at 0.01975 without it (its first pass alone: 0.7930 at
+         * 0.0194). */
         if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
             err = rate_search_cap(&job, o, best_cap, &best_recon, &best, &best_s, &best_fresh, &best_cap);
         if (err == SAC_OK && !best.data)
