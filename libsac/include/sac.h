@@ -270,6 +270,13 @@ typedef struct sac_encode_options {
      * chickencrossing (41 components) the default needs 32 % fewer bits at step 0.035, and
      * the error is lower; with one component the stream is the same. */
     int component_links;
+    /* Predictive mode, format 1.8: 0 = the default, the decoder filters each frame after its
+     * group is decoded, pulling it toward the group's other frames carried onto it by each
+     * vertex's local 1-ring fit, as far as the encoder (which knows the input) says per frame
+     * (a byte each): the residual coder's noise changes from frame to frame, a smoothly moving
+     * shape does not. Only the output is filtered (predictions use the frames as decoded).
+     * -1: not (the output of format 1.7). TEMPORAL_FILTER_NUMBERS */
+    int temporal_filter;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);
@@ -348,6 +355,9 @@ typedef struct sac_stream_info {
     /* predictive mode, format 1.7: 1 if the local fits' weights fall with each ring vertex's
      * distance from the vertex in the reference frame (libsac 0.8.0 writes 1); else 0 */
     unsigned distance_weight;
+    /* predictive mode, format 1.8: 1 if the output is post-filtered (FILTER sections; libsac
+     * 0.9.0 writes 1 unless temporal_filter is -1); else 0 */
+    unsigned temporal_filter;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

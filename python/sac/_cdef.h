@@ -100,6 +100,7 @@ typedef struct sac_encode_options {
     double drift_max;
     int mixed_refs;
     int component_links;
+    int temporal_filter;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);
@@ -151,6 +152,7 @@ typedef struct sac_stream_info {
     unsigned coding_order;
     unsigned near_weight;
     unsigned distance_weight;
+    unsigned temporal_filter;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -14,6 +14,7 @@
 #include "codec/session.h"
 #include "codec/predictive.h"
 #include "codec/gop.h"
+#include "codec/postfilter.h"
 #include "coding/meshcoder.h"
 #include "mesh/topology.h"
 #include "common/alloc.h"
@@ -58,6 +59,8 @@ struct sac_decoder {
     size_t seg_a, seg_b;
     int seg_valid;
     size_t intact;
+    sac_postfilter *pf;    /* format 1.8: the post-filter (NULL: the stream has none) */
+    double *est;           /* its estimate of the frame asked for */
 };
 
 /* What the framing scan finds. */
@@ -78,10 +81,13 @@ typedef struct scan_result {
     int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
     unsigned more;      /* predictive mode, format 1.6: further references a frame may mix in */
     int plan;           /* predictive mode, format 1.7: SAC_PRED_PLAN_* (the order, the weights, the links) */
+    int filter;         /* predictive mode, format 1.8: FILTER sections follow each segment */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
- * (sized after the header is read: the caller passes a callback-free two-pass instead). a: the
+ * (sized after the header is read: the caller passes a callback-free two-pass instead):
+ * offset[f] frame f's section, offset[nframes + b] (format 1.8) the FILTER section of the
+ * segment that ends at anchor b. a: the
  * allocator for the predictive mode's coding plan (NULL: malloc). */
 static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, sac_message *msg, scan_result *res,
                       size_t *offset, size_t offset_count)
@@ -108,9 +114,10 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
         /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift,
-         * connectivity); 37: 1.4 (+ coder); 38: 1.6 (+ further references); 39: 1.7 (+ plan) */
+         * connectivity); 37: 1.4 (+ coder); 38: 1.6 (+ further references); 39: 1.7 (+ plan);
+         * 40: 1.8 (+ filter) */
         const size_t gs = payload.size;
-        const int known = gs >= 32 && gs <= 39 && gs != 35;
+        const int known = gs >= 32 && gs <= 40 && gs != 35;
         if (known) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
         res->gop = known && gs >= 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
         res->v11 = known && gs >= 33;
@@ -120,12 +127,18 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->coder = known && gs >= 37 ? payload.data[36] : 0;
         res->more = known && gs >= 38 ? payload.data[37] : 0;
         res->plan = known && gs >= 39 ? payload.data[38] : 0;
+        res->filter = known && gs >= 40 ? payload.data[39] : 0;
         if (gs >= 38 && res->h.version_minor < 6)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 38-byte GRID section in a format 1.%u stream (from 1.6 on)",
                              (unsigned)res->h.version_minor);
         if (gs >= 39 && res->h.version_minor < 7)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 39-byte GRID section in a format 1.%u stream (from 1.7 on)",
                              (unsigned)res->h.version_minor);
+        if (gs >= 40 && res->h.version_minor < 8)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 40-byte GRID section in a format 1.%u stream (from 1.8 on)",
+                             (unsigned)res->h.version_minor);
+        if (res->filter > 1)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's filter byte is %d (0 or 1)", res->filter);
         if (res->plan & ~SAC_PRED_PLAN_ALL)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's plan byte 0x%02x sets reserved bits (0x%02x)",
                              res->plan, res->plan & ~SAC_PRED_PLAN_ALL);
@@ -211,6 +224,24 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         if (i == h->nframes) break;
         if (offset && f < offset_count) offset[f] = at;
         res->bytes[type == SAC_SECTION_IFRAME || type == SAC_SECTION_RFRAME ? 4 : 3] += r.pos - at;
+        /* format 1.8: the segment's last section is followed by its FILTER section; where that
+         * is damaged, so is the whole segment (every frame's output needs it) */
+        if (res->filter && plan && (i + 1 == h->nframes || plan[i + 1].seg_b != plan[i].seg_b)) {
+            const size_t sa = plan[i].seg_a, sb = plan[i].seg_b, fat = r.pos;
+            err = sac__section_read(&r, &res->damage_msg, &type, &payload);
+            if (err == SAC_OK && type != SAC_SECTION_FILTER)
+                err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frames %zu..%zu: expected their FILTER section (type %u), found type %u",
+                                sa + 1, sb, SAC_SECTION_FILTER, type);
+            if (err == SAC_OK && (payload.size != 4 + (sb - sa) || sac__get_u32(&payload) != sb))
+                err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frames %zu..%zu: the FILTER section is not theirs", sa + 1, sb);
+            if (err != SAC_OK) {
+                res->damage = err;
+                intact = pos[sb];
+                break;
+            }
+            if (offset && h->nframes + sb < offset_count) offset[h->nframes + sb] = fat;
+            res->bytes[3] += r.pos - fat;
+        }
         intact = i + 1;
     }
     res->available = res->intact = intact;
@@ -266,6 +297,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.coding_order = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_ORDER) ? 1 : 0;
     i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
     i.distance_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_DIST) ? 1 : 0;
+    i.temporal_filter = res->h.mode == SAC_MODE_PREDICTIVE && res->filter ? 1 : 0;
     memcpy(info, &i, keep);
 }
 
@@ -299,6 +331,8 @@ void sac_decoder_destroy(sac_decoder *d)
     const sac_allocator *a = d->a;
     sac__session_destroy(d->s);
     sac__pred_destroy(d->pred);
+    sac__postfilter_destroy(d->pf);
+    sac__free(a, d->est);
     sac__free(a, d->data);
     sac__free(a, d->faces);
     sac__free(a, d->ids);
@@ -367,6 +401,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (res->basis_len >= 37) (void)sac__get_u8(&gr); /* coder, read by scan */
     if (res->basis_len >= 38) (void)sac__get_u8(&gr); /* further references, read by scan */
     if (res->basis_len >= 39) (void)sac__get_u8(&gr); /* plan, read by scan */
+    if (res->basis_len >= 40) (void)sac__get_u8(&gr); /* filter, read by scan */
     if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
     for (int k = 0; k < 3; k++)
@@ -406,6 +441,11 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
                            (unsigned)res->plan, &d->pred);
     if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
     if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
+    if (err == SAC_OK && res->filter) {
+        err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, &d->pf);
+        if (err == SAC_OK && !(d->est = sac__alloc(d->a, 3 * n, sizeof(double))))
+            err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    }
     return err;
 }
 
@@ -430,7 +470,7 @@ sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size, sa
     d->h = res->h;
     const size_t n = d->h.nverts, m = d->h.ntris, t = d->h.nframes;
     d->data = sac__alloc(a, size, 1);
-    d->offset = sac__calloc(a, t, sizeof *d->offset);
+    d->offset = sac__calloc(a, 2 * (size_t)t, sizeof *d->offset);
     d->faces = sac__alloc(a, 3 * m, sizeof *d->faces);
     d->pos0 = sac__alloc(a, 3 * n, sizeof(double));
     d->prev = sac__alloc(a, 3 * n, sizeof(double));
@@ -441,7 +481,7 @@ sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size, sa
     }
     memcpy(d->data, data, size);
     d->size = size;
-    if ((err = scan(a, d->data, size, &msg, res, d->offset, t)) != SAC_OK) goto fail;
+    if ((err = scan(a, d->data, size, &msg, res, d->offset, 2 * (size_t)t)) != SAC_OK) goto fail;
     d->info.struct_size = sizeof d->info;
     fill_info(res, &d->info);
     d->available = res->available;
@@ -636,13 +676,45 @@ static sac_error pred_frame(sac_decoder *d, size_t f, const double **out)
         d->seg_valid = 0;
         return err;
     }
-    /* the segment's entries are contiguous in coding order, its anchor first */
-    for (size_t i = d->plan_pos[e->seg_b]; i <= d->plan_pos[f] && err == SAC_OK; i++) {
+    /* the segment's entries are contiguous in coding order, its anchor first; format 1.8's
+     * filter needs them all */
+    const size_t last = d->pf ? d->plan_pos[e->seg_b] + (e->seg_b - e->seg_a) - 1 : d->plan_pos[f];
+    for (size_t i = d->plan_pos[e->seg_b]; i <= last && err == SAC_OK; i++) {
         const size_t sl = d->plan[i].frame - d->seg_a;
         if (!d->slot_done[sl] && (err = pred_decode_entry(d, &d->plan[i], sl)) == SAC_OK) d->slot_done[sl] = 1;
     }
     if (err != SAC_OK) return err;
     *out = slot_pos(d, f - d->seg_a);
+    return SAC_OK;
+}
+
+/* Format 1.8: frame f's output, src (as decoded) filtered into d->cur by the strength its
+ * segment's FILTER section gives (the segment is decoded: pred_frame). */
+static sac_error pred_filter(sac_decoder *d, size_t f, const double *src)
+{
+    const size_t n = d->h.nverts, n3 = 3 * n, a = d->seg_a, b = d->seg_b;
+    const sac_gop_entry *e = &d->plan[d->plan_pos[f]];
+    memcpy(d->cur, src, n3 * sizeof(double));
+    if (e->kind == SAC_GOP_INTRA) return SAC_OK; /* coded on its own: as decoded (a seek decodes it alone) */
+    sac_reader r, payload;
+    uint8_t type;
+    sac__reader_init(&r, d->data + d->offset[d->h.nframes + b], d->size - d->offset[d->h.nframes + b]);
+    sac_error err = sac__section_read(&r, &d->msg, &type, &payload);
+    if (err != SAC_OK) return err;
+    if (type != SAC_SECTION_FILTER || payload.size != 4 + (b - a))
+        return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %zu: its FILTER section moved", f);
+    const unsigned kappa = payload.data[4 + (f - a - 1)];
+    if (kappa > SAC_POSTFILTER_ONE)
+        return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: filter strength %u (0..%d)", f, kappa, SAC_POSTFILTER_ONE);
+    if (f == b && kappa != 0 && sac__gop_is_intra(d->h.iframe_period, b))
+        return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: a frame coded on its own is filtered", f);
+    if (kappa == 0) return SAC_OK;
+    size_t win[SAC_POSTFILTER_WINDOW];
+    const double *refs[SAC_POSTFILTER_WINDOW];
+    const size_t k = sac__postfilter_window(a, b, f, win);
+    for (size_t j = 0; j < k; j++) refs[j] = slot_pos(d, win[j] - a);
+    sac__postfilter_estimate(d->pf, src, refs, k, d->est);
+    sac__postfilter_apply(n, src, d->est, kappa, d->cur);
     return SAC_OK;
 }
 
@@ -665,7 +737,8 @@ static sac_error decode_one(sac_decoder *d)
     } else if (!d->s) {
         const double *src = NULL;
         err = pred_frame(d, f, &src);
-        if (err == SAC_OK) memcpy(d->cur, src, n3 * sizeof(double));
+        if (err == SAC_OK && d->pf) err = pred_filter(d, f, src);
+        else if (err == SAC_OK) memcpy(d->cur, src, n3 * sizeof(double));
         if (err != SAC_OK) { /* keep the frame number in the message */
             char tmp[600];
             snprintf(tmp, sizeof tmp, "%.590s", d->msg.text);

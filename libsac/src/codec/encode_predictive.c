@@ -13,6 +13,7 @@
 #include "codec/encode_predictive.h"
 #include "codec/format.h"
 #include "codec/gop.h"
+#include "codec/postfilter.h"
 #include "codec/predictive.h"
 #include "codec/session.h"
 #include "common/alloc.h"
@@ -70,6 +71,13 @@
  * encoder whose default does not (the ablation; component_links -1 does the same at run time). */
 #ifndef SAC_PRED_LINKS_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_LINKS_DEFAULT=0 */
 #define SAC_PRED_LINKS_DEFAULT 1
+#endif
+
+/* Format 1.8: whether temporal_filter 0 (the default) filters the output (codec/postfilter.h);
+ * 0 builds an encoder whose default does not (the ablation; temporal_filter -1 does the same
+ * at run time). */
+#ifndef SAC_POSTFILTER_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_POSTFILTER_DEFAULT=0 */
+#define SAC_POSTFILTER_DEFAULT 1
 #endif
 
 static unsigned pass_gop(const sac_encode_options *o, double s)
@@ -176,6 +184,38 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
     return err;
 }
 
+/* Format 1.8: segment (a, b]'s FILTER section (postfilter.h). recon holds the segment's
+ * unfiltered frames; each frame's estimate from the others, its kappa (the least-squares
+ * choice against the input) and its filtered version go to seg (b - a frames): then the
+ * B-frames, which no later frame refers to, are filtered in recon, and anchor b, which later
+ * frames refer to unfiltered, into anchor_out. A frame coded on its own stays as decoded (a
+ * decoder that seeks to it decodes it alone). */
+static void filter_segment(sac_postfilter *pf, sac_writer *w, size_t a, size_t b, int b_intra, size_t n,
+                           const double *frames, double *recon, double *seg, double *anchor_out)
+{
+    const size_t n3 = 3 * n;
+    const size_t sec = sac__section_begin(w, SAC_SECTION_FILTER);
+    sac__put_u32(w, (uint32_t)b);
+    for (size_t f = a + 1; f <= b; f++) {
+        double *o = seg + (f - a - 1) * n3;
+        const double *cur = recon + f * n3;
+        unsigned kappa = 0;
+        if (!(f == b && b_intra)) {
+            size_t win[SAC_POSTFILTER_WINDOW];
+            const double *refs[SAC_POSTFILTER_WINDOW];
+            const size_t k = sac__postfilter_window(a, b, f, win);
+            for (size_t j = 0; j < k; j++) refs[j] = recon + win[j] * n3;
+            sac__postfilter_estimate(pf, cur, refs, k, o);
+            kappa = sac__postfilter_kappa(n, cur, o, frames + f * n3);
+        }
+        sac__postfilter_apply(n, cur, o, kappa, o);
+        sac__put_u8(w, (uint8_t)kappa);
+    }
+    sac__section_end(w, sec);
+    for (size_t f = a + 1; f < b; f++) memcpy(recon + f * n3, seg + (f - a - 1) * n3, n3 * sizeof(double));
+    memcpy(anchor_out, seg + (b - a - 1) * n3, n3 * sizeof(double));
+}
+
 /* One encode at absolute step; recon (t x n x 3 doubles) receives the decoded frames; fits
  * (t) each inter-coded frame's fit, chosen in this pass if choose, else read. */
 static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t n, size_t m,
@@ -221,6 +261,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
                                (SAC_PRED_DIST_DEFAULT ? SAC_PRED_PLAN_DIST : 0u) |
                                (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS);
     sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the ring weights, the links */
+    const int filter = o->temporal_filter >= 0 && SAC_POSTFILTER_DEFAULT;
+    sac__put_u8(&w, (uint8_t)filter); /* format 1.8: the temporal post-filter */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
@@ -234,6 +276,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(p, msg, recon);
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
+    sac_postfilter *pf = NULL;
+    if (err == SAC_OK && filter) err = sac__postfilter_create(a, msg, n, m, faces, &pf);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
     uint32_t *plan_pos = sac__alloc(a, t, sizeof *plan_pos);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
@@ -247,6 +291,16 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     if (err == SAC_OK && (!plan || !plan_pos || !rabs || !alt || !trial.out || !trial.rabs || !trial.models_before || !trial.models_best))
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, plan_pos);
+    /* format 1.8: the filtered anchors (after the pass, into recon) and one segment's frames */
+    size_t nanchors = 0;
+    for (size_t i = 1; err == SAC_OK && i < t; i++) nanchors += plan[i].kind != SAC_GOP_B;
+    double *fanchor = NULL, *fseg = NULL;
+    if (err == SAC_OK && pf) {
+        fanchor = sac__alloc(a, nanchors * 3 * n, sizeof(double));
+        fseg = sac__alloc(a, (size_t)gop * 3 * n, sizeof(double));
+        if (!fanchor || !fseg) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
+    }
+    size_t anchors_done = 0;
     st->bytes_pframes = st->bytes_iframes = 0;
     t0 = sac__now();
     for (size_t i = 1; i < t && err == SAC_OK; i++) {
@@ -301,8 +355,21 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
             sac__section_end(&w, sec);
             st->bytes_pframes += w.size - sec;
         }
+        if (err == SAC_OK && pf && (i + 1 == t || plan[i + 1].seg_b != e->seg_b)) {
+            const size_t before = w.size;
+            filter_segment(pf, &w, e->seg_a, e->seg_b, sac__gop_is_intra(o->iframe_period, e->seg_b), n, frames, recon,
+                           fseg, fanchor + anchors_done++ * 3 * n);
+            st->bytes_pframes += w.size - before;
+        }
         if (o->progress) o->progress(o->progress_user, i + 1, t);
     }
+    /* the filtered anchors, now that no frame refers to them */
+    for (size_t i = 1, k = 0; err == SAC_OK && pf && i < t; i++)
+        if (plan[i].kind != SAC_GOP_B)
+            memcpy(recon + (size_t)plan[i].frame * 3 * n, fanchor + k++ * 3 * n, 3 * n * sizeof(double));
+    sac__free(a, fanchor);
+    sac__free(a, fseg);
+    sac__postfilter_destroy(pf);
     sac__free(a, plan);
     sac__free(a, plan_pos);
     sac__free(a, rabs);
@@ -534,6 +601,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     if (o->mixed_refs < -1 || o->mixed_refs > SAC_PRED_MORE_MAX)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mixed_refs %d is not -1 (none), 0 (the default, %d) or 1..%d",
                          o->mixed_refs, SAC_PRED_MORE, SAC_PRED_MORE_MAX);
+    if (o->temporal_filter < -1 || o->temporal_filter > 0)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "temporal_filter %d is not 0 (the default: on) or -1 (off)",
+                         o->temporal_filter);
     if (o->component_links < -1 || o->component_links > 0)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "component_links %d is not 0 (the default: linked) or -1 (not)",
                          o->component_links);

@@ -9,7 +9,7 @@
 #include "common/error.h"
 
 #define SAC_FORMAT_MAJOR 1
-#define SAC_FORMAT_MINOR 7
+#define SAC_FORMAT_MINOR 8
 #define SAC_PREAMBLE_SIZE 12
 #define SAC_HEADER_SIZE 48
 #define SAC_SECTION_OVERHEAD 12 /* type + reserved + length + crc */
@@ -27,6 +27,7 @@ enum {
     SAC_SECTION_GRID = 5, /* predictive mode: the position grid, before MESH */
     SAC_SECTION_BFRAME = 6, /* predictive mode (format 1.1): a B-frame */
     SAC_SECTION_RFRAME = 7, /* predictive mode (format 1.1): a random-access frame predicted from frame 0 */
+    SAC_SECTION_FILTER = 8, /* predictive mode (format 1.8): a segment's post-filter strengths */
     SAC_SECTION_END = 255
 };
 

@@ -5,8 +5,7 @@
 
 #include "geometry/polar.h"
 
-/* 3 x 3 inverse of a symmetric positive definite matrix by cofactors; 0 if it is singular. */
-static int inverse3(const double A[9], double M[9])
+int sac__inverse3(const double A[9], double M[9])
 {
     double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
                    A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
@@ -54,7 +53,7 @@ int sac__local_fit(size_t count, const double *p, const double *q, const double 
     const double lambda = ridge * (P[0] + P[4] + P[8]) / 3.0;
     for (int i = 0; i < 9; i++) H[i] += lambda * J[i];
     for (int i = 0; i < 3; i++) P[4 * i] += lambda;
-    if (!inverse3(P, M)) return 1; /* all points at one place: the rigid fit stands */
+    if (!sac__inverse3(P, M)) return 1; /* all points at one place: the rigid fit stands */
     double A[9], norm2 = 0;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++) {

@@ -16,6 +16,9 @@
  * norm is not at most sqrt(3) SAC_LOCAL_FIT_MAX_STRETCH (a collapsed reference ring; or
  * non-finite). Returns 0 (J unset) with fewer than 3 points or a non-finite H. */
 #define SAC_LOCAL_FIT_MAX_STRETCH 4.0
+/* M = A^-1 for a symmetric 3 x 3 A by cofactors (row-major; M[i] = cofactor / det, det by
+ * the first row); 0 (M unset) where det is not positive and finite. */
+int sac__inverse3(const double A[9], double M[9]);
 int sac__local_fit(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
                    double qc[3], double J[9]);
 

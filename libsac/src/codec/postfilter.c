@@ -1,0 +1,203 @@
+/* postfilter.c - format 1.8's temporal post-filter (postfilter.h). */
+#include <math.h>
+#include <string.h>
+
+#include "codec/postfilter.h"
+#include "geometry/local_fit.h"
+
+struct sac_postfilter {
+    const sac_allocator *a;
+    size_t n, m;
+    uint32_t *start, *ring; /* CSR: vertex v's ring is ring[start[v] .. start[v + 1]) */
+    uint32_t *faces;        /* a copy (m x 3) */
+    double *nrm;            /* scratch: the normals of the frame and its window (1 + WINDOW) x n x 3 */
+};
+
+void sac__postfilter_destroy(sac_postfilter *pf)
+{
+    if (!pf) return;
+    sac__free(pf->a, pf->start);
+    sac__free(pf->a, pf->ring);
+    sac__free(pf->a, pf->faces);
+    sac__free(pf->a, pf->nrm);
+    sac__free(pf->a, pf);
+}
+
+/* inserts u into the sorted list l of *len entries (capacity cap), dropping the largest past it */
+static void insert_sorted(uint32_t *l, uint32_t *len, uint32_t cap, uint32_t u)
+{
+    uint32_t i = *len;
+    while (i > 0 && l[i - 1] > u) i--;
+    if (i > 0 && l[i - 1] == u) return;
+    if (i == cap) return;
+    uint32_t end = *len < cap ? *len : cap - 1;
+    memmove(l + i + 1, l + i, (end - i) * sizeof *l);
+    l[i] = u;
+    if (*len < cap) (*len)++;
+}
+
+sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_t n, size_t m, const uint32_t *faces,
+                                 sac_postfilter **out)
+{
+    *out = NULL;
+    sac_postfilter *pf = sac__alloc(a, 1, sizeof *pf);
+    if (!pf) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    pf->a = a;
+    pf->n = n;
+    pf->start = sac__alloc(a, n + 1, sizeof *pf->start);
+    uint32_t *len = sac__alloc(a, n + 1, sizeof *len);
+    pf->ring = sac__alloc(a, n * SAC_POSTFILTER_RING + 1, sizeof *pf->ring);
+    pf->m = m;
+    pf->faces = sac__alloc(a, 3 * m + 1, sizeof *pf->faces);
+    pf->nrm = sac__alloc(a, (1 + SAC_POSTFILTER_WINDOW) * 3 * n, sizeof *pf->nrm);
+    if (!pf->start || !len || !pf->ring || !pf->faces || !pf->nrm) {
+        sac__free(a, len);
+        sac__postfilter_destroy(pf);
+        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    }
+    memcpy(pf->faces, faces, 3 * m * sizeof *faces);
+    memset(len, 0, (n + 1) * sizeof *len);
+    for (size_t j = 0; j < m; j++)
+        for (int c = 0; c < 3; c++) {
+            const uint32_t v = faces[3 * j + (size_t)c];
+            for (int d = 1; d < 3; d++) {
+                const uint32_t u = faces[3 * j + (size_t)((c + d) % 3)];
+                insert_sorted(pf->ring + (size_t)v * SAC_POSTFILTER_RING, len + v, SAC_POSTFILTER_RING, u);
+            }
+        }
+    /* compact the fixed-width lists */
+    uint32_t at = 0;
+    for (size_t v = 0; v < n; v++) {
+        pf->start[v] = at;
+        memmove(pf->ring + at, pf->ring + v * SAC_POSTFILTER_RING, len[v] * sizeof *pf->ring);
+        at += len[v];
+    }
+    pf->start[n] = at;
+    sac__free(a, len);
+    *out = pf;
+    return SAC_OK;
+}
+
+size_t sac__postfilter_window(size_t a, size_t b, size_t f, size_t out[SAC_POSTFILTER_WINDOW])
+{
+    static const int offs[SAC_POSTFILTER_WINDOW] = {-1, 1, -2, 2, -4, 4};
+    size_t k = 0;
+    for (int i = 0; i < SAC_POSTFILTER_WINDOW; i++) {
+        const long long s = (long long)f + offs[i];
+        if (s >= (long long)a && s <= (long long)b) out[k++] = (size_t)s;
+    }
+    return k;
+}
+
+/* Each vertex's normal in frame x: the sum of its faces' cross products (b - a) x (c - a), in
+ * face order, normalized; zero where that sum has no positive finite length. */
+static void normals(const sac_postfilter *pf, const double *x, double *nrm)
+{
+    memset(nrm, 0, 3 * pf->n * sizeof *nrm);
+    for (size_t j = 0; j < pf->m; j++) {
+        const uint32_t *f = pf->faces + 3 * j;
+        const double *a = x + 3 * (size_t)f[0], *b = x + 3 * (size_t)f[1], *c = x + 3 * (size_t)f[2];
+        const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        const double cr[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
+        for (int k = 0; k < 3; k++)
+            for (int r = 0; r < 3; r++) nrm[3 * (size_t)f[k] + (size_t)r] += cr[r];
+    }
+    for (size_t v = 0; v < pf->n; v++) {
+        double *nv = nrm + 3 * v;
+        const double len = sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);
+        for (int r = 0; r < 3; r++) nv[r] = len > 0 && isfinite(len) ? nv[r] / len : 0.0;
+    }
+}
+
+/* v's 1-ring fit from frame p (normal np at v) to frame q (normal nq): with the ring's
+ * centroids pc, qc, P = sum (p_i - pc)(p_i - pc)^T, H = sum (q_i - qc)(p_i - pc)^T and
+ * lambda = SAC_POSTFILTER_RIDGE trace(P) / 3, J = (H + lambda nq np^T)(P + lambda np np^T)^-1:
+ * the affine map of the ring, which does not span its normal, told to carry p's normal onto
+ * q's (no polar decomposition: 6 fits per vertex and frame). Writes J's image of p_v into
+ * out; 0 where there is no fit (fewer than 3 neighbours, a singular system, or a map whose
+ * squared Frobenius norm is not at most 3 SAC_LOCAL_FIT_MAX_STRETCH^2). */
+static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const double *q, const double np[3],
+                    const double nq[3], double out[3])
+{
+    const uint32_t r0 = pf->start[v], count = pf->start[v + 1] - r0;
+    if (count < 3) return 0;
+    double pc[3] = {0, 0, 0}, qc[3] = {0, 0, 0};
+    for (uint32_t i = 0; i < count; i++)
+        for (int r = 0; r < 3; r++) {
+            pc[r] += p[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
+            qc[r] += q[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
+        }
+    for (int r = 0; r < 3; r++) {
+        pc[r] /= (double)count;
+        qc[r] /= (double)count;
+    }
+    double P[9] = {0}, H[9] = {0};
+    for (uint32_t i = 0; i < count; i++) {
+        const double *a = p + 3 * (size_t)pf->ring[r0 + i], *b = q + 3 * (size_t)pf->ring[r0 + i];
+        const double da[3] = {a[0] - pc[0], a[1] - pc[1], a[2] - pc[2]}, db[3] = {b[0] - qc[0], b[1] - qc[1], b[2] - qc[2]};
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) {
+                P[3 * r + c] += da[r] * da[c];
+                H[3 * r + c] += db[r] * da[c];
+            }
+    }
+    const double lambda = SAC_POSTFILTER_RIDGE * (P[0] + P[4] + P[8]) / 3.0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            P[3 * r + c] += lambda * np[r] * np[c];
+            H[3 * r + c] += lambda * nq[r] * np[c];
+        }
+    double M[9], J[9], norm2 = 0;
+    if (!sac__inverse3(P, M)) return 0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            J[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];
+            norm2 += J[3 * r + c] * J[3 * r + c];
+        }
+    if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return 0;
+    const double *x = p + 3 * v;
+    const double d[3] = {x[0] - pc[0], x[1] - pc[1], x[2] - pc[2]};
+    for (int r = 0; r < 3; r++) out[r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
+    return 1;
+}
+
+void sac__postfilter_estimate(sac_postfilter *pf, const double *cur, const double *const *refs, size_t k, double *est)
+{
+    const size_t n3 = 3 * pf->n;
+    if (k > SAC_POSTFILTER_WINDOW) k = SAC_POSTFILTER_WINDOW;
+    normals(pf, cur, pf->nrm);
+    for (size_t j = 0; j < k; j++) normals(pf, refs[j], pf->nrm + (j + 1) * n3);
+    for (size_t v = 0; v < pf->n; v++) {
+        double acc[3] = {0, 0, 0}, o[3];
+        unsigned used = 0;
+        for (size_t j = 0; j < k; j++) {
+            if (!ring_fit(pf, v, refs[j], cur, pf->nrm + (j + 1) * n3 + 3 * v, pf->nrm + 3 * v, o)) continue;
+            for (int r = 0; r < 3; r++) acc[r] += o[r];
+            used++;
+        }
+        for (int r = 0; r < 3; r++) {
+            const double e = used ? acc[r] / (double)used : cur[3 * v + (size_t)r];
+            /* a non-finite estimate (overflowing input) leaves the vertex as decoded */
+            est[3 * v + (size_t)r] = isfinite(e) ? e : cur[3 * v + (size_t)r];
+        }
+    }
+}
+
+unsigned sac__postfilter_kappa(size_t n, const double *cur, const double *est, const double *target)
+{
+    double num = 0, den = 0;
+    for (size_t i = 0; i < 3 * n; i++) {
+        const double d = est[i] - cur[i];
+        num += d * (target[i] - cur[i]);
+        den += d * d;
+    }
+    if (!(den > 0) || !(num > 0)) return 0;
+    const double k = floor(SAC_POSTFILTER_ONE * num / den + 0.5);
+    return k >= SAC_POSTFILTER_ONE ? SAC_POSTFILTER_ONE : (unsigned)k;
+}
+
+void sac__postfilter_apply(size_t n, const double *cur, const double *est, unsigned kappa, double *out)
+{
+    const double k = (double)kappa / SAC_POSTFILTER_ONE;
+    for (size_t i = 0; i < 3 * n; i++) out[i] = cur[i] + k * (est[i] - cur[i]);
+}
