@@ -109,7 +109,7 @@ def test_the_stream_names_its_vertex_order_and_the_decoder_follows_it(feathered)
     old = golden.read_bytes()
     assert sac.info(old)["coding_order"] == 0 and sac.info(old)["component_links"] == 0
     at, typ, length = stream_sections(res.data)[0]
-    assert typ == 5 and length == 39 and res.data[at + 8 + 38] == 0x0F
+    assert typ == 5 and length == 40 and res.data[at + 8 + 38] == 0x0F
     flipped = bytearray(res.data)
     flipped[at + 8 + 38] ^= 0x02
     stream_recrc(flipped, at, length)

@@ -19,7 +19,7 @@ DZ = (2 * 0.6 ** 2 + 0.75 ** 2) ** 0.5
 
 def grid(data):
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 39, "GRID: 39 bytes in format 1.7"
+    assert typ == 5 and length == 40, "GRID: 40 bytes in format 1.8"
     return at, length
 
 
