@@ -19,7 +19,8 @@ libsac 0.4.0 (format 1.3: a finer frame 0, the traversal connectivity coder; the
 coder of 1.0 to 1.3), those named *-v1.4-* by libsac 0.5.0 (format 1.4: the residual coder
 that carries its models, the vertex numbering of reorder="faces"), those named *-v1.5-* by
 libsac 0.6.1 (format 1.5: both orders kept as connectivity 3), those named *-v1.6-* by libsac
-0.7.1 (format 1.6: mixed references); all are frozen: this
+0.7.1 (format 1.6: mixed references), those named *-v1.7-* by libsac 0.8.1 (format 1.7: the
+vertex order, the ring weights, the component links); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -145,12 +146,12 @@ def scrambled(faces, frames, seed=3):
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.6-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.7-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-", "-v1.6-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-", "-v1.6-", "-v1.7-"))]
 
 
 def damaged_predictive(base):
@@ -193,19 +194,42 @@ def damaged_mixed(base):
     yield "grid-more-out-of-range", recrc(bytes(b))
 
 
-def damaged_links(base, frozen16):
-    """Format 1.7: a GRID `plan` byte with a reserved bit, a 39-byte GRID in a stream that says
-    1.6, and (from the frozen 1.6 stream) a 38-byte GRID in one that says 1.5."""
+def damaged_links(base, frozen16, frozen17):
+    """Format 1.7: a GRID `plan` byte with a reserved bit, (from the frozen 1.7 stream) a 39-byte
+    GRID in a stream that says 1.6, and (from the frozen 1.6 stream) a 38-byte GRID in one that
+    says 1.5."""
     grid = [s for s in sections(base) if s[1] == 5][0]
     b = bytearray(base)
     b[grid[2] + 38] |= 0x10
     yield "grid-plan-reserved-bit", recrc(bytes(b))
-    b = bytearray(base)
+    b = bytearray(frozen17)
     struct.pack_into("<H", b, 10, 6)
     yield "grid-of-format-1.7-in-format-1.6", recrc(bytes(b))
     b = bytearray(frozen16)
     struct.pack_into("<H", b, 10, 5)
     yield "grid-of-format-1.6-in-format-1.5", recrc(bytes(b))
+
+
+def damaged_filter(base):
+    """Format 1.8: a FILTER strength beyond 16, a FILTER section that names another segment, one
+    left out, a GRID `filter` byte of 2 and a 40-byte GRID in a stream that says 1.7."""
+    secs = sections(base)
+    fil = [s for s in secs if s[1] == 8]
+    b = bytearray(base)
+    b[fil[1][2] + 4] = 17  # the second segment's first frame
+    yield "filter-strength-out-of-range", recrc(bytes(b))
+    b = bytearray(base)
+    struct.pack_into("<I", b, fil[1][2], 99)
+    yield "filter-of-another-segment", recrc(bytes(b))
+    at, _, pay, length = fil[1]
+    yield "filter-section-missing", base[:at] + base[pay + length + 4:]
+    grid = [s for s in secs if s[1] == 5][0]
+    b = bytearray(base)
+    b[grid[2] + 39] = 2
+    yield "grid-filter-out-of-range", recrc(bytes(b))
+    b = bytearray(base)
+    struct.pack_into("<H", b, 10, 7)
+    yield "grid-of-format-1.8-in-format-1.7", recrc(bytes(b))
 
 
 def damaged_keep_orders(base):
@@ -311,6 +335,8 @@ def main():
             assert sac.info(res.data)["mixed_refs"] == 8, name
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
+        if name.startswith("predictive-"):
+            assert sac.info(res.data)["temporal_filter"] == 1 and (sac.info(res.data)["version_minor"]) == 8, name
         if name == "predictive-linked":
             info = sac.info(res.data)
             assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1 and info["distance_weight"] == 1, name
@@ -322,8 +348,10 @@ def main():
             bad += list(damaged_keep_orders(fh.read()))
     bad += list(damaged_mixed(mixed)) if mixed else []
     if linked:
-        with open(os.path.join(HERE, "predictive-v1.6-mixed.sac"), "rb") as fh:
-            bad += list(damaged_links(linked, fh.read()))
+        with open(os.path.join(HERE, "predictive-v1.6-mixed.sac"), "rb") as fh16, \
+                open(os.path.join(HERE, "predictive-v1.7-linked.sac"), "rb") as fh17:
+            bad += list(damaged_links(linked, fh16.read(), fh17.read()))
+    bad += list(damaged_filter(grouped)) if grouped else []
     for name, data in bad:
         code, nok, _ = outcome(data)
         assert code != "ok", name

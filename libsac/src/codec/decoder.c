@@ -129,14 +129,14 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->plan = known && gs >= 39 ? payload.data[38] : 0;
         res->filter = known && gs >= 40 ? payload.data[39] : 0;
         if (gs >= 38 && res->h.version_minor < 6)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 38-byte GRID section in a format 1.%u stream (from 1.6 on)",
-                             (unsigned)res->h.version_minor);
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (38 bytes from 1.6 on)",
+                             gs, (unsigned)res->h.version_minor);
         if (gs >= 39 && res->h.version_minor < 7)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 39-byte GRID section in a format 1.%u stream (from 1.7 on)",
-                             (unsigned)res->h.version_minor);
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (39 bytes from 1.7 on)",
+                             gs, (unsigned)res->h.version_minor);
         if (gs >= 40 && res->h.version_minor < 8)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a 40-byte GRID section in a format 1.%u stream (from 1.8 on)",
-                             (unsigned)res->h.version_minor);
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (40 bytes from 1.8 on)",
+                             gs, (unsigned)res->h.version_minor);
         if (res->filter > 1)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's filter byte is %d (0 or 1)", res->filter);
         if (res->plan & ~SAC_PRED_PLAN_ALL)
