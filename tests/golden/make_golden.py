@@ -212,7 +212,7 @@ def damaged_links(base, frozen16, frozen17):
 
 def damaged_filter(base):
     """Format 1.8: a FILTER strength beyond 16, a FILTER section that names another segment, one
-    left out, a GRID `filter` byte of 2 and a 40-byte GRID in a stream that says 1.7."""
+    left out, a GRID `filter` byte of 4 and a 40-byte GRID in a stream that says 1.7."""
     secs = sections(base)
     fil = [s for s in secs if s[1] == 8]
     b = bytearray(base)
@@ -225,7 +225,7 @@ def damaged_filter(base):
     yield "filter-section-missing", base[:at] + base[pay + length + 4:]
     grid = [s for s in secs if s[1] == 5][0]
     b = bytearray(base)
-    b[grid[2] + 39] = 2
+    b[grid[2] + 39] = 4  # passes: 0..3
     yield "grid-filter-out-of-range", recrc(bytes(b))
     b = bytearray(base)
     struct.pack_into("<H", b, 10, 7)
@@ -336,7 +336,7 @@ def main():
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
         if name.startswith("predictive-"):
-            assert sac.info(res.data)["temporal_filter"] == 1 and (sac.info(res.data)["version_minor"]) == 8, name
+            assert sac.info(res.data)["temporal_filter"] == 2 and (sac.info(res.data)["version_minor"]) == 8, name
         if name == "predictive-linked":
             info = sac.info(res.data)
             assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1 and info["distance_weight"] == 1, name

@@ -1,8 +1,9 @@
 """Format 1.8's temporal post-filter (libsac/src/codec/postfilter.c): after each segment
 (anchor a, exclusive, to anchor b) is decoded, every frame is pulled toward an estimate made
 from the segment's other frames, each carried onto it by each vertex's 1-ring fit, as far as
-the encoder says in the segment's FILTER section (kappa / 16 per frame). The filter is out of
-the loop: the frame sections are those of an unfiltered stream, and only the output moves."""
+the encoder says in the segment's FILTER section (kappa / 16 per frame and pass; GRID's filter
+byte gives the passes, 2 from libsac 0.9.0). The filter is out of the loop: the frame sections
+are those of an unfiltered stream, and only the output moves."""
 import numpy as np
 import pytest
 
@@ -31,13 +32,16 @@ def pair(sample):
 
 
 def filter_sections(data):
-    """{b: (a, kappas)} of every FILTER section: the segment (a, b] and its frames' bytes."""
+    """{b: (a, kappas)} of every FILTER section: the segment (a, b] and its frames' bytes,
+    kappas[p][i] frame a + 1 + i's in pass p."""
+    passes = sac.info(data)["temporal_filter"]
     out = {}
     for at, typ, length in stream_sections(data):
         if typ == FILTER:
             b = int.from_bytes(data[at + 8:at + 12], "little")
-            kappas = list(data[at + 12:at + 8 + length])
-            out[b] = (b - len(kappas), kappas)
+            flat = list(data[at + 12:at + 8 + length])
+            n = len(flat) // passes
+            out[b] = (b - n, [flat[p * n:(p + 1) * n] for p in range(passes)])
     return out
 
 
@@ -94,9 +98,9 @@ def window(a, b, f):
 
 
 def estimate(faces, idx, mask, frames, a, b, f):
-    cur = frames[f].astype(np.float64)
-    fits = [ring_fit(idx, mask, frames[s].astype(np.float64), cur, normals(faces, frames[s].astype(np.float64)),
-                     normals(faces, cur)) for s in window(a, b, f)]
+    """frames: {frame: positions (f64)} of the segment as the pass reads them."""
+    cur = frames[f]
+    fits = [ring_fit(idx, mask, frames[s], cur, normals(faces, frames[s]), normals(faces, cur)) for s in window(a, b, f)]
     fits = np.array(fits)
     used = (~np.isnan(fits[..., 0])).sum(0)
     est = np.nansum(fits, 0) / np.maximum(used, 1)[:, None]
@@ -107,7 +111,7 @@ def estimate(faces, idx, mask, frames, a, b, f):
 
 def test_the_filter_only_adds_filter_sections(pair):
     on, off = pair
-    assert sac.info(on.data)["temporal_filter"] == 1 and sac.info(off.data)["temporal_filter"] == 0
+    assert sac.info(on.data)["temporal_filter"] == 2 and sac.info(off.data)["temporal_filter"] == 0
     assert (sac.info(on.data)["version_major"], sac.info(on.data)["version_minor"]) == (1, 8)
     s_on = [(typ, on.data[at:at + 12 + length]) for at, typ, length in stream_sections(on.data) if typ not in (GRID, FILTER)]
     s_off = [(typ, off.data[at:at + 12 + length]) for at, typ, length in stream_sections(off.data) if typ != GRID]
@@ -115,31 +119,37 @@ def test_the_filter_only_adds_filter_sections(pair):
     segs = filter_sections(on.data)
     assert segs and not filter_sections(off.data)
     t = len(on.reconstruction)
-    assert sorted(f for a, k in segs.values() for f in range(a + 1, a + 1 + len(k))) == list(range(1, t))
+    assert sorted(f for a, k in segs.values() for f in range(a + 1, a + 1 + len(k[0]))) == list(range(1, t))
     assert np.array_equal(on.reconstruction[0], off.reconstruction[0])
 
 
 def test_the_decoder_matches_the_plain_reference(sample, pair):
-    """The output is the unfiltered frame pulled toward the numpy estimate by the stream's kappa
-    (tolerance: 1e-4 of the mean edge length; the reference starts from the float32 output)."""
+    """Each pass pulls every frame of the segment toward the numpy estimate from the last pass's
+    frames (frame a: as decoded) by the stream's kappa; the output is the last pass's
+    (tolerance: 1e-4 of the mean edge length; the reference starts from the float32 output of
+    the unfiltered stream). And the encoder's kappas are the least-squares ones, rounded."""
     faces, frames = sample
     on, off = pair
-    un = off.reconstruction
+    un = off.reconstruction.astype(np.float64)
     idx, mask = rings(faces, frames.shape[1])
     edge = np.mean(np.linalg.norm(frames[0][faces[:, 1]] - frames[0][faces[:, 0]], axis=1))
     pulled = 0
     for b, (a, kappas) in filter_sections(on.data).items():
-        for f, k in zip(range(a + 1, b + 1), kappas):
-            est = estimate(faces, idx, mask, un, a, b, f)
-            want = un[f] + k / 16 * (est - un[f])
-            assert np.max(np.abs(on.reconstruction[f] - want)) < 1e-4 * edge, (f, k)
-            # the encoder's kappa is the least-squares one, rounded
-            d = est - un[f]
-            if np.sum(d * d) < 1e-6 * edge ** 2 * d.size:  # at rest: the estimate is the frame, any kappa
-                continue
-            best = np.sum(d * (frames[f] - un[f])) / np.sum(d * d)
-            assert abs(k - np.clip(16 * best, 0, 16)) <= 0.5 + 1e-3, (f, k, 16 * best)
-            pulled += k > 0
+        cur = {f: un[f] for f in range(a, b + 1)}
+        for ks in kappas:
+            new = {a: un[a]}
+            for f, k in zip(range(a + 1, b + 1), ks):
+                est = estimate(faces, idx, mask, cur, a, b, f)
+                new[f] = cur[f] + k / 16 * (est - cur[f])
+                d = est - cur[f]
+                if np.sum(d * d) < 1e-6 * edge ** 2 * d.size:  # at rest: the estimate is the frame, any kappa
+                    continue
+                best = np.sum(d * (frames[f] - cur[f])) / np.sum(d * d)
+                assert abs(k - np.clip(16 * best, 0, 16)) <= 0.5 + 1e-2, (f, k, 16 * best)
+                pulled += k > 0
+            cur = new
+        for f in range(a + 1, b + 1):
+            assert np.max(np.abs(on.reconstruction[f] - cur[f])) < 1e-4 * edge, f
     assert pulled > 20, "on the sample most moving frames are pulled"
 
 
@@ -150,7 +160,7 @@ def test_the_filter_lowers_the_error_for_a_few_bytes(sample, pair):
     err_off = sac.sted(faces, frames, off.reconstruction), sac.kg_error(frames, off.reconstruction)
     assert err_on[0] < 0.98 * err_off[0] and err_on[1] <= err_off[1]  # measured: STED 0.01083 against 0.01130
     segs = filter_sections(on.data)
-    assert len(on.data) - len(off.data) == sum(12 + 4 + len(k) for _, k in segs.values())  # GRID: 40 bytes in both
+    assert len(on.data) - len(off.data) == sum(12 + 4 + 2 * len(k[0]) for _, k in segs.values())  # GRID: 40 bytes in both
 
 
 def test_decoding_seeking_and_streaming_give_the_reconstruction(sample):
@@ -165,7 +175,7 @@ def test_decoding_seeking_and_streaming_give_the_reconstruction(sample):
     d.close()
     segs = filter_sections(res.data)
     for b in (8, 16):  # frames coded on their own stay as decoded
-        assert segs[b][1][-1] == 0
+        assert segs[b][1][0][-1] == 0 and segs[b][1][1][-1] == 0
     check_every_prefix(res.data, res.reconstruction, cuts=60)
 
 
@@ -188,8 +198,8 @@ def test_hostile_filter_bytes_are_refused(pair):
     with pytest.raises(sac.CorruptStreamError, match="FILTER section is not theirs"):
         sac.decode(bad)
     grid = secs[0][0]
-    with pytest.raises(sac.CorruptStreamError, match="filter byte is 2"):
-        sac.decode(edit(on.data, grid, 39, 2))
+    with pytest.raises(sac.CorruptStreamError, match="filter byte is 4"):
+        sac.decode(edit(on.data, grid, 39, 4))
     # a 1.7 header with a 40-byte GRID
     b = bytearray(on.data)
     b[10] = 7

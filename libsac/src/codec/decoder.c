@@ -60,7 +60,10 @@ struct sac_decoder {
     int seg_valid;
     size_t intact;
     sac_postfilter *pf;    /* format 1.8: the post-filter (NULL: the stream has none) */
-    double *est;           /* its estimate of the frame asked for */
+    unsigned filter;       /* its passes */
+    double *filt;          /* the output of the segment filt_a .. filt_b, frame filt_a + 1 first */
+    size_t filt_a, filt_b;
+    int filt_valid;
 };
 
 /* What the framing scan finds. */
@@ -81,7 +84,7 @@ typedef struct scan_result {
     int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
     unsigned more;      /* predictive mode, format 1.6: further references a frame may mix in */
     int plan;           /* predictive mode, format 1.7: SAC_PRED_PLAN_* (the order, the weights, the links) */
-    int filter;         /* predictive mode, format 1.8: FILTER sections follow each segment */
+    int filter;         /* predictive mode, format 1.8: the post-filter's passes (0: no FILTER sections) */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -137,8 +140,9 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         if (gs >= 40 && res->h.version_minor < 8)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (40 bytes from 1.8 on)",
                              gs, (unsigned)res->h.version_minor);
-        if (res->filter > 1)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's filter byte is %d (0 or 1)", res->filter);
+        if (res->filter > SAC_POSTFILTER_PASSES_MAX)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's filter byte is %d (0..%d)", res->filter,
+                             SAC_POSTFILTER_PASSES_MAX);
         if (res->plan & ~SAC_PRED_PLAN_ALL)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's plan byte 0x%02x sets reserved bits (0x%02x)",
                              res->plan, res->plan & ~SAC_PRED_PLAN_ALL);
@@ -232,7 +236,7 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
             if (err == SAC_OK && type != SAC_SECTION_FILTER)
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frames %zu..%zu: expected their FILTER section (type %u), found type %u",
                                 sa + 1, sb, SAC_SECTION_FILTER, type);
-            if (err == SAC_OK && (payload.size != 4 + (sb - sa) || sac__get_u32(&payload) != sb))
+            if (err == SAC_OK && (payload.size != 4 + (size_t)res->filter * (sb - sa) || sac__get_u32(&payload) != sb))
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frames %zu..%zu: the FILTER section is not theirs", sa + 1, sb);
             if (err != SAC_OK) {
                 res->damage = err;
@@ -297,7 +301,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.coding_order = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_ORDER) ? 1 : 0;
     i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
     i.distance_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_DIST) ? 1 : 0;
-    i.temporal_filter = res->h.mode == SAC_MODE_PREDICTIVE && res->filter ? 1 : 0;
+    i.temporal_filter = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->filter : 0;
     memcpy(info, &i, keep);
 }
 
@@ -332,7 +336,7 @@ void sac_decoder_destroy(sac_decoder *d)
     sac__session_destroy(d->s);
     sac__pred_destroy(d->pred);
     sac__postfilter_destroy(d->pf);
-    sac__free(a, d->est);
+    sac__free(a, d->filt);
     sac__free(a, d->data);
     sac__free(a, d->faces);
     sac__free(a, d->ids);
@@ -442,9 +446,10 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
     if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
     if (err == SAC_OK && res->filter) {
-        err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, &d->pf);
-        if (err == SAC_OK && !(d->est = sac__alloc(d->a, 3 * n, sizeof(double))))
-            err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+        d->filter = (unsigned)res->filter;
+        err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, d->gop, &d->pf);
+        if (err == SAC_OK && !(d->filt = sac__alloc(d->a, (size_t)d->gop * 3 * n, sizeof(double))))
+            err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
     }
     return err;
 }
@@ -648,6 +653,7 @@ static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
         }
         memset(d->slot_done, 0, (size_t)d->gop + 1);
         d->slot_done[0] = 1;
+        d->filt_valid = 0;
     }
     d->seg_a = a;
     d->seg_b = b;
@@ -688,33 +694,42 @@ static sac_error pred_frame(sac_decoder *d, size_t f, const double **out)
     return SAC_OK;
 }
 
-/* Format 1.8: frame f's output, src (as decoded) filtered into d->cur by the strength its
- * segment's FILTER section gives (the segment is decoded: pred_frame). */
+/* Format 1.8: frame f's output into d->cur, src as decoded: the segment's output, made once
+ * from its FILTER section (the segment is decoded: pred_frame). */
 static sac_error pred_filter(sac_decoder *d, size_t f, const double *src)
 {
-    const size_t n = d->h.nverts, n3 = 3 * n, a = d->seg_a, b = d->seg_b;
-    const sac_gop_entry *e = &d->plan[d->plan_pos[f]];
-    memcpy(d->cur, src, n3 * sizeof(double));
-    if (e->kind == SAC_GOP_INTRA) return SAC_OK; /* coded on its own: as decoded (a seek decodes it alone) */
-    sac_reader r, payload;
-    uint8_t type;
-    sac__reader_init(&r, d->data + d->offset[d->h.nframes + b], d->size - d->offset[d->h.nframes + b]);
-    sac_error err = sac__section_read(&r, &d->msg, &type, &payload);
-    if (err != SAC_OK) return err;
-    if (type != SAC_SECTION_FILTER || payload.size != 4 + (b - a))
-        return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %zu: its FILTER section moved", f);
-    const unsigned kappa = payload.data[4 + (f - a - 1)];
-    if (kappa > SAC_POSTFILTER_ONE)
-        return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: filter strength %u (0..%d)", f, kappa, SAC_POSTFILTER_ONE);
-    if (f == b && kappa != 0 && sac__gop_is_intra(d->h.iframe_period, b))
-        return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: a frame coded on its own is filtered", f);
-    if (kappa == 0) return SAC_OK;
-    size_t win[SAC_POSTFILTER_WINDOW];
-    const double *refs[SAC_POSTFILTER_WINDOW];
-    const size_t k = sac__postfilter_window(a, b, f, win);
-    for (size_t j = 0; j < k; j++) refs[j] = slot_pos(d, win[j] - a);
-    sac__postfilter_estimate(d->pf, src, refs, k, d->est);
-    sac__postfilter_apply(n, src, d->est, kappa, d->cur);
+    const size_t n3 = 3 * (size_t)d->h.nverts, a = d->seg_a, b = d->seg_b, len = b - a;
+    if (d->plan[d->plan_pos[f]].kind == SAC_GOP_INTRA) { /* coded on its own: as decoded (a seek decodes it alone) */
+        memcpy(d->cur, src, n3 * sizeof(double));
+        return SAC_OK;
+    }
+    if (!(d->filt_valid && d->filt_a == a && d->filt_b == b)) {
+        sac_reader r, payload;
+        uint8_t type;
+        sac__reader_init(&r, d->data + d->offset[d->h.nframes + b], d->size - d->offset[d->h.nframes + b]);
+        sac_error err = sac__section_read(&r, &d->msg, &type, &payload);
+        if (err != SAC_OK) return err;
+        if (type != SAC_SECTION_FILTER || payload.size != 4 + d->filter * len)
+            return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %zu: its FILTER section moved", f);
+        uint8_t kappa[SAC_POSTFILTER_PASSES_MAX * SAC_GOP_MAX];
+        memcpy(kappa, payload.data + 4, d->filter * len);
+        const int b_intra = sac__gop_is_intra(d->h.iframe_period, b);
+        for (size_t i = 0; i < d->filter * len; i++) {
+            const size_t g = a + 1 + i % len;
+            if (kappa[i] > SAC_POSTFILTER_ONE)
+                return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: filter strength %u (0..%d)", g, kappa[i],
+                                 SAC_POSTFILTER_ONE);
+            if (g == b && b_intra && kappa[i] != 0)
+                return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: a frame coded on its own is filtered", g);
+        }
+        const double *in[SAC_GOP_MAX + 1];
+        double *out[SAC_GOP_MAX];
+        for (size_t i = 0; i <= len; i++) in[i] = slot_pos(d, i);
+        for (size_t i = 0; i < len; i++) out[i] = d->filt + i * n3;
+        sac__postfilter_segment(d->pf, a, b, b_intra, d->filter, in, NULL, kappa, out);
+        d->filt_a = a, d->filt_b = b, d->filt_valid = 1;
+    }
+    memcpy(d->cur, d->filt + (f - a - 1) * n3, n3 * sizeof(double));
     return SAC_OK;
 }
 

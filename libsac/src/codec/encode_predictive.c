@@ -185,35 +185,25 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
 }
 
 /* Format 1.8: segment (a, b]'s FILTER section (postfilter.h). recon holds the segment's
- * unfiltered frames; each frame's estimate from the others, its kappa (the least-squares
- * choice against the input) and its filtered version go to seg (b - a frames): then the
- * B-frames, which no later frame refers to, are filtered in recon, and anchor b, which later
- * frames refer to unfiltered, into anchor_out. A frame coded on its own stays as decoded (a
- * decoder that seeks to it decodes it alone). */
+ * unfiltered frames; their outputs (the strengths chosen against the input) go to seg (b - a
+ * frames): then the B-frames, which no later frame refers to, are filtered in recon, and
+ * anchor b, which later frames refer to unfiltered, into anchor_out. */
 static void filter_segment(sac_postfilter *pf, sac_writer *w, size_t a, size_t b, int b_intra, size_t n,
                            const double *frames, double *recon, double *seg, double *anchor_out)
 {
-    const size_t n3 = 3 * n;
+    const size_t n3 = 3 * n, len = b - a;
+    const double *in[SAC_GOP_MAX + 1], *target[SAC_GOP_MAX];
+    double *out[SAC_GOP_MAX];
+    uint8_t kappa[SAC_POSTFILTER_PASSES * SAC_GOP_MAX];
+    for (size_t i = 0; i <= len; i++) in[i] = recon + (a + i) * n3;
+    for (size_t i = 0; i < len; i++) target[i] = frames + (a + 1 + i) * n3, out[i] = seg + i * n3;
+    sac__postfilter_segment(pf, a, b, b_intra, SAC_POSTFILTER_PASSES, in, target, kappa, out);
     const size_t sec = sac__section_begin(w, SAC_SECTION_FILTER);
     sac__put_u32(w, (uint32_t)b);
-    for (size_t f = a + 1; f <= b; f++) {
-        double *o = seg + (f - a - 1) * n3;
-        const double *cur = recon + f * n3;
-        unsigned kappa = 0;
-        if (!(f == b && b_intra)) {
-            size_t win[SAC_POSTFILTER_WINDOW];
-            const double *refs[SAC_POSTFILTER_WINDOW];
-            const size_t k = sac__postfilter_window(a, b, f, win);
-            for (size_t j = 0; j < k; j++) refs[j] = recon + win[j] * n3;
-            sac__postfilter_estimate(pf, cur, refs, k, o);
-            kappa = sac__postfilter_kappa(n, cur, o, frames + f * n3);
-        }
-        sac__postfilter_apply(n, cur, o, kappa, o);
-        sac__put_u8(w, (uint8_t)kappa);
-    }
+    sac__put_bytes(w, kappa, SAC_POSTFILTER_PASSES * len);
     sac__section_end(w, sec);
     for (size_t f = a + 1; f < b; f++) memcpy(recon + f * n3, seg + (f - a - 1) * n3, n3 * sizeof(double));
-    memcpy(anchor_out, seg + (b - a - 1) * n3, n3 * sizeof(double));
+    memcpy(anchor_out, seg + (len - 1) * n3, n3 * sizeof(double));
 }
 
 /* One encode at absolute step; recon (t x n x 3 doubles) receives the decoded frames; fits
@@ -261,8 +251,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
                                (SAC_PRED_DIST_DEFAULT ? SAC_PRED_PLAN_DIST : 0u) |
                                (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS);
     sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the ring weights, the links */
-    const int filter = o->temporal_filter >= 0 && SAC_POSTFILTER_DEFAULT;
-    sac__put_u8(&w, (uint8_t)filter); /* format 1.8: the temporal post-filter */
+    const unsigned filter = o->temporal_filter >= 0 && SAC_POSTFILTER_DEFAULT ? SAC_POSTFILTER_PASSES : 0;
+    sac__put_u8(&w, (uint8_t)filter); /* format 1.8: the temporal post-filter's passes */
     sac__section_end(&w, sec);
     const double intra_step = ldexp(step, -SAC_PRED_INTRA_SHIFT);
     st->bytes_basis = w.size - sec; /* the GRID section stands where paper mode's BASIS is */
@@ -277,7 +267,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
     sac_postfilter *pf = NULL;
-    if (err == SAC_OK && filter) err = sac__postfilter_create(a, msg, n, m, faces, &pf);
+    if (err == SAC_OK && filter) err = sac__postfilter_create(a, msg, n, m, faces, gop, &pf);
     sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
     uint32_t *plan_pos = sac__alloc(a, t, sizeof *plan_pos);
     uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */

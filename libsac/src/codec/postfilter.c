@@ -11,6 +11,8 @@ struct sac_postfilter {
     uint32_t *start, *ring; /* CSR: vertex v's ring is ring[start[v] .. start[v + 1]) */
     uint32_t *faces;        /* a copy (m x 3) */
     double *nrm;            /* scratch: the normals of the frame and its window (1 + WINDOW) x n x 3 */
+    unsigned gop;
+    double *pass, *est;     /* scratch: one pass's output of a segment (gop x n x 3), an estimate */
 };
 
 void sac__postfilter_destroy(sac_postfilter *pf)
@@ -20,6 +22,8 @@ void sac__postfilter_destroy(sac_postfilter *pf)
     sac__free(pf->a, pf->ring);
     sac__free(pf->a, pf->faces);
     sac__free(pf->a, pf->nrm);
+    sac__free(pf->a, pf->pass);
+    sac__free(pf->a, pf->est);
     sac__free(pf->a, pf);
 }
 
@@ -37,7 +41,7 @@ static void insert_sorted(uint32_t *l, uint32_t *len, uint32_t cap, uint32_t u)
 }
 
 sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_t n, size_t m, const uint32_t *faces,
-                                 sac_postfilter **out)
+                                 unsigned gop, sac_postfilter **out)
 {
     *out = NULL;
     sac_postfilter *pf = sac__alloc(a, 1, sizeof *pf);
@@ -50,7 +54,10 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     pf->m = m;
     pf->faces = sac__alloc(a, 3 * m + 1, sizeof *pf->faces);
     pf->nrm = sac__alloc(a, (1 + SAC_POSTFILTER_WINDOW) * 3 * n, sizeof *pf->nrm);
-    if (!pf->start || !len || !pf->ring || !pf->faces || !pf->nrm) {
+    pf->gop = gop;
+    pf->pass = sac__alloc(a, (size_t)gop * 3 * n, sizeof *pf->pass);
+    pf->est = sac__alloc(a, 3 * n, sizeof *pf->est);
+    if (!pf->start || !len || !pf->ring || !pf->faces || !pf->nrm || !pf->pass || !pf->est) {
         sac__free(a, len);
         sac__postfilter_destroy(pf);
         return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -200,4 +207,41 @@ void sac__postfilter_apply(size_t n, const double *cur, const double *est, unsig
 {
     const double k = (double)kappa / SAC_POSTFILTER_ONE;
     for (size_t i = 0; i < 3 * n; i++) out[i] = cur[i] + k * (est[i] - cur[i]);
+}
+
+void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra, unsigned passes,
+                             const double *const *in, const double *const *target, uint8_t *kappa, double *const *out)
+{
+    const size_t n3 = 3 * pf->n, len = b - a;
+    for (unsigned p = 0; p < passes; p++) {
+        /* the last pass writes out; the others alternate with the scratch so that a pass reads
+         * the last one's output whole */
+        const int to_out = (passes - 1 - p) % 2 == 0;
+        for (size_t f = a + 1; f <= b; f++) {
+            const size_t i = f - a - 1;
+            double *dst = to_out ? out[i] : pf->pass + i * n3;
+            const double *cur = p == 0 ? in[f - a] : to_out ? pf->pass + i * n3 : out[i];
+            unsigned k = 0;
+            if (!(f == b && b_intra)) {
+                size_t win[SAC_POSTFILTER_WINDOW];
+                const double *refs[SAC_POSTFILTER_WINDOW];
+                const size_t nw = sac__postfilter_window(a, b, f, win);
+                for (size_t j = 0; j < nw; j++) {
+                    const size_t s = win[j] - a;
+                    refs[j] = p == 0 || s == 0 ? in[s] : to_out ? pf->pass + (s - 1) * n3 : out[s - 1];
+                }
+                if (target) {
+                    sac__postfilter_estimate(pf, cur, refs, nw, pf->est);
+                    k = sac__postfilter_kappa(pf->n, cur, pf->est, target[i]);
+                    kappa[p * len + i] = (uint8_t)k;
+                } else if ((k = kappa[p * len + i]) != 0) {
+                    sac__postfilter_estimate(pf, cur, refs, nw, pf->est);
+                }
+            } else if (target) {
+                kappa[p * len + i] = 0;
+            }
+            if (k) sac__postfilter_apply(pf->n, cur, pf->est, k, dst);
+            else if (dst != cur) memcpy(dst, cur, n3 * sizeof *dst);
+        }
+    }
 }
