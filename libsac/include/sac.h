@@ -38,8 +38,8 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 8
-#define SAC_VERSION_PATCH 1
+#define SAC_VERSION_MINOR 9
+#define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
 
@@ -270,11 +270,12 @@ typedef struct sac_encode_options {
      * chickencrossing (41 components) the default needs 32 % fewer bits at step 0.035, and
      * the error is lower; with one component the stream is the same. */
     int component_links;
-    /* Predictive mode, format 1.8: 0 = the default, the decoder filters each frame after its
-     * group is decoded, pulling it toward the group's other frames carried onto it by each
-     * vertex's local 1-ring fit, as far as the encoder (which knows the input) says per frame
-     * (a byte each): the residual coder's noise changes from frame to frame, a smoothly moving
-     * shape does not. Only the output is filtered (predictions use the frames as decoded).
+    /* Predictive mode, format 1.8: 0 = the default, the decoder filters each frame once its
+     * group is decoded, in two passes, pulling it toward the group's nearby frames (up to 4
+     * away) carried onto it by each vertex's 1-ring fit, as far as the encoder (which knows
+     * the input) says per frame and pass (a byte each): the residual coder's noise changes
+     * from frame to frame, a smoothly moving shape does not. Only the output is filtered:
+     * predictions use the frames as decoded, so the frame sections are those of -1.
      * -1: not (the output of format 1.7). TEMPORAL_FILTER_NUMBERS */
     int temporal_filter;
 } sac_encode_options;
@@ -355,8 +356,8 @@ typedef struct sac_stream_info {
     /* predictive mode, format 1.7: 1 if the local fits' weights fall with each ring vertex's
      * distance from the vertex in the reference frame (libsac 0.8.0 writes 1); else 0 */
     unsigned distance_weight;
-    /* predictive mode, format 1.8: 1 if the output is post-filtered (FILTER sections; libsac
-     * 0.9.0 writes 1 unless temporal_filter is -1); else 0 */
+    /* predictive mode, format 1.8: the passes of the output's post-filter (FILTER sections;
+     * libsac 0.9.0 writes 2 unless temporal_filter is -1); 0: none */
     unsigned temporal_filter;
 } sac_stream_info;
 
@@ -369,7 +370,9 @@ typedef struct sac_decoder sac_decoder;
 /* Parses the stream, decodes frame 0 and rebuilds the basis. The decoder keeps its own
  * copy of data. On failure *out is NULL and the context holds the message. Predictive mode:
  * it holds gop + 1 decoded frames of the current group and max(1, mixed_refs) past anchors,
- * 24 bytes per vertex each (sac_stream_info says both). */
+ * 24 bytes per vertex each (sac_stream_info says both), and with format 1.8's filter
+ * (sac_stream_info.temporal_filter) 2 gop more: the group's output and the filter's scratch.
+ * With the filter a frame's output needs its whole group decoded (a seek decodes it). */
 SAC_API sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size,
                                      sac_decoder **out);
 SAC_API void sac_decoder_destroy(sac_decoder *dec);
