@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "codec/postfilter.h"
+#include "codec/gop.h"
 #include "geometry/local_fit.h"
 
 struct sac_postfilter {
@@ -10,7 +11,7 @@ struct sac_postfilter {
     size_t n, m;
     uint32_t *start, *ring; /* CSR: vertex v's ring is ring[start[v] .. start[v + 1]) */
     uint32_t *faces;        /* a copy (m x 3) */
-    double *nrm;            /* scratch: the normals of the frame and its window (1 + WINDOW) x n x 3 */
+    double *nrm;            /* scratch: the normals of a pass's frames ((gop + 1) x n x 3) */
     unsigned gop;
     double *pass, *est;     /* scratch: one pass's output of a segment (gop x n x 3), an estimate */
 };
@@ -53,7 +54,7 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     pf->ring = sac__alloc(a, n * SAC_POSTFILTER_RING + 1, sizeof *pf->ring);
     pf->m = m;
     pf->faces = sac__alloc(a, 3 * m + 1, sizeof *pf->faces);
-    pf->nrm = sac__alloc(a, (1 + SAC_POSTFILTER_WINDOW) * 3 * n, sizeof *pf->nrm);
+    pf->nrm = sac__alloc(a, ((size_t)gop + 1) * 3 * n, sizeof *pf->nrm);
     pf->gop = gop;
     pf->pass = sac__alloc(a, (size_t)gop * 3 * n, sizeof *pf->pass);
     pf->est = sac__alloc(a, 3 * n, sizeof *pf->est);
@@ -85,7 +86,9 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     return SAC_OK;
 }
 
-size_t sac__postfilter_window(size_t a, size_t b, size_t f, size_t out[SAC_POSTFILTER_WINDOW])
+/* The frames frame f (a < f <= b) is estimated from: f + o for o = -1, 1, -2, 2, -4, 4 in that
+ * order, those in [a, b]. Returns how many. */
+static size_t window(size_t a, size_t b, size_t f, size_t out[SAC_POSTFILTER_WINDOW])
 {
     static const int offs[SAC_POSTFILTER_WINDOW] = {-1, 1, -2, 2, -4, 4};
     size_t k = 0;
@@ -168,17 +171,17 @@ static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const d
     return 1;
 }
 
-void sac__postfilter_estimate(sac_postfilter *pf, const double *cur, const double *const *refs, size_t k, double *est)
+/* est (n x 3): frame cur (normals ncur) estimated from the k frames refs (normals nrefs): per
+ * vertex v, the mean over the refs whose fit exists of v carried by ring_fit; cur_v where none
+ * does, or where the mean is not finite. */
+static void estimate(const sac_postfilter *pf, const double *cur, const double *ncur, const double *const *refs,
+                     const double *const *nrefs, size_t k, double *est)
 {
-    const size_t n3 = 3 * pf->n;
-    if (k > SAC_POSTFILTER_WINDOW) k = SAC_POSTFILTER_WINDOW;
-    normals(pf, cur, pf->nrm);
-    for (size_t j = 0; j < k; j++) normals(pf, refs[j], pf->nrm + (j + 1) * n3);
     for (size_t v = 0; v < pf->n; v++) {
         double acc[3] = {0, 0, 0}, o[3];
         unsigned used = 0;
         for (size_t j = 0; j < k; j++) {
-            if (!ring_fit(pf, v, refs[j], cur, pf->nrm + (j + 1) * n3 + 3 * v, pf->nrm + 3 * v, o)) continue;
+            if (!ring_fit(pf, v, refs[j], cur, nrefs[j] + 3 * v, ncur + 3 * v, o)) continue;
             for (int r = 0; r < 3; r++) acc[r] += o[r];
             used++;
         }
@@ -190,7 +193,9 @@ void sac__postfilter_estimate(sac_postfilter *pf, const double *cur, const doubl
     }
 }
 
-unsigned sac__postfilter_kappa(size_t n, const double *cur, const double *est, const double *target)
+/* Encoder: the kappa in 0..SAC_POSTFILTER_ONE that brings cur + kappa/16 (est - cur) nearest
+ * target in the least-squares sense (the continuous optimum, rounded and clamped). */
+static unsigned choose_kappa(size_t n, const double *cur, const double *est, const double *target)
 {
     double num = 0, den = 0;
     for (size_t i = 0; i < 3 * n; i++) {
@@ -203,7 +208,8 @@ unsigned sac__postfilter_kappa(size_t n, const double *cur, const double *est, c
     return k >= SAC_POSTFILTER_ONE ? SAC_POSTFILTER_ONE : (unsigned)k;
 }
 
-void sac__postfilter_apply(size_t n, const double *cur, const double *est, unsigned kappa, double *out)
+/* out = cur + kappa / 16 (est - cur), per coordinate (out may be est). */
+static void apply(size_t n, const double *cur, const double *est, unsigned kappa, double *out)
 {
     const double k = (double)kappa / SAC_POSTFILTER_ONE;
     for (size_t i = 0; i < 3 * n; i++) out[i] = cur[i] + k * (est[i] - cur[i]);
@@ -213,34 +219,37 @@ void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra
                              const double *const *in, const double *const *target, uint8_t *kappa, double *const *out)
 {
     const size_t n3 = 3 * pf->n, len = b - a;
+    const double *src[SAC_GOP_MAX + 1], *nsrc[SAC_GOP_MAX + 1];
     for (unsigned p = 0; p < passes; p++) {
         /* the last pass writes out; the others alternate with the scratch so that a pass reads
-         * the last one's output whole */
+         * the last one's output whole (frame a: as decoded) */
         const int to_out = (passes - 1 - p) % 2 == 0;
+        for (size_t s = 0; s <= len; s++) {
+            src[s] = p == 0 || s == 0 ? in[s] : to_out ? pf->pass + (s - 1) * n3 : out[s - 1];
+            nsrc[s] = pf->nrm + s * n3;
+            if (p == 0 || s > 0) normals(pf, src[s], pf->nrm + s * n3); /* frame a's stay */
+        }
         for (size_t f = a + 1; f <= b; f++) {
             const size_t i = f - a - 1;
             double *dst = to_out ? out[i] : pf->pass + i * n3;
-            const double *cur = p == 0 ? in[f - a] : to_out ? pf->pass + i * n3 : out[i];
+            const double *cur = src[f - a];
             unsigned k = 0;
             if (!(f == b && b_intra)) {
                 size_t win[SAC_POSTFILTER_WINDOW];
-                const double *refs[SAC_POSTFILTER_WINDOW];
-                const size_t nw = sac__postfilter_window(a, b, f, win);
-                for (size_t j = 0; j < nw; j++) {
-                    const size_t s = win[j] - a;
-                    refs[j] = p == 0 || s == 0 ? in[s] : to_out ? pf->pass + (s - 1) * n3 : out[s - 1];
-                }
+                const double *refs[SAC_POSTFILTER_WINDOW], *nrefs[SAC_POSTFILTER_WINDOW];
+                const size_t nw = window(a, b, f, win);
+                for (size_t j = 0; j < nw; j++) refs[j] = src[win[j] - a], nrefs[j] = nsrc[win[j] - a];
                 if (target) {
-                    sac__postfilter_estimate(pf, cur, refs, nw, pf->est);
-                    k = sac__postfilter_kappa(pf->n, cur, pf->est, target[i]);
+                    estimate(pf, cur, nsrc[f - a], refs, nrefs, nw, pf->est);
+                    k = choose_kappa(pf->n, cur, pf->est, target[i]);
                     kappa[p * len + i] = (uint8_t)k;
                 } else if ((k = kappa[p * len + i]) != 0) {
-                    sac__postfilter_estimate(pf, cur, refs, nw, pf->est);
+                    estimate(pf, cur, nsrc[f - a], refs, nrefs, nw, pf->est);
                 }
             } else if (target) {
                 kappa[p * len + i] = 0;
             }
-            if (k) sac__postfilter_apply(pf->n, cur, pf->est, k, dst);
+            if (k) apply(pf->n, cur, pf->est, k, dst);
             else if (dst != cur) memcpy(dst, cur, n3 * sizeof *dst);
         }
     }

@@ -32,31 +32,14 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
                                  unsigned gop, sac_postfilter **out);
 void sac__postfilter_destroy(sac_postfilter *pf);
 
-/* The frames frame f (a < f <= b) is estimated from: f + o for o = -1, 1, -2, 2, -4, 4 in that
- * order, those in [a, b]. Returns how many (at most SAC_POSTFILTER_WINDOW). */
-size_t sac__postfilter_window(size_t a, size_t b, size_t f, size_t out[SAC_POSTFILTER_WINDOW]);
-
-/* est (n x 3): frame cur estimated from the k (<= SAC_POSTFILTER_WINDOW) frames refs (each
- * n x 3): per vertex v, the mean over the refs whose fit exists of v carried by the affine fit
- * of its 1-ring from ref to cur (postfilter.c, ring_fit); cur_v where none does. pf's scratch
- * holds the frames' normals: one call at a time per pf. */
-void sac__postfilter_estimate(sac_postfilter *pf, const double *cur, const double *const *refs, size_t k, double *est);
-
 /* Segment (a, b] (b - a <= gop), passes times over: in[i] (i = 0 .. b - a) frame a + i as
  * decoded; out[i - 1] (i = 1 .. b - a) receives frame a + i's output. Each pass filters every
  * frame of the segment by one strength each, kappa[p (b - a) + i - 1], its estimate made from
  * the last pass's output of the frames in its window (frame a: as decoded; the first pass:
  * all as decoded). Decoder: kappa given (each <= SAC_POSTFILTER_ONE). Encoder: target != NULL
- * (target[i - 1] the input frame a + i): each strength chosen (sac__postfilter_kappa) and
+ * (target[i - 1] the input frame a + i): each strength chosen (least squares, rounded) and
  * written into kappa. b_intra: frame b is coded on its own and stays as decoded (strength 0). */
 void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra, unsigned passes,
                              const double *const *in, const double *const *target, uint8_t *kappa, double *const *out);
-
-/* Encoder: the kappa in 0..SAC_POSTFILTER_ONE that brings cur + kappa/16 (est - cur) nearest
- * target in the least-squares sense (the continuous optimum, rounded and clamped). */
-unsigned sac__postfilter_kappa(size_t n, const double *cur, const double *est, const double *target);
-
-/* out = cur + kappa / 16 (est - cur), per coordinate (out may be cur or est). */
-void sac__postfilter_apply(size_t n, const double *cur, const double *est, unsigned kappa, double *out);
 
 #endif
