@@ -31,7 +31,9 @@ STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 
 #: name, -D overrides, gop, fits, what it shows[, reorder]
 VARIANTS = [
-    ("default", {}, 8, 0, "the default encoder (format 1.7, gop 8, the order kept)"),
+    ("default", {}, 8, 0, "the default encoder (format 1.8, gop 8, the order kept)"),
+    ("no temporal filter", {"SAC_POSTFILTER_DEFAULT": 0}, 8, 0,
+     "temporal_filter -1: the output is the frames as decoded (format 1.7; libsac 0.9.0 filters it)"),
     ("breadth-first order", {"SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0}, 8, 0,
      "the vertices coded breadth-first, as in formats 1.0 to 1.6 (libsac 0.8.0: most decoded first)"),
     ("equal ring weights", {"SAC_PRED_NEAR_DEFAULT": 0}, 8, 0,
@@ -62,7 +64,7 @@ VARIANTS = [
     ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75, "SAC_PRED_INTRA_SHIFT": 0,
                        "SAC_PRED_FACE_ORDER": 0, "SAC_PRED_MORE": 0, "SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0,
                        "SAC_PRED_LINKS_DEFAULT": 0, "SAC_PRED_NEAR_DEFAULT": 0,
-                       "SAC_PRED_DIST_DEFAULT": 0}, 1, 1,
+                       "SAC_PRED_DIST_DEFAULT": 0, "SAC_POSTFILTER_DEFAULT": 0}, 1, 1,
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 
