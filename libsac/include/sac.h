@@ -276,7 +276,11 @@ typedef struct sac_encode_options {
      * the input) says per frame and pass (a byte each): the residual coder's noise changes
      * from frame to frame, a smoothly moving shape does not. Only the output is filtered:
      * predictions use the frames as decoded, so the frame sections are those of -1.
-     * -1: not (the output of format 1.7). TEMPORAL_FILTER_NUMBERS */
+     * -1: not (the output of format 1.7). Measured under rate control at STED 0.02 and KG
+     * 0.5 % (order-free): 1.2 to 12 % fewer bits on horse_collapse, pdance, pjump and samba,
+     * 1.2 % more on chickencrossing (KG binds there, which the filter lowers little, and its
+     * 3030 vertices make the filter's 4 bytes per frame weigh); decoding takes 1.3 to 1.6
+     * times as long. */
     int temporal_filter;
 } sac_encode_options;
 

@@ -119,32 +119,48 @@ static void normals(const sac_postfilter *pf, const double *x, double *nrm)
     }
 }
 
-/* v's 1-ring fit from frame p (normal np at v) to frame q (normal nq): with the ring's
+/* v's ring in frame q, gathered once for all its fits: the centroid qc and the offsets from it. */
+typedef struct ring_target {
+    uint32_t count;
+    double qc[3], d[3 * SAC_POSTFILTER_RING];
+} ring_target;
+
+static void ring_gather(const sac_postfilter *pf, size_t v, const double *q, ring_target *t)
+{
+    const uint32_t r0 = pf->start[v], count = pf->start[v + 1] - r0;
+    t->count = count;
+    if (count < 3) return; /* no fit */
+    for (int r = 0; r < 3; r++) t->qc[r] = 0;
+    for (uint32_t i = 0; i < count; i++)
+        for (int r = 0; r < 3; r++) t->qc[r] += q[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
+    for (int r = 0; r < 3; r++) t->qc[r] /= (double)count;
+    for (uint32_t i = 0; i < count; i++)
+        for (int r = 0; r < 3; r++) t->d[3 * i + (uint32_t)r] = q[3 * (size_t)pf->ring[r0 + i] + (size_t)r] - t->qc[r];
+}
+
+/* v's 1-ring fit from frame p (normal np at v) to the ring t (normal nq): with the ring's
  * centroids pc, qc, P = sum (p_i - pc)(p_i - pc)^T, H = sum (q_i - qc)(p_i - pc)^T and
  * lambda = SAC_POSTFILTER_RIDGE trace(P) / 3, J = (H + lambda nq np^T)(P + lambda np np^T)^-1:
  * the affine map of the ring, which does not span its normal, told to carry p's normal onto
  * q's (no polar decomposition: 6 fits per vertex and frame). Writes J's image of p_v into
  * out; 0 where there is no fit (fewer than 3 neighbours, a singular system, or a map whose
  * squared Frobenius norm is not at most 3 SAC_LOCAL_FIT_MAX_STRETCH^2). */
-static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const double *q, const double np[3],
+static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const ring_target *t, const double np[3],
                     const double nq[3], double out[3])
 {
-    const uint32_t r0 = pf->start[v], count = pf->start[v + 1] - r0;
+    const uint32_t r0 = pf->start[v], count = t->count;
     if (count < 3) return 0;
-    double pc[3] = {0, 0, 0}, qc[3] = {0, 0, 0};
+    double a[3 * SAC_POSTFILTER_RING], pc[3] = {0, 0, 0};
     for (uint32_t i = 0; i < count; i++)
         for (int r = 0; r < 3; r++) {
-            pc[r] += p[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
-            qc[r] += q[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
+            a[3 * i + (uint32_t)r] = p[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
+            pc[r] += a[3 * i + (uint32_t)r];
         }
-    for (int r = 0; r < 3; r++) {
-        pc[r] /= (double)count;
-        qc[r] /= (double)count;
-    }
+    for (int r = 0; r < 3; r++) pc[r] /= (double)count;
     double P[9] = {0}, H[9] = {0};
     for (uint32_t i = 0; i < count; i++) {
-        const double *a = p + 3 * (size_t)pf->ring[r0 + i], *b = q + 3 * (size_t)pf->ring[r0 + i];
-        const double da[3] = {a[0] - pc[0], a[1] - pc[1], a[2] - pc[2]}, db[3] = {b[0] - qc[0], b[1] - qc[1], b[2] - qc[2]};
+        const double *ai = a + 3 * i, *db = t->d + 3 * i;
+        const double da[3] = {ai[0] - pc[0], ai[1] - pc[1], ai[2] - pc[2]};
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++) {
                 P[3 * r + c] += da[r] * da[c];
@@ -167,7 +183,7 @@ static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const d
     if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return 0;
     const double *x = p + 3 * v;
     const double d[3] = {x[0] - pc[0], x[1] - pc[1], x[2] - pc[2]};
-    for (int r = 0; r < 3; r++) out[r] = qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
+    for (int r = 0; r < 3; r++) out[r] = t->qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
     return 1;
 }
 
@@ -177,11 +193,13 @@ static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const d
 static void estimate(const sac_postfilter *pf, const double *cur, const double *ncur, const double *const *refs,
                      const double *const *nrefs, size_t k, double *est)
 {
+    ring_target t;
     for (size_t v = 0; v < pf->n; v++) {
         double acc[3] = {0, 0, 0}, o[3];
         unsigned used = 0;
-        for (size_t j = 0; j < k; j++) {
-            if (!ring_fit(pf, v, refs[j], cur, nrefs[j] + 3 * v, ncur + 3 * v, o)) continue;
+        ring_gather(pf, v, cur, &t);
+        for (size_t j = 0; j < k && t.count >= 3; j++) {
+            if (!ring_fit(pf, v, refs[j], &t, nrefs[j] + 3 * v, ncur + 3 * v, o)) continue;
             for (int r = 0; r < 3; r++) acc[r] += o[r];
             used++;
         }
