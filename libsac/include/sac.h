@@ -301,7 +301,7 @@ typedef struct sac_encode_stats {
     size_t bytes_header;   /* preamble + header */
     size_t bytes_mesh;     /* frame 0 (MESH section) */
     size_t bytes_basis;    /* BASIS section */
-    size_t bytes_pframes;  /* all PFRAME (and predictive mode's BFRAME) sections */
+    size_t bytes_pframes;  /* all PFRAME (and predictive mode's BFRAME and, format 1.8, FILTER) sections */
     size_t bytes_iframes;  /* IFRAME sections after frame 0 */
     size_t bases;          /* l actually used */
     size_t flipped;        /* triangles with det J < 0, over all frames */
@@ -328,7 +328,7 @@ typedef struct sac_stream_info {
     sac_mode mode;
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;
     int polar, entropy_coding;
-    size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
+    size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total; /* bytes_pframes: as in sac_encode_stats */
     double grid_step;         /* predictive mode: the grid step (absolute units) */
     unsigned gop;             /* predictive mode: frames per group (1: P-frames only) */
     /* predictive mode, format 1.3: 1 if the faces are coded by the traversal coder, so the
