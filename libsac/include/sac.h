@@ -279,7 +279,7 @@ typedef struct sac_encode_options {
      * -1: not (the output of format 1.7). Measured under rate control at STED 0.02 and KG
      * 0.5 % (order-free): 1.2 to 12 % fewer bits on horse_collapse, pdance, pjump and samba,
      * 1.2 % more on chickencrossing (KG binds there, which the filter lowers little, and its
-     * 3030 vertices make the filter's 4 bytes per frame weigh); decoding takes 1.3 to 1.6
+     * 3030 vertices make the filter's 4 bytes per frame weigh); decoding takes 1.1 to 1.7
      * times as long. */
     int temporal_filter;
 } sac_encode_options;
