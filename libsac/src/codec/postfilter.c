@@ -5,12 +5,13 @@
 #include "codec/postfilter.h"
 #include "codec/gop.h"
 #include "geometry/local_fit.h"
+#include "geometry/normals.h"
 
 struct sac_postfilter {
     const sac_allocator *a;
     size_t n, m;
     uint32_t *start, *ring; /* CSR: vertex v's ring is ring[start[v] .. start[v + 1]) */
-    uint32_t *faces;        /* a copy (m x 3) */
+    const uint32_t *faces;  /* the caller's (m x 3), which outlive pf */
     double *nrm;            /* scratch: the normals of a pass's frames ((gop + 1) x n x 3) */
     unsigned gop;
     double *pass, *est;     /* scratch: one pass's output of a segment (gop x n x 3), an estimate */
@@ -21,7 +22,6 @@ void sac__postfilter_destroy(sac_postfilter *pf)
     if (!pf) return;
     sac__free(pf->a, pf->start);
     sac__free(pf->a, pf->ring);
-    sac__free(pf->a, pf->faces);
     sac__free(pf->a, pf->nrm);
     sac__free(pf->a, pf->pass);
     sac__free(pf->a, pf->est);
@@ -53,17 +53,16 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     uint32_t *len = sac__alloc(a, n + 1, sizeof *len);
     pf->ring = sac__alloc(a, n * SAC_POSTFILTER_RING + 1, sizeof *pf->ring);
     pf->m = m;
-    pf->faces = sac__alloc(a, 3 * m + 1, sizeof *pf->faces);
+    pf->faces = faces;
     pf->nrm = sac__alloc(a, ((size_t)gop + 1) * 3 * n, sizeof *pf->nrm);
     pf->gop = gop;
     pf->pass = sac__alloc(a, (size_t)gop * 3 * n, sizeof *pf->pass);
     pf->est = sac__alloc(a, 3 * n, sizeof *pf->est);
-    if (!pf->start || !len || !pf->ring || !pf->faces || !pf->nrm || !pf->pass || !pf->est) {
+    if (!pf->start || !len || !pf->ring || !pf->nrm || !pf->pass || !pf->est) {
         sac__free(a, len);
         sac__postfilter_destroy(pf);
         return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     }
-    memcpy(pf->faces, faces, 3 * m * sizeof *faces);
     memset(len, 0, (n + 1) * sizeof *len);
     for (size_t j = 0; j < m; j++)
         for (int c = 0; c < 3; c++) {
@@ -99,19 +98,11 @@ static size_t window(size_t a, size_t b, size_t f, size_t out[SAC_POSTFILTER_WIN
     return k;
 }
 
-/* Each vertex's normal in frame x: the sum of its faces' cross products (b - a) x (c - a), in
- * face order, normalized; zero where that sum has no positive finite length. */
+/* Each vertex's normal in frame x (geometry/normals.h), normalized; zero where it has no
+ * positive finite length. */
 static void normals(const sac_postfilter *pf, const double *x, double *nrm)
 {
-    memset(nrm, 0, 3 * pf->n * sizeof *nrm);
-    for (size_t j = 0; j < pf->m; j++) {
-        const uint32_t *f = pf->faces + 3 * j;
-        const double *a = x + 3 * (size_t)f[0], *b = x + 3 * (size_t)f[1], *c = x + 3 * (size_t)f[2];
-        const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-        const double cr[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
-        for (int k = 0; k < 3; k++)
-            for (int r = 0; r < 3; r++) nrm[3 * (size_t)f[k] + (size_t)r] += cr[r];
-    }
+    sac__vertex_normals(pf->n, pf->m, pf->faces, x, nrm);
     for (size_t v = 0; v < pf->n; v++) {
         double *nv = nrm + 3 * v;
         const double len = sqrt(nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]);

@@ -26,8 +26,8 @@ typedef struct sac_postfilter sac_postfilter;
 #define SAC_POSTFILTER_PASSES 2     /* what the encoder writes (GRID's filter byte) */
 #define SAC_POSTFILTER_PASSES_MAX 3 /* what a decoder accepts */
 
-/* The filter's mesh: each vertex's 1-ring from faces (m x 3, indices < n, checked); its
- * scratch holds segments of up to gop frames. */
+/* The filter's mesh: each vertex's 1-ring from faces (m x 3, indices < n, checked; they must
+ * outlive pf); its scratch holds segments of up to gop frames. */
 sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_t n, size_t m, const uint32_t *faces,
                                  unsigned gop, sac_postfilter **out);
 void sac__postfilter_destroy(sac_postfilter *pf);

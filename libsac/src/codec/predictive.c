@@ -45,6 +45,7 @@
 #include "common/alloc.h"
 #include "geometry/gradient.h"
 #include "geometry/local_fit.h"
+#include "geometry/normals.h"
 #include "geometry/mix.h"
 
 #define MAX_CAND 6
@@ -695,15 +696,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
     sac_eg_model(*model)[3] = p->model[set];
     sac_rc_bit(*sign)[5] = p->sign[set];
     if (!coder1 || p->refs->fresh) models_init(p, set);
-    memset(p->normal, 0, 3 * p->n * sizeof(double));
-    for (size_t j = 0; j < p->m; j++) {
-        const uint32_t *f = p->faces + 3 * j;
-        const double *a = ref + 3 * (size_t)f[0], *b = ref + 3 * (size_t)f[1], *c = ref + 3 * (size_t)f[2];
-        double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-        double x[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
-        for (int k = 0; k < 3; k++)
-            for (int r = 0; r < 3; r++) p->normal[3 * (size_t)f[k] + (size_t)r] += x[r];
-    }
+    sac__vertex_normals(p->n, p->m, p->faces, ref, p->normal);
     /* the dead zone per local axis (tangent, tangent, normal) */
     const double dz[3] = {SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE_NORMAL * dz_scale};
     for (size_t k = 0; k < p->n; k++) {
