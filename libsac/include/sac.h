@@ -38,7 +38,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 0
-#define SAC_VERSION_MINOR 9
+#define SAC_VERSION_MINOR 10
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -282,6 +282,18 @@ typedef struct sac_encode_options {
      * 3030 vertices make the filter's 4 bytes per frame weigh); decoding takes 1.1 to 1.7
      * times as long. */
     int temporal_filter;
+    /* Predictive mode, format 1.9: 1 = each vertex's step in inter-coded frames is the step
+     * times the square root of the harmonic mean of its edge lengths in decoded frame 0 over
+     * that mean's mean over the vertices, clamped to [1/2, 2] (no bits: the decoder computes
+     * it). STED measures each edge's length change relative to its length, so small
+     * triangles get a finer step and large ones a coarser; KG, which sees absolute error,
+     * grows. The error bounds above hold in each vertex's own steps. -1 = a uniform step.
+     * 0 = the default, the encoder's choice: with target_sted, the rate control also
+     * searches with 1 where STED binds and keeps the smaller stream (one more search);
+     * otherwise uniform. Measured order-free at STED 0.02 and KG 0.5 %: horse_collapse
+     * (edge lengths spread widely) 3.9 % fewer bits with 1; pdance and chickencrossing, where
+     * KG binds, 3 to 4 % more (the default keeps them uniform). */
+    int vertex_steps;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);
@@ -363,6 +375,9 @@ typedef struct sac_stream_info {
     /* predictive mode, format 1.8: the passes of the output's post-filter (FILTER sections;
      * libsac 0.9.0 writes 2 unless temporal_filter is -1); 0: none */
     unsigned temporal_filter;
+    /* predictive mode, format 1.9: 1 if each vertex's step follows its edge lengths in frame
+     * 0 (sac_encode_options.vertex_steps); else 0 */
+    unsigned vertex_steps;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */

@@ -101,6 +101,7 @@ typedef struct sac_encode_options {
     int mixed_refs;
     int component_links;
     int temporal_filter;
+    int vertex_steps;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);
@@ -153,6 +154,7 @@ typedef struct sac_stream_info {
     unsigned near_weight;
     unsigned distance_weight;
     unsigned temporal_filter;
+    unsigned vertex_steps;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -56,6 +56,9 @@ def _encode_args(p):
     p.add_argument("--no-component-links", action="store_true",
                    help="predictive mode: do not predict each later component's first vertices from the "
                         "surface of the earlier ones nearest it (the predictor of format 1.6)")
+    p.add_argument("--vertex-steps", choices=["auto", "on", "off"], default="auto",
+                   help="predictive mode: scale each vertex's step by its edge lengths in frame 0 (on), "
+                        "uniform (off), or the encoder's choice (auto: tried under a STED target where STED binds)")
     p.add_argument("--no-temporal-filter", action="store_true",
                    help="predictive mode: do not post-filter the output toward each group's other frames "
                         "(the output of format 1.7)")
@@ -83,6 +86,7 @@ def _encode_kwargs(a):
                 reorder="faces" if a.reorder_faces else a.reorder, drift_max=a.drift_max,
                 mixed_refs=a.mixed_refs, component_links=not a.no_component_links,
                 temporal_filter=not a.no_temporal_filter,
+                vertex_steps={"auto": None, "on": True, "off": False}[a.vertex_steps],
                 polar=not a.no_polar, entropy_coding=not a.no_entropy, mode=a.mode, backend=a.backend, step=a.step,
                 target_kg=a.target_kg, target_sted=a.target_sted, target_bpvf=a.target_bpvf)
 
@@ -125,7 +129,7 @@ def cmd_info(a):
     info = sac.info(data)
     for k in ("version_major", "version_minor", "mode", "nverts", "ntris", "nframes", "ncomponents", "bases",
               "bases_requested", "bits", "frame0_bits", "iframe_period", "gop", "intra_shift", "residual_coder",
-              "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight", "temporal_filter", "order_free", "face_order_free", "polar", "entropy_coding"):
+              "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight", "temporal_filter", "vertex_steps", "order_free", "face_order_free", "polar", "entropy_coding"):
         print("%-16s %s" % (k, info[k]))
     for k in ("bytes_header", "bytes_mesh", "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total"):
         print("%-16s %d" % (k, info[k]))

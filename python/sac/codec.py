@@ -19,7 +19,7 @@ _INFO_FIELDS = ("version_major", "version_minor", "nverts", "ntris", "nframes", 
                 "bases_requested", "bits", "frame0_bits", "iframe_period", "bytes_header", "bytes_mesh",
                 "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop", "intra_shift",
                 "residual_coder", "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight",
-                "temporal_filter")
+                "temporal_filter", "vertex_steps")
 
 
 def _frames_array(frames):
@@ -47,7 +47,7 @@ def _frames_array(frames):
 
 def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
              target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0, mixed_refs=8,
-             component_links=True, temporal_filter=True):
+             component_links=True, temporal_filter=True, vertex_steps=None):
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
@@ -72,6 +72,9 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
     if not isinstance(temporal_filter, (bool, np.bool_)):
         raise ValueError("temporal_filter must be True or False, got %r" % (temporal_filter,))
     opts.temporal_filter = 0 if temporal_filter else -1  # C: 0 is the default (on), -1 off
+    if vertex_steps is not None and not isinstance(vertex_steps, (bool, np.bool_)):
+        raise ValueError("vertex_steps must be None (the encoder's choice), True or False, got %r" % (vertex_steps,))
+    opts.vertex_steps = 0 if vertex_steps is None else 1 if vertex_steps else -1  # C: 0 the encoder's choice
     opts.polar = 1 if polar else 0
     opts.entropy_coding = 1 if entropy_coding else 0
     for name, value in (("step", step), ("target_kg", target_kg), ("target_sted", target_sted),
@@ -87,7 +90,7 @@ def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mod
 def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
                         polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
                         target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, mixed_refs=8, component_links=True,
-                        temporal_filter=True, progress=None,
+                        temporal_filter=True, vertex_steps=None, progress=None,
                         context=None, backend="auto"):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
@@ -100,7 +103,7 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
     f = faces_array(faces, frames.shape[1])
     opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
                     target_sted, target_bpvf, gop, fits, drift_max, mixed_refs, component_links,
-                    temporal_filter)
+                    temporal_filter, vertex_steps)
     keep = []
     vertex_map = None
     if reorder not in (False, True, "faces"):
@@ -161,7 +164,10 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     component after the first from the surface of the earlier ones nearest it (False: the
     predictor of format 1.6); temporal_filter (True; format 1.8) has the decoder filter each
     frame toward its group's other frames, as far as the encoder says per frame (False: the
-    output of format 1.7).
+    output of format 1.7); vertex_steps (None: the encoder's choice; format 1.9) scales each
+    vertex's step by its edge lengths in frame 0 (True), finer where the triangles are small,
+    which STED rewards and KG does not; None tries it under a STED target where STED binds
+    and keeps the smaller stream, and is uniform otherwise (False: always uniform).
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
     that order (encode_with_details gives the map). reorder="faces" (predictive mode): the

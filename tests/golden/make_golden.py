@@ -20,7 +20,8 @@ coder of 1.0 to 1.3), those named *-v1.4-* by libsac 0.5.0 (format 1.4: the resi
 that carries its models, the vertex numbering of reorder="faces"), those named *-v1.5-* by
 libsac 0.6.1 (format 1.5: both orders kept as connectivity 3), those named *-v1.6-* by libsac
 0.7.1 (format 1.6: mixed references), those named *-v1.7-* by libsac 0.8.1 (format 1.7: the
-vertex order, the ring weights, the component links); all are frozen: this
+vertex order, the ring weights, the component links), those named *-v1.8-* by libsac 0.9.0
+(format 1.8: the temporal post-filter); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -37,8 +38,9 @@ sys.path.insert(0, os.path.join(HERE, os.pardir, os.pardir, "python"))
 import sac  # noqa: E402
 
 
-def sheet(g, t, components=1):
-    """A g x g sheet that bends, shears and (second component) slides over t frames."""
+def sheet(g, t, components=1, grade=1):
+    """A g x g sheet that bends, shears and (second component) slides over t frames; grade > 1
+    spaces its columns as u ** grade (small triangles at u = 0, large at u = 1)."""
     faces = []
     for y in range(g - 1):
         for x in range(g - 1):
@@ -46,7 +48,7 @@ def sheet(g, t, components=1):
             faces += [(a, a + 1, a + g + 1), (a, a + g + 1, a + g)]
     faces = np.array(faces, dtype=np.int32)
     u, v = np.meshgrid(np.linspace(0.0, 1.0, g), np.linspace(0.0, 1.0, g))
-    u, v = u.ravel(), v.ravel()
+    u, v = u.ravel() ** grade, v.ravel()
     frames = []
     for f in range(t):
         k = 0.4 * f
@@ -132,6 +134,10 @@ def valid_streams():
         # and four small components linked to the surface next to them
         f6, p6 = sheet(3, 9, components=5)
         yield "predictive-linked", f6, p6, dict(mode="predictive", gop=4)
+        # format 1.9: each vertex's step from its edge lengths in frame 0 (a graded sheet, so
+        # that the steps differ)
+        f7, p7 = sheet(6, 9, grade=2)
+        yield "predictive-vertex-steps", f7, p7, dict(mode="predictive", gop=4, vertex_steps=True)
 
 
 def scrambled(faces, frames, seed=3):
@@ -146,12 +152,12 @@ def scrambled(faces, frames, seed=3):
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.7-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.8-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-", "-v1.6-", "-v1.7-"))]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-", "-v1.6-", "-v1.7-", "-v1.8-"))]
 
 
 def damaged_predictive(base):
@@ -200,7 +206,7 @@ def damaged_links(base, frozen16, frozen17):
     says 1.5."""
     grid = [s for s in sections(base) if s[1] == 5][0]
     b = bytearray(base)
-    b[grid[2] + 38] |= 0x10
+    b[grid[2] + 38] |= 0x20
     yield "grid-plan-reserved-bit", recrc(bytes(b))
     b = bytearray(frozen17)
     struct.pack_into("<H", b, 10, 6)
@@ -230,6 +236,13 @@ def damaged_filter(base):
     b = bytearray(base)
     struct.pack_into("<H", b, 10, 7)
     yield "grid-of-format-1.8-in-format-1.7", recrc(bytes(b))
+
+
+def damaged_vertex_steps(base):
+    """Format 1.9: the plan byte's vertex steps (0x10) in a stream that says 1.8."""
+    b = bytearray(base)
+    struct.pack_into("<H", b, 10, 8)
+    yield "grid-vertex-steps-in-format-1.8", recrc(bytes(b))
 
 
 def damaged_keep_orders(base):
@@ -311,7 +324,7 @@ def main():
              "# the last frame); sha256 of the decoded float32 frames (little-endian, frame-major)."]
     base = None
     lines += frozen_lines()
-    grouped = keep = mixed = linked = None
+    grouped = keep = mixed = linked = vsteps = None
     for name, faces, frames, opts in valid_streams():
         res = sac.encode_with_details(faces, frames, backend="cpu", **opts)
         _, dec = sac.decode(res.data, backend="cpu")
@@ -336,7 +349,10 @@ def main():
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
         if name.startswith("predictive-"):
-            assert sac.info(res.data)["temporal_filter"] == 2 and (sac.info(res.data)["version_minor"]) == 8, name
+            assert sac.info(res.data)["temporal_filter"] == 2 and (sac.info(res.data)["version_minor"]) == 9, name
+            assert sac.info(res.data)["vertex_steps"] == (name == "predictive-vertex-steps"), name
+        if name == "predictive-vertex-steps":
+            vsteps = res.data
         if name == "predictive-linked":
             info = sac.info(res.data)
             assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1 and info["distance_weight"] == 1, name
@@ -352,6 +368,7 @@ def main():
                 open(os.path.join(HERE, "predictive-v1.7-linked.sac"), "rb") as fh17:
             bad += list(damaged_links(linked, fh16.read(), fh17.read()))
     bad += list(damaged_filter(grouped)) if grouped else []
+    bad += list(damaged_vertex_steps(vsteps)) if vsteps else []
     for name, data in bad:
         code, nok, _ = outcome(data)
         assert code != "ok", name

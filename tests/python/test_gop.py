@@ -55,7 +55,7 @@ def test_a_stream_declaring_a_bad_gop_is_refused(sample, value):
     faces, frames = sample
     data = bytearray(sac.encode(faces, frames[:6], backend="cpu"))
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 40, "GRID is the first section, 40 bytes in format 1.8"
+    assert typ == 5 and length == 40, "GRID is the first section, 40 bytes in formats 1.8 and 1.9"
     assert data[at + 8 + 32] == 8
     data[at + 8 + 32] = value
     stream_recrc(data, at, length)

@@ -19,7 +19,7 @@ DZ = (2 * 0.6 ** 2 + 0.75 ** 2) ** 0.5
 
 def grid(data):
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 40, "GRID: 40 bytes in format 1.8"
+    assert typ == 5 and length == 40, "GRID: 40 bytes in formats 1.8 and 1.9"
     return at, length
 
 

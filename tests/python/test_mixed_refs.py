@@ -87,7 +87,7 @@ def test_fewer_references_hold_the_decoder_to_them(sheet):
     # GRID's byte is the decoder's bound: a stream that claims fewer than the encoder used
     # decodes to other frames (or fails), never reads a frame it does not hold
     at, typ, length = stream_sections(two.data)[0]
-    assert typ == 5 and length == 40  # format 1.8
+    assert typ == 5 and length == 40  # formats 1.8 and 1.9
     b = bytearray(two.data)
     b[at + 8 + 37] = 1
     stream_recrc(b, at, length)

@@ -81,7 +81,7 @@ def test_reorder_keeps_an_isolated_vertex_and_every_component():
 def grid_byte(data, offset):
     """A byte of the GRID section's payload (doc/format.md: 34 is intra_shift, 35 connectivity, 36 coder)."""
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 40  # format 1.8
+    assert typ == 5 and length == 40  # formats 1.8 and 1.9
     return data[at + 8 + offset]
 
 

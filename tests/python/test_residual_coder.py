@@ -23,7 +23,7 @@ def sample():
 def coder_byte_set(data, value):
     """The stream with GRID's coder byte (payload offset 36) set to value, its crc made right."""
     at, typ, length = stream_sections(data)[0]
-    assert typ == 5 and length == 40  # format 1.8
+    assert typ == 5 and length == 40  # formats 1.8 and 1.9
     b = bytearray(data)
     b[at + 8 + 36] = value
     stream_recrc(b, at, length)
@@ -34,7 +34,7 @@ def test_new_streams_use_coder_1_and_frozen_1_3_streams_coder_0(sample):
     faces, frames = sample
     data = sac.encode(faces, frames[:6], backend="cpu")
     assert sac.info(data)["residual_coder"] == 1
-    assert (sac.info(data)["version_major"], sac.info(data)["version_minor"]) == (1, 8)
+    assert (sac.info(data)["version_major"], sac.info(data)["version_minor"]) == (1, 9)
     old = (GOLDEN / "predictive-v1.3-gop4-iframes.sac").read_bytes()
     assert sac.info(old)["residual_coder"] == 0
     # the stream's format version, not the decoder's

@@ -143,6 +143,10 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         if (res->filter > SAC_POSTFILTER_PASSES_MAX)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's filter byte is %d (0..%d)", res->filter,
                              SAC_POSTFILTER_PASSES_MAX);
+        if ((res->plan & SAC_PRED_PLAN_VSTEP) && res->h.version_minor < 9)
+            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM,
+                             "the GRID section's plan byte 0x%02x asks for vertex steps (0x10) in a format 1.%u stream (from 1.9 on)",
+                             res->plan, (unsigned)res->h.version_minor);
         if (res->plan & ~SAC_PRED_PLAN_ALL)
             return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's plan byte 0x%02x sets reserved bits (0x%02x)",
                              res->plan, res->plan & ~SAC_PRED_PLAN_ALL);
@@ -302,6 +306,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
     i.distance_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_DIST) ? 1 : 0;
     i.temporal_filter = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->filter : 0;
+    i.vertex_steps = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_VSTEP) ? 1u : 0u;
     memcpy(info, &i, keep);
 }
 
@@ -444,6 +449,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     err = sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step,
                            (unsigned)res->plan, &d->pred);
     if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
+    if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(d->pred, msg, d->pos0);
     if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
     if (err == SAC_OK && res->filter) {
         d->filter = (unsigned)res->filter;

@@ -249,7 +249,8 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     const unsigned pred_plan = (SAC_PRED_ORDER_MOST_DECODED_DEFAULT ? SAC_PRED_PLAN_ORDER : 0u) |
                                (SAC_PRED_NEAR_DEFAULT ? SAC_PRED_PLAN_NEAR : 0u) |
                                (SAC_PRED_DIST_DEFAULT ? SAC_PRED_PLAN_DIST : 0u) |
-                               (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS);
+                               (o->component_links < 0 || !SAC_PRED_LINKS_DEFAULT ? 0u : SAC_PRED_PLAN_LINKS) |
+                               (o->vertex_steps > 0 ? SAC_PRED_PLAN_VSTEP : 0u);
     sac__put_u8(&w, (uint8_t)pred_plan); /* format 1.7: the vertex order, the ring weights, the links */
     const unsigned filter = o->temporal_filter >= 0 && SAC_POSTFILTER_DEFAULT ? SAC_POSTFILTER_PASSES : 0;
     sac__put_u8(&w, (uint8_t)filter); /* format 1.8: the temporal post-filter's passes */
@@ -264,6 +265,7 @@ static sac_error encode_pass(const sac_allocator *a, sac_message *msg, const sac
     st->t_frame0 = sac__now() - t0;
     if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, pred_plan, &p);
     if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(p, msg, recon);
+    if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(p, msg, recon);
     if (err == SAC_OK) sac__pred_set_drift_max(p, o->drift_max > 0 ? o->drift_max : SAC_PRED_DRIFT_MAX_DEFAULT);
     if (err == SAC_OK) sac__pred_set_coder(p, SAC_PRED_CODER);
     sac_postfilter *pf = NULL;
@@ -532,15 +534,22 @@ static sac_error rate_search(rate_job *j, const sac_encode_options *o, int warm,
     return err;
 }
 
-/* The rate control's search again with drift cap `cap`, its fits chosen afresh, starting from
- * the step best_s of the search that made best (if any); the better pass (better_pass) ends in
- * best, best_s, best_fresh, best_cap and best_recon (*best_recon swapped with scratch, not
- * copied). */
-static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, double cap, double **best_recon,
-                                 pass_result *best, double *best_s, int *best_fresh, double *best_cap)
+/* What a search varies besides the step: the drift cap and (format 1.9) the vertex steps. */
+typedef struct rate_alt {
+    double cap;
+    int vertex_steps;
+} rate_alt;
+
+/* The rate control's search again with the alternative alt, its fits chosen afresh, starting
+ * from the step best_s of the search that made best (if any); the better pass (better_pass)
+ * ends in best, best_s, best_fresh, best_alt and best_recon (*best_recon swapped with scratch,
+ * not copied). */
+static sac_error rate_search_alt(rate_job *j, const sac_encode_options *o, rate_alt alt_choice, double **best_recon,
+                                 pass_result *best, double *best_s, int *best_fresh, rate_alt *best_alt)
 {
     sac_encode_options alt_o = *o;
-    alt_o.drift_max = cap;
+    alt_o.drift_max = alt_choice.cap;
+    alt_o.vertex_steps = alt_choice.vertex_steps;
     /* the fits are chosen afresh under this cap: choices shared with the default cap's search
      * cost samba (order-free, KG 0.5 %, STED 0.02) 1.017 bpvf against 0.998 */
     j->chosen_step = 0;
@@ -556,7 +565,7 @@ static sac_error rate_search_cap(rate_job *j, const sac_encode_options *o, doubl
         alt.data = NULL;
         *best_s = alt_s;
         *best_fresh = alt_fresh;
-        *best_cap = cap;
+        *best_alt = alt_choice;
         double *swap = *best_recon;
         *best_recon = alt_recon;
         alt_recon = swap;
@@ -594,6 +603,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     if (o->temporal_filter < -1 || o->temporal_filter > 0)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "temporal_filter %d is not 0 (the default: on) or -1 (off)",
                          o->temporal_filter);
+    if (o->vertex_steps < -1 || o->vertex_steps > 1)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT,
+                         "vertex_steps %d is not 0 (the default: the encoder's choice), 1 (on) or -1 (off)", o->vertex_steps);
     if (o->component_links < -1 || o->component_links > 0)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "component_links %d is not 0 (the default: linked) or -1 (not)",
                          o->component_links);
@@ -635,16 +647,25 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
          * steps, 1.085 bpvf) 2 gives 1.058, 1.5 1.046 (both targets nearly binding), 1.25
          * 1.052 and 1 1.083 (STED binding). */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
-        double best_s = 0, best_cap = o->drift_max;
+        /* Format 1.9: where STED binds (always, with a STED target alone), the vertex steps
+         * move error from STED to KG: horse_collapse (order-free, KG 0.5 %, STED 0.02) 1.559
+         * bpvf against 1.622. Where KG binds they cost more (pdance 0.585 against 0.568). */
+        const int auto_vsteps = o->vertex_steps == 0 && o->target_sted > 0 && o->target_bpvf <= 0;
+        double best_s = 0;
+        rate_alt best_alt = {o->drift_max, o->vertex_steps};
         int best_fresh = 0;
         st->rate_iterations = 0;
         rate_job job = {.a = a, .msg = msg, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents, .faces = faces,
                         .ids = ids, .trav = trav, .frames = frames, .unit = unit, .recon = recon, .fits = fits, .st = st};
         err = rate_search(&job, o, 0, best_recon, &best, &best_s, &best_fresh);
         if (err == SAC_OK && auto_cap)
-            err = rate_search_cap(&job, o, INFINITY, &best_recon, &best, &best_s, &best_fresh, &best_cap);
+            err = rate_search_alt(&job, o, (rate_alt){INFINITY, best_alt.vertex_steps}, &best_recon, &best, &best_s,
+                                  &best_fresh, &best_alt);
+        if (err == SAC_OK && auto_vsteps && best.data && !(o->target_kg > 0 && kg_binds(o, &best)))
+            err = rate_search_alt(&job, o, (rate_alt){best_alt.cap, 1}, &best_recon, &best, &best_s, &best_fresh, &best_alt);
         if (err == SAC_OK && auto_cap && best.data && kg_binds(o, &best))
-            err = rate_search_cap(&job, o, SAC_RATE_KG_CAP, &best_recon, &best, &best_s, &best_fresh, &best_cap);
+            err = rate_search_alt(&job, o, (rate_alt){SAC_RATE_KG_CAP, best_alt.vertex_steps}, &best_recon, &best, &best_s,
+                                  &best_fresh, &best_alt);
         /* The kept pass may reuse fit choices made at another step (within a factor 2): a
          * last search under its cap chooses them afresh at its step and searches on from
          * there (error targets only: with a bpvf target fewer bytes is not the aim).
@@ -652,7 +673,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
          * STED 0.0198 against 0.8039 at 0.01975 without it (its first pass alone: 0.7930 at
          * 0.0194). */
         if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
-            err = rate_search_cap(&job, o, best_cap, &best_recon, &best, &best_s, &best_fresh, &best_cap);
+            err = rate_search_alt(&job, o, best_alt, &best_recon, &best, &best_s, &best_fresh, &best_alt);
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {

@@ -9,7 +9,7 @@
 #include "common/error.h"
 
 #define SAC_FORMAT_MAJOR 1
-#define SAC_FORMAT_MINOR 8
+#define SAC_FORMAT_MINOR 9
 #define SAC_PREAMBLE_SIZE 12
 #define SAC_HEADER_SIZE 48
 #define SAC_SECTION_OVERHEAD 12 /* type + reserved + length + crc */

@@ -119,6 +119,7 @@ struct sac_pred {
     sac_eg_model model[2][NCTX][3]; /* [0]: P-frames and RFRAMEs, [1]: B-frames */
     sac_rc_bit sign[2][3][5];    /* coder 1: [set][axis][the decoded neighbours' residuals] */
     int8_t *qs;                  /* n x 3: each residual clamped to -2..2, this frame */
+    double *vscale;              /* n: each vertex's step over the grid step (NULL: 1) */
 };
 
 double sac__mean_edge_length(size_t ntris, const uint32_t *faces, const double *pos)
@@ -137,7 +138,7 @@ void sac__pred_destroy(sac_pred *p)
     if (!p) return;
     const sac_allocator *a = p->a;
     void *arrays[] = {p->faces, p->order, p->cand_start, p->cand, p->nb_start, p->nb, p->ring_start, p->ring,
-                      p->cur, p->rabs, p->normal, p->qs};
+                      p->cur, p->rabs, p->normal, p->qs, p->vscale};
     for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; i++) sac__free(a, arrays[i]);
     sac__free(a, p);
 }
@@ -397,6 +398,50 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
 }
 
 void sac__pred_set_drift_max(sac_pred *p, double steps) { p->drift_max = steps; }
+
+/* Format 1.9 (GRID's plan, SAC_PRED_PLAN_VSTEP): vertex v's step is the grid step times
+ * sqrt(h_v / mean h), clamped to [1/2, 2], where h_v is the harmonic mean of the lengths of
+ * the edges at v in decoded frame 0 (each face at v gives its two edges at v; zero lengths
+ * left out) and the mean is over the vertices with an edge. STED measures each edge's
+ * length change relative to its length, so a uniform step spends too few bits where the
+ * triangles are small and too many where they are large; the step that minimizes the bits
+ * for the same mean relative error grows with the local edge length. KG, which sees
+ * absolute error, grows, so the encoder's rate control takes it only where STED binds.
+ * The square root is the best of the powers 1/4, 1/2, 3/4 and 1 measured on horse_collapse
+ * (order-free, KG 0.5 %, STED 0.02: 1.586, 1.566, 1.574 and 1.613 bpvf against 1.622), the
+ * harmonic mean beats the arithmetic (1.559 against 1.566). */
+sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0)
+{
+    const size_t n = p->n;
+    double *inv = sac__calloc(p->a, 2 * n + 1, sizeof *inv), *cnt = inv + n;
+    if (!p->vscale) p->vscale = sac__alloc(p->a, n + 1, sizeof *p->vscale);
+    if (!inv || !p->vscale) {
+        sac__free(p->a, inv);
+        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    }
+    for (size_t j = 0; j < p->m; j++)
+        for (int k = 0; k < 3; k++) {
+            const uint32_t u = p->faces[3 * j + (size_t)k], w = p->faces[3 * j + (size_t)(k + 1) % 3];
+            const double *a = pos0 + 3 * (size_t)u, *b = pos0 + 3 * (size_t)w;
+            const double l = sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+            if (l > 0) inv[u] += 1 / l, inv[w] += 1 / l, cnt[u] += 1, cnt[w] += 1;
+        }
+    double mean = 0;
+    size_t used = 0;
+    for (size_t v = 0; v < n; v++) /* inv[v] becomes h_v */
+        if (cnt[v] > 0) inv[v] = cnt[v] / inv[v], mean += inv[v], used++;
+    mean = used ? mean / (double)used : 0;
+    for (size_t v = 0; v < n; v++) {
+        const double r = cnt[v] > 0 && mean > 0 ? inv[v] / mean : 1.0;
+        /* a damaged frame 0 can give infinities: the scale stays defined and in range */
+        const double s = isfinite(r) ? sqrt(r) : 1.0;
+        p->vscale[v] = !(s >= SAC_PRED_VSTEP_MIN) ? SAC_PRED_VSTEP_MIN : s > SAC_PRED_VSTEP_MAX ? SAC_PRED_VSTEP_MAX : s;
+    }
+    sac__free(p->a, inv);
+    return SAC_OK;
+}
+
+double sac__pred_vertex_scale(const sac_pred *p, uint32_t v) { return p->vscale ? p->vscale[v] : 1.0; }
 
 void sac__pred_set_coder(sac_pred *p, int coder) { p->coder = coder; }
 
@@ -680,7 +725,8 @@ static void aim(const sac_pred *p, size_t k, const double *target, double out[3]
         for (int r = 0; r < 3; r++) off[r] += p->cur[3 * (size_t)p->nb[i] + (size_t)r] - target[3 * (size_t)p->nb[i] + (size_t)r];
     double f = n1 > n0 ? SAC_PRED_DRIFT_FOLLOW / (double)(n1 - n0) : 0.0;
     /* never aim further than drift_max steps from the input: a hard error bound */
-    const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]), cap = p->drift_max * p->step;
+    const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]),
+                 cap = p->drift_max * p->step * (p->vscale ? p->vscale[v] : 1.0);
     if (len > cap) f *= cap / len;
     for (int r = 0; r < 3; r++) out[r] = target[3 * (size_t)v + (size_t)r] + f * off[r];
 }
@@ -704,6 +750,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         double pred[3], B[9];
         predict(p, k, pred);
         local_frame(p, v, B);
+        const double vstep = p->step * (p->vscale ? p->vscale[v] : 1.0); /* format 1.9 */
         uint32_t sum = 0, cnt = 0;
         for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++, cnt++) sum += p->rabs[p->nb[i]];
         unsigned ctx = bucket_nb(sum, cnt) * PREV_BUCKETS + bucket_prev(rabs_ref ? rabs_ref[v] : 0);
@@ -723,7 +770,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         if (enc) {
             double goal[3], d[3];
             aim(p, k, target, goal);
-            for (int r = 0; r < 3; r++) d[r] = (goal[r] - pred[r]) / p->step;
+            for (int r = 0; r < 3; r++) d[r] = (goal[r] - pred[r]) / vstep;
             for (int c = 0; c < 3; c++) {
                 /* DPCM in the local frame: |error| <= dz[c] steps per local axis */
                 double dd = B[c] * d[0] + B[3 + c] * d[1] + B[6 + c] * d[2];
@@ -741,7 +788,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
             }
         }
         for (int r = 0; r < 3; r++) {
-            double x = pred[r] + p->step * (B[3 * r] * (double)q[0] + B[3 * r + 1] * (double)q[1] + B[3 * r + 2] * (double)q[2]);
+            double x = pred[r] + vstep * (B[3 * r] * (double)q[0] + B[3 * r + 1] * (double)q[1] + B[3 * r + 2] * (double)q[2]);
             if (!isfinite(x)) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "vertex %u: position not finite", (unsigned)v);
             int64_t ad = q[r] < 0 ? -q[r] : q[r];
             rsum += ad > 1000000 ? 1000000u : (uint32_t)ad;

@@ -28,12 +28,21 @@ void sac__pred_destroy(sac_pred *p);
 #define SAC_PRED_PLAN_ORDER 0x02 /* the vertex order SAC_PRED_ORDER_MOST_DECODED, else breadth-first */
 #define SAC_PRED_PLAN_NEAR 0x04  /* a ring's decoded neighbours weigh SAC_PRED_NEAR_WEIGHT times more */
 #define SAC_PRED_PLAN_DIST 0x08  /* a ring vertex's weight falls with its distance from the vertex */
-#define SAC_PRED_PLAN_ALL 0x0F   /* other bits are reserved */
+#define SAC_PRED_PLAN_VSTEP 0x10 /* format 1.9: each vertex's step follows its edge lengths (sac__pred_scale) */
+#define SAC_PRED_PLAN_ALL 0x1F   /* other bits are reserved */
 
 /* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): links each later component's first vertices to the
  * surface nearest them in frame 0 (pos0: decoded frame 0, in the coded order), for the
  * encoder and the decoder alike; once, after sac__pred_create. */
 sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0);
+/* Format 1.9 (GRID's plan byte, SAC_PRED_PLAN_VSTEP): each vertex's step in inter-coded
+ * frames from the edge lengths at it in pos0 (decoded frame 0, in the coded order; see
+ * predictive.c); once, after sac__pred_create, for the encoder and the decoder alike. */
+sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
+/* Vertex v's step over the grid step (1 without sac__pred_scale). */
+double sac__pred_vertex_scale(const sac_pred *p, uint32_t v);
+#define SAC_PRED_VSTEP_MIN 0.5
+#define SAC_PRED_VSTEP_MAX 2.0
 
 /* How frame 0's payload holds the faces (format 1.3: the GRID section's connectivity byte). */
 typedef enum sac_pred_conn {
