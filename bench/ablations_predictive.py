@@ -31,7 +31,7 @@ STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 
 #: name, -D overrides, gop, fits, what it shows[, reorder]
 VARIANTS = [
-    ("default", {}, 8, 0, "the default encoder (format 1.8, gop 8, the order kept)"),
+    ("default", {}, 8, 0, "the default encoder (format 1.9, gop 8, the order kept; at a fixed step the vertex steps are off)"),
     ("no temporal filter", {"SAC_POSTFILTER_DEFAULT": 0}, 8, 0,
      "temporal_filter -1: the output is the frames as decoded (format 1.7; libsac 0.9.0 filters it)"),
     ("breadth-first order", {"SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0}, 8, 0,

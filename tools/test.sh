@@ -35,7 +35,7 @@ LD_PRELOAD="$(clang -print-file-name=libclang_rt.asan-x86_64.so)" ASAN_OPTIONS=d
   SAC_LIBRARY="$PWD/build-asan/libsac/libsac.so" python3 -m pytest -q -p no:cacheprovider \
   tests/python/test_binding.py tests/python/test_codec.py tests/python/test_cli_files.py tests/python/test_mutation.py \
   tests/python/test_input_checks.py tests/python/test_gop.py tests/python/test_fits.py tests/python/test_reorder.py \
-  tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py \
+  tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py tests/python/test_vertex_steps.py \
   -k "not rate_control and not error_targets and not papers_own_sted and not cost_fewer_bits_at_the_same_sted and not chooses_the_group_size"
 echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the two slowest under valgrind)"
 # Excluded: codec (its every-prefix loop, ~7 min under valgrind; test_golden decodes every

@@ -648,8 +648,9 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
          * 1.052 and 1 1.083 (STED binding). */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == 0;
         /* Format 1.9: where STED binds (always, with a STED target alone), the vertex steps
-         * move error from STED to KG: horse_collapse (order-free, KG 0.5 %, STED 0.02) 1.559
-         * bpvf against 1.622. Where KG binds they cost more (pdance 0.585 against 0.568). */
+         * move error from STED to KG: horse_collapse (order-free, KG 0.5 %, STED 0.02) 1.572
+         * bpvf against 1.622 (1.559 with them in every search). Where KG binds they cost more
+         * (pdance with them in every search: 0.585 against 0.568). */
         const int auto_vsteps = o->vertex_steps == 0 && o->target_sted > 0 && o->target_bpvf <= 0;
         double best_s = 0;
         rate_alt best_alt = {o->drift_max, o->vertex_steps};

@@ -18,7 +18,7 @@
  * interpolated (B); a component's first vertex moves with constant velocity (P).
  * Coding: DPCM. The residual x - prediction, expressed in the vertex's local frame (two
  * tangents and the normal of the reference frame), is quantized to a multiple of the step
- * with a dead zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size
+ * (format 1.9: optionally the vertex's own, from its edge lengths in frame 0) with a dead zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size
  * of the decoded neighbours' residuals in this frame and of v's own in the reference frame;
  * with residual coder 1 (format 1.4) the sign has contexts of its own and the models carry on
  * from frame to frame (predictive.h).
@@ -441,7 +441,8 @@ sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0)
     return SAC_OK;
 }
 
-double sac__pred_vertex_scale(const sac_pred *p, uint32_t v) { return p->vscale ? p->vscale[v] : 1.0; }
+/* vertex v's step over the grid step */
+static double vertex_scale(const sac_pred *p, uint32_t v) { return p->vscale ? p->vscale[v] : 1.0; }
 
 void sac__pred_set_coder(sac_pred *p, int coder) { p->coder = coder; }
 
@@ -726,7 +727,7 @@ static void aim(const sac_pred *p, size_t k, const double *target, double out[3]
     double f = n1 > n0 ? SAC_PRED_DRIFT_FOLLOW / (double)(n1 - n0) : 0.0;
     /* never aim further than drift_max steps from the input: a hard error bound */
     const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]),
-                 cap = p->drift_max * p->step * (p->vscale ? p->vscale[v] : 1.0);
+                 cap = p->drift_max * p->step * vertex_scale(p, v);
     if (len > cap) f *= cap / len;
     for (int r = 0; r < 3; r++) out[r] = target[3 * (size_t)v + (size_t)r] + f * off[r];
 }
@@ -750,7 +751,7 @@ static sac_error inter(sac_pred *p, sac_message *msg, sac_rc_encoder *enc, const
         double pred[3], B[9];
         predict(p, k, pred);
         local_frame(p, v, B);
-        const double vstep = p->step * (p->vscale ? p->vscale[v] : 1.0); /* format 1.9 */
+        const double vstep = p->step * vertex_scale(p, v); /* format 1.9: the vertex's own step */
         uint32_t sum = 0, cnt = 0;
         for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++, cnt++) sum += p->rabs[p->nb[i]];
         unsigned ctx = bucket_nb(sum, cnt) * PREV_BUCKETS + bucket_prev(rabs_ref ? rabs_ref[v] : 0);

@@ -39,8 +39,6 @@ sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0);
  * frames from the edge lengths at it in pos0 (decoded frame 0, in the coded order; see
  * predictive.c); once, after sac__pred_create, for the encoder and the decoder alike. */
 sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
-/* Vertex v's step over the grid step (1 without sac__pred_scale). */
-double sac__pred_vertex_scale(const sac_pred *p, uint32_t v);
 #define SAC_PRED_VSTEP_MIN 0.5
 #define SAC_PRED_VSTEP_MAX 2.0
 
