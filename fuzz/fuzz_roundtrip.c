@@ -147,6 +147,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         o.step = 0.001 + 0.2 * (fl >> 4) / 15.0;
         o.gop = o.bases; /* 1..10: P-only, and B-frames of every depth up to MAXF frames */
         o.fits = o.bits % 5; /* 0 (all local fits) .. 4; 1: the rigid fit alone */
+        o.vertex_steps = o.frame0_bits & 4 ? 1 : 0; /* format 1.9: each vertex's own step, half the time */
     }
     uint32_t vmap[MAXV];
     o.reorder = (o.frame0_bits & 1) != 0; /* both modes: an order-free stream, half the time */

@@ -19,8 +19,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.p
 import sac  # noqa: E402
 
 
-def grid(g, frames, twist=0.3, components=1):
-    """A g x g sheet bending over frames, and optionally shifted copies (components)."""
+def grid(g, frames, twist=0.3, components=1, grade=1):
+    """A g x g sheet bending over frames, and optionally shifted copies (components); grade > 1
+    spaces its columns as u ** grade."""
     faces = []
     for y in range(g - 1):
         for x in range(g - 1):
@@ -28,7 +29,7 @@ def grid(g, frames, twist=0.3, components=1):
             faces += [(a, a + 1, a + g + 1), (a, a + g + 1, a + g)]
     faces = np.array(faces, dtype=np.int32)
     u, v = np.meshgrid(np.linspace(0, 1, g), np.linspace(0, 1, g))
-    u, v = u.ravel(), v.ravel()
+    u, v = u.ravel() ** grade, v.ravel()
     out = []
     for f in range(frames):
         k = twist * f
@@ -78,6 +79,11 @@ def streams():
         data = sac.encode(f4, p4, mode="predictive", gop=2)
         assert sac.info(data)["connectivity"] == 3
         yield "predictive-keep-orders", data
+        # format 1.9: each vertex's step from its edge lengths in frame 0 (a graded sheet)
+        f5, p5 = grid(5, 5, grade=2)
+        data = sac.encode(f5, p5, mode="predictive", gop=2, vertex_steps=True)
+        assert sac.info(data)["vertex_steps"] == 1
+        yield "predictive-vertex-steps", data
 
 
 ROUNDTRIP = {
