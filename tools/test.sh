@@ -25,7 +25,7 @@ ninja -C build-asan >/dev/null
 ubsan=halt_on_error=1:print_stacktrace=1
 UBSAN_OPTIONS=$ubsan LSAN_OPTIONS="suppressions=$PWD/tools/lsan-pocl.supp" \
   ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=1 meson test -C build-asan --print-errorlogs -t 3
-echo "== sanitizers: pytest (binding, codec, command-line files, mutation, input checks, B-frames, local fits, reorder, both orders kept, intra grid and drift cap, mixed references, temporal filter; no rate-control searches) on the ASan+UBSan library"
+echo "== sanitizers: pytest (binding, codec, command-line files, mutation, input checks, B-frames, local fits, reorder, both orders kept, intra grid and drift cap, mixed references, temporal filter, vertex steps; no rate-control searches) on the ASan+UBSan library"
 # The Python process is not instrumented: the ASan runtime must be loaded first, and CPython's
 # deliberate leaks at exit are not reported. Left out here (they run in both pytest runs
 # below): the rate-control searches, a dozen encodes each of the same code paths. With them
