@@ -59,9 +59,8 @@ def test_each_vertex_keeps_the_bound_in_its_own_steps(anim):
     """P-frames only, no drift to follow: |error_v| <= the dead zone in v's own step. With the
     uniform step the small triangles' vertices break that bound: the test tells them apart."""
     faces, frames = anim
-    unit = np.linalg.norm(frames[0][faces[:, 0]] - frames[0][faces[:, 1]], axis=1)
-    unit = np.mean(np.concatenate([unit] + [np.linalg.norm(frames[0][faces[:, a]] - frames[0][faces[:, b]], axis=1)
-                                            for a, b in ((1, 2), (2, 0))]))
+    x0 = frames[0].astype(np.float64)
+    unit = np.linalg.norm(x0[faces] - x0[np.roll(faces, -1, axis=1)], axis=2).mean()  # the step's unit: mean edge
     step = 0.3
     kw = dict(step=step, gop=1, drift_max=1e-9, temporal_filter=False, backend="cpu")
     on = sac.encode_with_details(faces, frames, vertex_steps=True, **kw)
