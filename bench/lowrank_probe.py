@@ -19,41 +19,14 @@ furthest from the goal of 1.0 bpvf at STED <= 0.02, KG <= 0.5 % (bench/README.md
     python3 bench/lowrank_probe.py [ANIMATION] [--ks 8,10,12] [--steps 0.03,0.06]
 """
 import argparse
-from collections import deque
 
 import numpy as np
 
-from mix_probe import load
+from mix_probe import bfs_rank, load, neighbour_sets
 
 import sac
 
 FOLLOW, DEADZONE = 0.85, 0.6  # codec/predictive.c's SAC_PRED_DRIFT_FOLLOW and SAC_PRED_DEADZONE
-
-
-def neighbours(faces, n):
-    nb = [set() for _ in range(n)]
-    for a, b, c in faces:
-        nb[a] |= {b, c}
-        nb[b] |= {a, c}
-        nb[c] |= {a, b}
-    return [np.array(sorted(s), dtype=np.int64) for s in nb]
-
-
-def bfs_order(nb):
-    order, seen = [], np.zeros(len(nb), bool)
-    for s in range(len(nb)):
-        if seen[s]:
-            continue
-        seen[s] = True
-        q = deque([s])
-        while q:
-            v = q.popleft()
-            order.append(v)
-            for w in nb[v]:
-                if not seen[w]:
-                    seen[w] = True
-                    q.append(w)
-    return order
 
 
 def entropy_bits(q):
@@ -103,8 +76,8 @@ def main():
         print("  K %2d: %s" % (k, "; ".join(cells)), flush=True)
 
     print("2. coded PCA (bits per vertex and frame without the connectivity; KG %, STED)")
-    nb = neighbours(faces, n)
-    order = bfs_order(nb)
+    nb = [np.array(sorted(s), dtype=np.int64) for s in neighbour_sets(faces, n)]
+    order = np.argsort(bfs_rank(nb))
     for q in [float(s) for s in args.steps.split(",")]:
         mean_dec, mean_bits = code_fields(mu.reshape(n, 3), q * e / 4, nb, order)
         for k in [int(s) for s in args.ks.split(",")]:

@@ -21,12 +21,20 @@ SETS = {"the anchor before": [8], "and 1 before it": [8, 16], "and 3 before it":
         "and 7 before it": [8, 16, 24, 32, 40, 48, 56, 64], "and 15 before it": list(range(8, 136, 8))}
 
 
-def rings(faces, n, size=16):
+def neighbour_sets(faces, n):
+    """Each vertex's neighbours in the faces, as sets."""
     nb = [set() for _ in range(n)]
     for a, b, c in faces:
         nb[a] |= {b, c}
         nb[b] |= {a, c}
         nb[c] |= {a, b}
+    return nb
+
+
+def bfs_rank(nb):
+    """Each vertex's place in a breadth-first order over the vertices (neighbours in index
+    order, each component from its lowest vertex)."""
+    n = len(nb)
     rank = -np.ones(n, int)
     count = 0
     for s in range(n):
@@ -42,6 +50,12 @@ def rings(faces, n, size=16):
                     rank[w] = count
                     count += 1
                     q.append(w)
+    return rank
+
+
+def rings(faces, n, size=16):
+    nb = neighbour_sets(faces, n)
+    rank = bfs_rank(nb)
     ring, w = np.zeros((n, size), int), np.zeros((n, size))
     for v in range(n):
         first = [u for u in sorted(nb[v]) if rank[u] < rank[v]]
