@@ -62,7 +62,7 @@ def main():
     _, S, Vt = np.linalg.svd(A - mu, full_matrices=False)
     B = X.transpose(1, 0, 2).reshape(n, 3 * t)
     mb = B.mean(0)
-    _, S2, V2 = np.linalg.svd(B - mb, full_matrices=False)
+    _, _, V2 = np.linalg.svd(B - mb, full_matrices=False)
 
     print("1. truncation, unquantized: K, then KG %, STED of the eigen-shapes and of the eigen-trajectories")
     for k in [4, 6, 8, 10, 12, 16, 20, 24, 32]:
