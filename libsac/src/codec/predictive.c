@@ -18,8 +18,9 @@
  * interpolated (B); a component's first vertex moves with constant velocity (P).
  * Coding: DPCM. The residual x - prediction, expressed in the vertex's local frame (two
  * tangents and the normal of the reference frame), is quantized to a multiple of the step
- * (format 1.9: optionally the vertex's own, from its edge lengths in frame 0) with a dead zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size
- * of the decoded neighbours' residuals in this frame and of v's own in the reference frame;
+ * (format 1.9: optionally the vertex's own, from its edge lengths in frame 0) with a dead
+ * zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size of the
+ * decoded neighbours' residuals in this frame and of v's own in the reference frame;
  * with residual coder 1 (format 1.4) the sign has contexts of its own and the models carry on
  * from frame to frame (predictive.h).
  * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
