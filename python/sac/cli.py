@@ -129,7 +129,8 @@ def cmd_info(a):
     info = sac.info(data)
     for k in ("version_major", "version_minor", "mode", "nverts", "ntris", "nframes", "ncomponents", "bases",
               "bases_requested", "bits", "frame0_bits", "iframe_period", "gop", "intra_shift", "residual_coder",
-              "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight", "temporal_filter", "vertex_steps", "order_free", "face_order_free", "polar", "entropy_coding"):
+              "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight",
+              "temporal_filter", "vertex_steps", "order_free", "face_order_free", "polar", "entropy_coding"):
         print("%-16s %s" % (k, info[k]))
     for k in ("bytes_header", "bytes_mesh", "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total"):
         print("%-16s %d" % (k, info[k]))
