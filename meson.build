@@ -9,25 +9,35 @@ cc = meson.get_compiler('c')
 python3 = find_program('python3')
 
 m_dep = cc.find_library('m', required: false)
-# SuiteSparse 5.x ships no pkg-config file (see doc/dependencies in the README).
-cholmod_dep = cc.find_library('cholmod', has_headers: ['suitesparse/cholmod.h'])
-arpack_dep = dependency('arpack')
-blas_dep = dependency('openblas', required: false)
-if not blas_dep.found()
-  blas_dep = dependency('blas')
-endif
 thread_dep = dependency('threads')
-opencl_dep = dependency('OpenCL', required: get_option('opencl'))
-
+# The decoder-only build: the predictive mode's decoder in plain C99, without CHOLMOD,
+# ARPACK, BLAS or OpenCL (a paper-mode stream is refused with SAC_ERROR_UNSUPPORTED).
+decoder_only = get_option('decoder_only')
 sac_inc = include_directories('libsac/include', 'libsac/src')
 sac_c_args = ['-D_POSIX_C_SOURCE=200809L']
-if opencl_dep.found()
-  sac_c_args += ['-DSAC_HAVE_OPENCL=1', '-DCL_TARGET_OPENCL_VERSION=120']
+if decoder_only
+  sac_c_args += ['-DSAC_DECODER_ONLY=1']
+  opencl_dep = disabler()
+  kernels_embedded = []
+else
+  # SuiteSparse 5.x ships no pkg-config file (see doc/dependencies in the README).
+  cholmod_dep = cc.find_library('cholmod', has_headers: ['suitesparse/cholmod.h'])
+  arpack_dep = dependency('arpack')
+  blas_dep = dependency('openblas', required: false)
+  if not blas_dep.found()
+    blas_dep = dependency('blas')
+  endif
+  opencl_dep = dependency('OpenCL', required: get_option('opencl'))
+  if opencl_dep.found()
+    sac_c_args += ['-DSAC_HAVE_OPENCL=1', '-DCL_TARGET_OPENCL_VERSION=120']
+  endif
+  subdir('kernels')
 endif
 
-subdir('kernels')
 subdir('libsac')
-subdir('tests')
 subdir('examples')
-subdir('cmake')
-subdir('python')
+if not decoder_only
+  subdir('tests')
+  subdir('cmake')
+  subdir('python')
+endif

@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "codec/gop.h"
+#include "predictive/gop.h"
 
 static void check_plan(size_t t, unsigned gop, unsigned K)
 {

@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "codec/pred_order.h"
+#include "predictive/order.h"
 
 /* A g x g torus (the grid wrapped both ways: no boundary, every vertex of valence 6), two
  * triangles per cell, then `extra` separate triangles and a fan (their own components). */

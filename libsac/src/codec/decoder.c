@@ -11,11 +11,10 @@
 #include <string.h>
 
 #include "backend/context.h"
-#include "codec/session.h"
-#include "codec/predictive.h"
-#include "codec/gop.h"
-#include "codec/postfilter.h"
-#include "coding/meshcoder.h"
+#include "paper/decode.h"
+#include "predictive/predictive.h"
+#include "predictive/gop.h"
+#include "predictive/postfilter.h"
 #include "mesh/topology.h"
 #include "common/alloc.h"
 
@@ -37,7 +36,7 @@ struct sac_decoder {
     char damage_text[SAC_MESSAGE_MAX];
     size_t next;           /* frame the next sac_decoder_next_frame returns */
     size_t decoded;        /* frame held in prev + 1 (0: none) */
-    sac_session *s;        /* paper mode */
+    struct sac_session *s;        /* paper mode */
     sac_pred *pred;        /* predictive mode */
     double grid_origin[3], grid_step;
     int fits;              /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
@@ -338,7 +337,7 @@ void sac_decoder_destroy(sac_decoder *d)
 {
     if (!d) return;
     const sac_allocator *a = d->a;
-    sac__session_destroy(d->s);
+    sac__paper_close(d->s);
     sac__pred_destroy(d->pred);
     sac__postfilter_destroy(d->pf);
     sac__free(a, d->filt);
@@ -359,40 +358,12 @@ void sac_decoder_destroy(sac_decoder *d)
     sac__free(a, d);
 }
 
-/* Paper mode: frame 0 from MESH, then the basis rebuilt and checked against BASIS. */
 static sac_error open_paper(sac_decoder *d, const scan_result *res, sac_message *msg)
 {
-    const sac_allocator *a = d->a;
-    const size_t n = d->h.nverts, m = d->h.ntris;
-    sac_reader mr;
+    sac_reader mr, br;
     sac__reader_init(&mr, d->data + res->mesh_at, res->mesh_len);
-    sac_error err = sac__mesh_decode(a, msg, &mr, n, m, d->faces, d->pos0);
-    if (err != SAC_OK) return err;
-    if (sac__reader_left(&mr) != 0)
-        return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu unexpected bytes at the end of the MESH section", sac__reader_left(&mr));
-    sac_reader br;
     sac__reader_init(&br, d->data + res->basis_at, res->basis_len);
-    uint16_t *clusters = sac__alloc(a, d->h.bases, sizeof *clusters);
-    if (!clusters) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    size_t nclusters = 0;
-    const uint8_t *fp = NULL;
-    err = sac__codec_basis_read(&br, msg, d->h.bases, clusters, &nclusters, &fp);
-    if (err == SAC_OK) {
-        sac_header h = d->h;
-        err = sac__session_create(a, msg, &h, d->faces, d->pos0, clusters, nclusters, d->ctx->cl, 0, &d->s);
-        if (err == SAC_ERROR_BAD_MESH) { /* no encoder writes a frame 0 it refuses: the stream is damaged */
-            char why[600];
-            snprintf(why, sizeof why, "%.590s", msg->text);
-            err = sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the decoded frame 0 is not a valid mesh: %s", why);
-        }
-        if (err == SAC_OK && (h.bases != d->h.bases || h.ncomponents != d->h.ncomponents))
-            err = sac__fail(msg, SAC_ERROR_BASIS_MISMATCH,
-                            "the decoded mesh gives %u bases and %u components; the stream says %u and %u",
-                            (unsigned)h.bases, (unsigned)h.ncomponents, (unsigned)d->h.bases, (unsigned)d->h.ncomponents);
-    }
-    sac__free(a, clusters);
-    if (err == SAC_OK) err = sac__codec_basis_verify(&d->s->basis, msg, fp);
-    return err;
+    return sac__paper_open(d->a, msg, &d->h, d->ctx->cl, &mr, &br, d->faces, d->pos0, &d->s);
 }
 
 /* Predictive mode: the grid from GRID, frame 0 (and the faces) from MESH, the plan. */
@@ -754,7 +725,7 @@ static sac_error decode_one(sac_decoder *d)
     sac_error err = SAC_OK;
     if (f == 0) {
         memcpy(d->cur, d->pos0, n3 * sizeof(double));
-        if (d->s) sac__session_reset_anchors(d->s, d->pos0);
+        if (d->s) sac__paper_restart(d->s, d->pos0);
     } else if (!d->s) {
         const double *src = NULL;
         err = pred_frame(d, f, &src);
@@ -772,10 +743,7 @@ static sac_error decode_one(sac_decoder *d)
         err = sac__section_read(&r, &d->msg, &type, &payload);
         if (err == SAC_OK && type != SAC_SECTION_IFRAME && d->decoded != f)
             err = sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %zu decoded out of order", f);
-        if (err == SAC_OK && d->s) {
-            if (type == SAC_SECTION_IFRAME) err = sac__iframe_decode(d->s, &d->msg, (uint32_t)f, &payload, d->cur);
-            else err = sac__pframe_decode(d->s, &d->msg, (uint32_t)f, d->prev, &payload, d->cur);
-        }
+        if (err == SAC_OK) err = sac__paper_frame(d->s, &d->msg, f, type, d->prev, &payload, d->cur);
     }
     if (err == SAC_ERROR_BAD_MESH) { /* e.g. a non-finite frame from damaged data: the stream is at fault */
         char why[600];

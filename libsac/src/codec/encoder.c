@@ -7,9 +7,9 @@
 #include <string.h>
 
 #include "backend/context.h"
-#include "codec/encode_predictive.h"
-#include "codec/predictive.h"
-#include "codec/session.h"
+#include "predictive/encode.h"
+#include "predictive/predictive.h"
+#include "paper/session.h"
 #include "coding/meshcoder.h"
 #include "coding/mesh_traversal.h"
 #include "coding/rangecoder.h"

@@ -1,1 +1,3 @@
-sac_sources += files('format.c', 'session.c', 'basis.c', 'pframe.c', 'iframe.c', 'predictive.c', 'pred_order.c', 'postfilter.c', 'gop.c', 'encode_predictive.c', 'encoder.c', 'decoder.c')
+# codec: the framing both modes share, and the public encoder and decoder entry points.
+sac_dec_sources += files('format.c', 'decoder.c')
+sac_full_sources += files('encoder.c')

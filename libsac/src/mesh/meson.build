@@ -1,3 +1,3 @@
-# sources of this stage (owned by its stage): sac_sources += files(...)
-sac_sources += files('topology.c', 'reorder.c')
-sac_sources += files('laplacian.c')
+# mesh: topology checks (decoder too); vertex reordering and the cotangent Laplacian (encoder, paper mode).
+sac_dec_sources += files('topology.c')
+sac_full_sources += files('reorder.c', 'laplacian.c')

@@ -1,2 +1,2 @@
-# sources of this stage (owned by its stage): sac_sources += files(...)
-sac_sources += files('poisson.c', 'poisson_rhs.c')
+# solve: the Poisson reconstruction (paper mode).
+sac_full_sources += files('poisson.c', 'poisson_rhs.c')

@@ -30,8 +30,8 @@
  * B-frames and 3.5 times in those no frame refers to (the encoder's dz_scale; sac.h states
  * it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
  * finer (format 1.3) and coded spatially. */
-#include "codec/predictive.h"
-#include "codec/pred_order.h"
+#include "predictive/predictive.h"
+#include "predictive/order.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -1,6 +1,6 @@
 /* basis.c - the codec's use of the spectral stage: the basis of M'_0 (mhb.c), the stream's
  * BASIS section (cluster partition + fingerprint), and the dense operators (projection.c). */
-#include "codec/basis.h"
+#include "paper/basis.h"
 
 #include <stdio.h>
 #include <string.h>

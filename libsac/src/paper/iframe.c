@@ -4,7 +4,7 @@
  * step; the P-frames after it chain from the decoded positions, as after frame 0. */
 #include <math.h>
 
-#include "codec/session.h"
+#include "paper/session.h"
 #include "coding/rangecoder.h"
 #include "coding/symbols.h"
 

@@ -2,8 +2,8 @@
 #include <math.h>
 #include <string.h>
 
-#include "codec/postfilter.h"
-#include "codec/gop.h"
+#include "predictive/postfilter.h"
+#include "predictive/gop.h"
 #include "geometry/local_fit.h"
 #include "geometry/normals.h"
 

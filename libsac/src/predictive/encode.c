@@ -10,12 +10,12 @@
 #include <stdlib.h>
 
 #include "backend/context.h"
-#include "codec/encode_predictive.h"
+#include "predictive/encode.h"
 #include "codec/format.h"
-#include "codec/gop.h"
-#include "codec/postfilter.h"
-#include "codec/predictive.h"
-#include "codec/session.h"
+#include "predictive/gop.h"
+#include "predictive/postfilter.h"
+#include "predictive/predictive.h"
+#include "paper/session.h"
 #include "common/alloc.h"
 #include "mesh/topology.h"
 

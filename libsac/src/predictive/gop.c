@@ -1,5 +1,5 @@
 /* gop.c - the predictive mode's coding order (see gop.h). */
-#include "codec/gop.h"
+#include "predictive/gop.h"
 
 int sac__gop_is_anchor(size_t t, unsigned gop, unsigned iframe_period, size_t f)
 {

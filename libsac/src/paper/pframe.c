@@ -9,7 +9,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "codec/session.h"
+#include "paper/session.h"
 #include "coding/bitpack.h"
 #include "coding/quantize.h"
 #include "coding/rangecoder.h"

@@ -1,5 +1,5 @@
 /* pred_order.c - the predictive mode's vertex order (see pred_order.h). */
-#include "codec/pred_order.h"
+#include "predictive/order.h"
 
 #include <string.h>
 

@@ -9,7 +9,7 @@
 #include "sac.h"
 #include "common/bytes.h"
 #include "common/error.h"
-#include "codec/basis.h"
+#include "paper/basis.h"
 #include "codec/format.h"
 #include "mesh/topology.h"
 #include "solve/poisson.h"

@@ -1,6 +1,6 @@
 /* session.c - the state both sides derive from M'_0: topology (components and anchors),
  * the basis and its operators, the Poisson solver, the position grid, scratch arrays. */
-#include "codec/session.h"
+#include "paper/session.h"
 
 #include <math.h>
 #include <string.h>
