@@ -94,7 +94,10 @@ def _encode_kwargs(a):
 def cmd_encode(a):
     """`sac encode IN OUT.sac`: load, encode, write the stream."""
     import sac
-    faces, frames = sac.load(a.input, **({"rest": a.rest} if a.rest else {}))
+    options = {"rest": a.rest} if a.rest else {}
+    if a.object is not None:
+        options["object"] = a.object   # Alembic: the mesh object to read
+    faces, frames = sac.load(a.input, **options)
     t = time.perf_counter()
     data = sac.encode(faces, frames, progress=_Progress("encode", a.quiet), **_encode_kwargs(a))
     dt = time.perf_counter() - t
@@ -185,17 +188,18 @@ def main(argv=None):
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress output")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("encode", help="compress an animation (npz, OBJ or PLY sequence) into a .sac stream")
-    p.add_argument("input", help="animation: .npz, OBJ/PLY folder or pattern, .pc2, .mdd, .glb, .gltf, .usd*")
+    p.add_argument("input", help="animation: .npz, OBJ/PLY folder or pattern, .pc2, .mdd, .glb, .gltf, .usd*, .abc")
     p.add_argument("output", help="the .sac stream to write")
     p.add_argument("--rest", help="a point cache's rest mesh (.obj/.ply/.npz with its faces; default: "
                                   "the file beside it with the same stem)")
+    p.add_argument("--object", help="an Alembic (.abc) input's mesh object, by name (needed when it has several)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     _encode_args(p)
     p.set_defaults(func=cmd_encode)
     p = sub.add_parser("decode", help="decompress a .sac stream into an animation file")
     p.add_argument("input", help="the .sac stream")
     p.add_argument("output", help="animation to write, by extension: .npz, .obj/.ply pattern, .pc2, .mdd, "
-                                  ".glb, .gltf, .usd*")
+                                  ".glb, .gltf, .usd*, .abc")
     p.add_argument("--rest", help="for a .pc2/.mdd output: where its rest mesh goes (default <stem>.obj)")
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument("--backend", default="auto")

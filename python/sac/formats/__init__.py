@@ -9,6 +9,7 @@ extension                     module          what it holds
 ``.glb``, ``.gltf``           ``gltf``        glTF 2.0: frames as morph targets + a weights animation
 ``.usd``, ``.usda``,          ``usd``         USD: a UsdGeomMesh with time-sampled points
 ``.usdc``
+``.abc``                      ``alembic``     Alembic: a PolyMesh with animated positions (bpy)
 ============================  ==============  ==========================================
 
 Point caches hold positions only: the faces come from a *rest mesh*, an .obj, .ply or .npz
@@ -25,8 +26,10 @@ when loading. The command line has ``--rest`` for the same (``sac encode anim.pc
 --rest rest.obj``).
 
 glTF and USD need ``pygltflib`` and ``usd-core`` (imported on first use; ``pip install
-sac[formats]``). The options of each format are keyword arguments of ``sac.load`` /
-``sac.save``; see the module's ``load`` and ``save``.
+sac[formats]``). Alembic needs Blender as a Python module (bpy), which pins numpy < 2 and so
+runs in a virtual environment of its own (``tools/setup_bpy.sh``; see ``alembic``). The
+options of each format are keyword arguments of ``sac.load`` / ``sac.save``; see the
+module's ``load`` and ``save``.
 """
 import importlib
 import os
@@ -35,7 +38,7 @@ __all__ = ["EXTENSIONS", "load", "save", "format_of"]
 
 #: extension -> module name in this package
 EXTENSIONS = {".pc2": "pc2", ".mdd": "mdd", ".glb": "gltf", ".gltf": "gltf", ".usd": "usd",
-              ".usda": "usd", ".usdc": "usd"}
+              ".usda": "usd", ".usdc": "usd", ".abc": "alembic"}
 
 
 def format_of(path):
