@@ -11,7 +11,7 @@ each variant's runs at those steps (in mean edge lengths) instead: bpvf, KG and 
 interpolation; for entropy-coder variants, which decode to the same frames at the same step,
 the bpvf ratio at one step is the whole comparison.
 
-The encoder-only techniques are compile-time constants (libsac/src/codec/predictive.c,
+The encoder-only techniques are compile-time constants (libsac/src/predictive/predict.c,
 encode_predictive.c), so each variant is a real build of the library, with -D overrides, in
 /tmp/sac_ablate/NAME; the frame structure (gop) and the local fits tried (fits) are run-time
 options. Every variant's streams are decoded by that variant and checked against its

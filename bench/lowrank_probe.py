@@ -26,7 +26,7 @@ from mix_probe import bfs_rank, load, neighbour_sets
 
 import sac
 
-FOLLOW, DEADZONE = 0.85, 0.6  # codec/predictive.c's SAC_PRED_DRIFT_FOLLOW and SAC_PRED_DEADZONE
+FOLLOW, DEADZONE = 0.85, 0.6  # predictive/predict.c's SAC_PRED_DRIFT_FOLLOW and SAC_PRED_DEADZONE
 
 
 def entropy_bits(q):

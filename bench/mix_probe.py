@@ -1,6 +1,6 @@
 """The probe behind format 1.6's mixed references: how well each P-frame (every 8th frame) of an
 animation is predicted from the anchor before it alone, and from a mix of it and the anchors
-before that, the mix fitted per vertex to its 2-ring as codec/predictive.c's predict_mix does
+before that, the mix fitted per vertex to its 2-ring as predictive/predict.c's predict_mix does
 (numpy, outside the codec: the true positions, optionally with uniform noise of +-noise steps
 standing for the grid, the ring capped at 16 vertices decoded before v in a breadth-first order,
 the affine fit with ridge 0.03 toward the rigid one).

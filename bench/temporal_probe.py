@@ -2,7 +2,7 @@
 B-frame of a gop-8 grid is predicted from the local fits of its references (mix_probe.py's
 fits, the true positions with uniform noise of +-noise steps standing for the decoded ones),
 combined with Lagrange weights over the nodes: linear (its two references, what
-codec/predictive.c does), cubic (and one more on each side, at the same spacing) and quadratic
+predictive/predict.c does), cubic (and one more on each side, at the same spacing) and quadratic
 (one more on one side). Measured for libsac 0.7.1 (bench/README.md): no gain once the fits
 follow the decoded ring.
 

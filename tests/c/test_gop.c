@@ -1,4 +1,4 @@
-/* test_gop.c - the predictive mode's coding plan (codec/gop.c): every frame coded once,
+/* test_gop.c - the predictive mode's coding plan (predictive/gop.c): every frame coded once,
  * frame 0 first, every reference decoded before the frames that use it, B-frames bracketed
  * by their references, each segment contiguous and led by its anchor; gop 1 is format 1.0's
  * P-only order (frame order, each frame from the one before); where the residual models start

@@ -1,4 +1,4 @@
-/* test_pred_order.c - the predictive mode's vertex orders (codec/pred_order.c): each a
+/* test_pred_order.c - the predictive mode's vertex orders (predictive/order.c): each a
  * permutation, one component at a time from its lowest-numbered vertex, every other vertex
  * with a decoded neighbour when it comes; breadth-first against a queue written out here;
  * "most decoded first" against a plain O(n^2) reading of its definition (format 1.7). */

@@ -1,4 +1,4 @@
-"""Format 1.7's component links (libsac/src/codec/predictive.c, sac__pred_link): the first
+"""Format 1.7's component links (libsac/src/predictive/predict.c, sac__pred_link): the first
 vertices of each connected component after the first, whose own decoded surface is too small
 for a local fit, are predicted from the surface of the earlier components nearest the
 component's first vertex in frame 0; GRID's last byte says whether a stream does it."""

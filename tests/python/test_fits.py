@@ -1,4 +1,4 @@
-"""The predictive mode's local fits (format 1.2, libsac/src/codec/predictive.c): each
+"""The predictive mode's local fits (format 1.2, libsac/src/predictive/predict.c): each
 inter-coded frame names the fit its vertices are predicted with (0: rigid, 1..3: affine with a
 ridge toward the rigid rotation), and the encoder keeps the one that codes the frame smallest."""
 import numpy as np

@@ -1,4 +1,4 @@
-"""The predictive mode's frame structure (libsac/src/codec/gop.c): B-frames between every
+"""The predictive mode's frame structure (libsac/src/predictive/gop.c): B-frames between every
 gop-th frame, coded after the anchor that follows them. Decoding is checked against the
 encoder's own reconstruction, in order, by seeking, and on every prefix of a stream."""
 import pathlib

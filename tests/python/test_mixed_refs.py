@@ -1,4 +1,4 @@
-"""Format 1.6's mixed references (libsac/src/codec/predictive.c, predict_mix): a P-frame, or a
+"""Format 1.6's mixed references (libsac/src/predictive/predict.c, predict_mix): a P-frame, or a
 B-frame some frame refers to, may predict each vertex from a mix of its reference and the
 anchors before it, the mix fitted by the decoder to the vertex's decoded neighbourhood; the
 frame's fit byte says whether it does (0x10), GRID's last byte how many past anchors it may

@@ -1,4 +1,4 @@
-"""Format 1.4's residual coder (GRID's coder byte, codec/predictive.c): the adaptive models
+"""Format 1.4's residual coder (GRID's coder byte, predictive/predict.c): the adaptive models
 carry on from frame to frame (one set along the anchor chain, one within each segment's
 B-frames) and each residual's sign has a context of its own. Seeking must reach every frame
 with the encoder's model state; the 1.3 coder stays decodable."""

@@ -1,4 +1,4 @@
-"""Format 1.8's temporal post-filter (libsac/src/codec/postfilter.c): after each segment
+"""Format 1.8's temporal post-filter (libsac/src/predictive/postfilter.c): after each segment
 (anchor a, exclusive, to anchor b) is decoded, every frame is pulled toward an estimate made
 from the segment's other frames, each carried onto it by each vertex's 1-ring fit, as far as
 the encoder says in the segment's FILTER section (kappa / 16 per frame and pass; GRID's filter

@@ -1,4 +1,4 @@
-"""Format 1.9's vertex steps (GRID's plan bit 0x10; libsac/src/codec/predictive.c,
+"""Format 1.9's vertex steps (GRID's plan bit 0x10; libsac/src/predictive/predict.c,
 sac__pred_scale): in inter-coded frames vertex v's step is the grid step times
 sqrt(h_v / mean h), clamped to [1/2, 2], h_v the harmonic mean of the lengths of the edges at v
 in decoded frame 0. STED measures each edge's change relative to its length; a finer step where

@@ -41,7 +41,7 @@ struct sac_decoder {
     double grid_origin[3], grid_step;
     int fits;              /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
     double intra_step;     /* predictive mode: frame 0's and the I-frames' grid step (format 1.3) */
-    /* predictive mode: the coding plan (codec/gop.h) and the decoded frames of the segment
+    /* predictive mode: the coding plan (predictive/gop.h) and the decoded frames of the segment
      * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
      * residual sizes; hist holds the anchors before seg_a along the anchor chain, nearest
      * first (a P-frame's second reference, and format 1.6's further references), hist_n of
@@ -190,7 +190,7 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->bytes[2] = r.pos - at;
     }
 
-    /* Sections come in coding order (codec/gop.h: in the paper mode and in format 1.0 that is
+    /* Sections come in coding order (predictive/gop.h: in the paper mode and in format 1.0 that is
      * frame order); frames 0 .. available-1 are those whose sections, and all they depend on,
      * come before the first damage. */
     res->available = 1;

@@ -7,5 +7,6 @@ sac_dec_sources += files(
   'face_order.c',
   'mesh_traversal.c',
   'mesh_positions.c',
+  'intra.c',
 )
 sac_full_sources += files('bitpack.c', 'quantize.c', 'meshcoder.c')

@@ -1,6 +1,6 @@
 /* local_fit.h - the local motion of a small point set between two frames: the rigid fit
  * (Kabsch) or an affine fit with a ridge toward it. The predictive mode predicts each vertex
- * with it from its decoded 2-ring (codec/predictive.c); the arithmetic is part of bitstream
+ * with it from its decoded 2-ring (predictive/predict.c); the arithmetic is part of bitstream
  * 1.2 (doc/format.md, "Local fits"), so its operation order is fixed. */
 #ifndef SAC_GEOMETRY_LOCAL_FIT_H
 #define SAC_GEOMETRY_LOCAL_FIT_H

@@ -1,4 +1,4 @@
-/* encode_predictive.c - sac_encode in the predictive mode, with rate control.
+/* encode.c - sac_encode in the predictive mode, with rate control.
  *
  * One pass codes every frame on a grid of the given step (predictive.c). With a target
  * (KG, STED or bpvf) the encoder searches the step: the error grows and the rate falls
@@ -51,7 +51,7 @@
 #define SAC_AUTO_GOP_FINE 8
 #define SAC_AUTO_GOP_COARSE 16
 
-/* Format 1.7: the vertex order the encoder writes (codec/pred_order.h); 0 builds an encoder
+/* Format 1.7: the vertex order the encoder writes (predictive/order.h); 0 builds an encoder
  * that keeps formats 1.0 to 1.6's breadth-first order (the ablation of bench/README.md,
  * libsac 0.8.0). */
 #ifndef SAC_PRED_ORDER_MOST_DECODED_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_PRED_ORDER_MOST_DECODED_DEFAULT=0 */
@@ -73,7 +73,7 @@
 #define SAC_PRED_LINKS_DEFAULT 1
 #endif
 
-/* Format 1.8: whether temporal_filter 0 (the default) filters the output (codec/postfilter.h);
+/* Format 1.8: whether temporal_filter 0 (the default) filters the output (predictive/postfilter.h);
  * 0 builds an encoder whose default does not (the ablation; temporal_filter -1 does the same
  * at run time). */
 #ifndef SAC_POSTFILTER_DEFAULT /* bench/ablations_predictive.py builds with -DSAC_POSTFILTER_DEFAULT=0 */

@@ -1,4 +1,4 @@
-/* encode_predictive.h - sac_encode's predictive-mode path (called by encoder.c). */
+/* encode.h - sac_encode's predictive-mode path (called by encoder.c). */
 #ifndef SAC_CODEC_ENCODE_PREDICTIVE_H
 #define SAC_CODEC_ENCODE_PREDICTIVE_H
 

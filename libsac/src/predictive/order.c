@@ -1,4 +1,4 @@
-/* pred_order.c - the predictive mode's vertex order (see pred_order.h). */
+/* order.c - the predictive mode's vertex order (see order.h). */
 #include "predictive/order.h"
 
 #include <string.h>

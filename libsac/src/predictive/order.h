@@ -1,5 +1,5 @@
-/* pred_order.h - the order in which the predictive mode codes the vertices of an inter-coded
- * frame (codec/predictive.c): each vertex is predicted from the vertices before it, so the
+/* order.h - the order in which the predictive mode codes the vertices of an inter-coded
+ * frame (predictive/predict.c): each vertex is predicted from the vertices before it, so the
  * order decides how much of its neighbourhood is decoded when it is coded. */
 #ifndef SAC_CODEC_PRED_ORDER_H
 #define SAC_CODEC_PRED_ORDER_H

@@ -1,18 +1,48 @@
-/* predictive.h - the predictive mode (SAC_MODE_PREDICTIVE, bitstream mode 1): every frame's
- * positions on one uniform grid, each vertex predicted from what is already decoded by the
- * local deformation of its decoded 2-ring, a rigid or a ridge-regularized affine map from the
- * reference frame (SAC's local deformation model, applied to prediction instead of transform
- * coding), and the integer residual range-coded with contexts chosen by the neighbours'
- * residuals. The error is the grid's alone: it never accumulates, and the step sets it
- * directly. */
-#ifndef SAC_CODEC_PREDICTIVE_H
-#define SAC_CODEC_PREDICTIVE_H
+/* predictive.h - the predictive mode (SAC_MODE_PREDICTIVE, bitstream mode 1; its frame
+ * structure: gop.h). Its files: plan.c (the order and each vertex's rings), predict.c (the
+ * predictors), residual.c (an inter-coded frame's residuals and their contexts), aim.c and
+ * encode.c (the encoder), postfilter.c (the temporal post-filter); frame 0 and I-frames are
+ * coding/intra.c's.
+ *
+ * Traversal: one component at a time from its lowest vertex, breadth-first or (format 1.7)
+ * the vertex with the most decoded neighbours first (order.c), so every vertex
+ * but a component's first has decoded neighbours when it is coded.
+ * Prediction of vertex v in an inter-coded frame: the local motion that best maps v's
+ * decoded 2-ring in the reference frame onto the same vertices already decoded in this
+ * frame, applied to v's reference position: rigid (Kabsch), or from format 1.2 on an affine
+ * map pulled toward the rigid one, as the frame's fit byte says (the encoder codes the frame
+ * with each of the SAC_PRED_FITS fits and keeps the smallest). A P-frame has one reference
+ * (the anchor before); a B-frame has one on each side and takes the mean of the two
+ * predictions weighted by distance, which interpolates the local shape between them. From
+ * format 1.6 a frame may also mix in the anchors before its references (predict_mix): each
+ * vertex's mix is fitted to its decoded 2-ring, so a pose that comes back is predicted from
+ * where it was seen before. Where no fit exists, the
+ * deformation gradient of a decoded neighbouring triangle carries v (Sumner's fourth vertex,
+ * geometry/gradient.c); failing that v moves with its decoded neighbours (P) or is
+ * interpolated (B); a component's first vertex moves with constant velocity (P).
+ * Coding: DPCM. The residual x - prediction, expressed in the vertex's local frame (two
+ * tangents and the normal of the reference frame), is quantized to a multiple of the step
+ * (format 1.9: optionally the vertex's own, from its edge lengths in frame 0) with a dead
+ * zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size of the
+ * decoded neighbours' residuals in this frame and of v's own in the reference frame;
+ * with residual coder 1 (format 1.4) the sign has contexts of its own and the models carry on
+ * from frame to frame (predictive.h).
+ * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
+ * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
+ * Error bound: |decoded - input| <= drift_max + |dead zone| steps, where the dead
+ * zone is 0.6 step per tangent axis and 0.75 along the normal in P-frames, 2.5 times that in
+ * B-frames and 3.5 times in those no frame refers to (the encoder's dz_scale; sac.h states
+ * it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
+ * finer (format 1.3) and coded spatially. */
+#ifndef SAC_PREDICTIVE_PREDICTIVE_H
+#define SAC_PREDICTIVE_PREDICTIVE_H
 
 #include <stddef.h>
 #include <stdint.h>
 #include "sac.h"
 #include "common/bytes.h"
 #include "common/error.h"
+#include "coding/intra.h"
 
 typedef struct sac_pred sac_pred;
 
@@ -41,50 +71,6 @@ sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0);
 sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
 #define SAC_PRED_VSTEP_MIN 0.5
 #define SAC_PRED_VSTEP_MAX 2.0
-
-/* How frame 0's payload holds the faces (format 1.3: the GRID section's connectivity byte). */
-typedef enum sac_pred_conn {
-    SAC_PRED_CONN_NONE = -1,     /* I-frames: no faces (faces is input) */
-    SAC_PRED_CONN_LIST = 0,      /* the triangle list in its order (coding/mesh_connectivity.c) */
-    SAC_PRED_CONN_TRAVERSAL = 1, /* rebuilt in traversal order (coding/mesh_traversal.c): the
-                                    encoder's faces must already be in that order */
-    SAC_PRED_CONN_TRAVERSAL_IDS = 2, /* format 1.4: as 1, then each coded vertex's input index
-                                       (the vertex order kept, the faces in the coder's) */
-    SAC_PRED_CONN_TRAVERSAL_ORDER = 3 /* format 1.5: the triangle list as the traversal, the
-                                         numbering, then the face order and rotation
-                                         (coding/face_order.c): both orders kept */
-} sac_pred_conn;
-
-/* Format 1.5: reorder 0 may keep the input's orders as connectivity 3 when that is smaller
- * than the triangle list (encoder.c); 0 builds an encoder that always keeps the list (the
- * ablation of bench/ablations_predictive.py). */
-#ifndef SAC_PRED_FACE_ORDER
-#define SAC_PRED_FACE_ORDER 1
-#endif
-
-/* Frame 0 and I-frames: positions on the grid (origin, step: the intra step, format 1.3's
- * GRID step / 2^intra_shift), coded spatially with the mesh coder's predictor; with conn
- * other than SAC_PRED_CONN_NONE frame 0's payload also holds the faces (decoded into faces,
- * which must hold ntris x 3; else faces is input). out: decoded positions. */
-/* ids (nverts; SAC_PRED_CONN_TRAVERSAL_IDS and _ORDER only, else NULL): the input index of
- * each coded vertex, a permutation: input to the encoder, output of the decoder (_IDS only),
- * which refuses one that is not a permutation. trav (SAC_PRED_CONN_TRAVERSAL_ORDER only, else
- * NULL): the traversal coder's faces (coding/mesh_traversal.h), whose vertex i is faces'
- * vertex ids[i]; faces are the input's, and so are the positions' numbering and the decoder's
- * faces: connectivity 3 is another coding of the triangle list, nothing else changes. */
-sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
-                                 const uint32_t *faces, const double origin[3], double step, const double *pos,
-                                 sac_pred_conn conn, const uint32_t *ids, const uint32_t *trav, sac_writer *w,
-                                 double *out);
-sac_error sac__pred_intra_decode(const sac_allocator *a, sac_message *msg, sac_reader *r, size_t nverts,
-                                 size_t ntris, uint32_t *faces, const double origin[3], double step,
-                                 sac_pred_conn conn, uint32_t *ids, double *out);
-/* The bytes frame 0's payload spends on the faces (and the numbering and face order) under
- * conn, arguments as for sac__pred_intra_encode: how sac_encode picks the connectivity of a
- * stream that keeps both orders. */
-sac_error sac__pred_conn_bytes(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
-                               const uint32_t *faces, sac_pred_conn conn, const uint32_t *ids,
-                               const uint32_t *trav, size_t *bytes);
 
 /* Format 1.3: frame 0 and I-frames lie on a grid 2^SAC_PRED_INTRA_SHIFT times finer than the
  * inter-coded frames'. Their error reaches every frame predicted from them, and it is white
@@ -116,7 +102,7 @@ void sac__pred_set_drift_max(sac_pred *p, double steps);
  * inter-coded frame's adaptive models start afresh. 1: the models carry on from one
  * inter-coded frame to the next in coding order, one set for P-frames (along the anchor
  * chain) and one for B-frames (within a segment), refs->fresh saying where a set starts
- * afresh (codec/gop.h); and each residual's sign has a context of its own, the decoded
+ * afresh (predictive/gop.h); and each residual's sign has a context of its own, the decoded
  * neighbours' residuals on its axis (predictive.c). */
 void sac__pred_set_coder(sac_pred *p, int coder);
 #define SAC_PRED_CODER_MAX 1
@@ -129,7 +115,7 @@ size_t sac__pred_models_bytes(void);
 void sac__pred_models_save(const sac_pred *p, int bframe, void *buf);
 void sac__pred_models_load(sac_pred *p, int bframe, const void *buf);
 
-/* Format 1.6: the most further references a frame's prediction mixes in (codec/gop.h,
+/* Format 1.6: the most further references a frame's prediction mixes in (predictive/gop.h,
  * sac__gop_more_refs; the GRID section's byte says how many a stream's frames take). */
 #define SAC_PRED_MORE_MAX 16
 /* How many the encoder offers (0: none, the predictor of format 1.5). Measured under rate
@@ -145,7 +131,7 @@ void sac__pred_models_load(sac_pred *p, int bframe, const void *buf);
 /* The fit byte's flag (format 1.6): the frame mixes its further references in. */
 #define SAC_PRED_FIT_MIX 0x10
 
-/* What an inter-coded frame is predicted from (all decoded frames, n x 3; see codec/gop.h). */
+/* What an inter-coded frame is predicted from (all decoded frames, n x 3; see predictive/gop.h). */
 typedef struct sac_pred_refs {
     const double *a;         /* P: the anchor before; B: the reference before */
     const uint32_t *rabs_a;  /* a's residual sizes (the coder's context), NULL after an intra frame */
