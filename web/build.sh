@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Builds libsac's decoder as WebAssembly: meson's decoder-only static library for emscripten
+# (web/emscripten.ini), then emcc links it with src/sac_web.c into two ES-module builds,
+#   web/dist/sac_decoder_plain.{js,wasm}  (WebAssembly MVP: every browser)
+#   web/dist/sac_decoder_simd.{js,wasm}   (-msimd128: chosen by sac_decoder.js where supported)
+# Needs emcc (apt: emscripten) on PATH; incremental (ninja). Usage: bash web/build.sh [builddir]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export NODE_PATH=/usr/share/nodejs   # emcc's JS optimizer needs Debian's acorn under a non-Debian node
+bdir="${1:-build-wasm}"
+out=web/dist
+mkdir -p "$out"
+
+exports='_sac_version_string,_sac_error_name,_sac_context_create,_sac_context_destroy,_sac_context_last_error,'
+exports+='_sac_decoder_create,_sac_decoder_destroy,_sac_decoder_faces,_sac_decoder_next_frame,'
+exports+='_sac_decoder_position,_sac_decoder_seek,_sac_decoder_last_error,_sacweb_info,_malloc,_free'
+link_flags=(-O3 --no-entry -sMODULARIZE=1 -sEXPORT_ES6=1 -sEXPORT_NAME=createSacModule
+  -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1 -sFILESYSTEM=0 -sTOTAL_STACK=1048576
+  "-sEXPORTED_FUNCTIONS=$exports" -sEXPORTED_RUNTIME_METHODS=[] -sINCOMING_MODULE_JS_API=[locateFile,wasmBinary,instantiateWasm])
+
+for variant in plain simd; do
+  dir="$bdir-$variant"
+  simd=()
+  c_args="['-fno-exceptions']"
+  if [ "$variant" = simd ]; then
+    simd=(-msimd128)
+    c_args="['-fno-exceptions', '-msimd128']"
+  fi
+  if [ ! -f "$dir/build.ninja" ]; then
+    meson setup "$dir" --cross-file web/emscripten.ini -Ddecoder_only=true -Ddefault_library=static \
+      -Db_staticpic=false --buildtype=release -Dc_args="$c_args" >"$dir.setup.log" 2>&1 ||
+      { cat "$dir.setup.log"; rm -rf "$dir"; exit 1; }
+  fi
+  ninja -C "$dir" libsac/libsac.a >/dev/null
+  emcc "${simd[@]}" -O3 -std=c99 -Ilibsac/include -c web/src/sac_web.c -o "$dir/sac_web.o"
+  emcc "${simd[@]}" "${link_flags[@]}" "$dir/sac_web.o" "$dir/libsac/libsac.a" -o "$out/sac_decoder_$variant.js"
+done
+ls -l "$out"/*.wasm
