@@ -1,0 +1,375 @@
+"""Decode speed of libsac's default mode at the target quality against Draco and meshoptimizer.
+
+    python3 bench/decode_speed.py [--clips a,b,...] [--frames 48] [--repeat 3] [--json OUT]
+                                  [--backend cpu] [--cache DIR] [--fresh] [--large-size 464]
+                                  [--large-frames 16] [--large-step 0.02] [--large-target]
+
+For every clip it decodes the same frames with each method, in one process, and prints the
+time per frame (ms) and per vertex and frame (ns), the best of --repeat whole-clip decodes,
+then the speed ratios peer time / libsac time (>= 1: libsac at least as fast), and the
+streams' rate and error (bpvf, KG %, STED: libsac's own metrics on each method's output).
+The tables are wall clock; --json also keeps each method's smallest CPU time (this process,
+all threads), steadier on a busy machine.
+
+Methods, each decoding from bytes in memory (no file I/O is timed):
+- libsac, the default (predictive) mode, order-free (reorder=True), rate-controlled to the
+  target (target_sted=0.02, target_kg=0.5), backend --backend. Timed two ways: sac.decode
+  (the whole call: decoder, every frame into a new (t, n, 3) array, the faces) and a player's
+  loop (sac.Decoder created, then next_frame into one reused (n, 3) buffer; the table's libsac
+  column and the ratios' base, the decoder's creation included). With 1 thread, and with every
+  CPU of this process (threads=N) where the binding takes a `threads` argument, else the
+  all-threads column says "n/a (no thread option)".
+- Draco (bench/peers/draco_frames: one mesh per frame, 12 bits, compression level 10): timed,
+  DracoPy.decode of every frame's buffer and its positions array.
+- meshoptimizer (bench/peers/meshopt_delta and meshopt_zstd: 12-bit positions as 4 x uint16,
+  frame-to-frame deltas, one encode_vertex_buffer per frame; with and without zstd-19 on the
+  index and vertex streams): timed, the codec's own calls alone: the zstd decompressions, the
+  index buffer's decode and every frame's decode_vertex_buffer (to bytes: its uint16 path
+  overflows). The deltas' sum and the dequantization, which a player does with a vector add and
+  on the GPU (KHR_mesh_quantization), are not timed, so these times are a lower bound: a ratio
+  against them is in the peer's favour.
+The peers are single-threaded; they have one time, shown against both of libsac's.
+
+Clips: the shared animations (../shared/data; one that is absent is skipped with a message),
+the bundled cloth_vellum_drape (python/sac/data) and "grid": a generated --large-size squared
+vertex grid (464: 215k vertices) with gentle bumps, animated by bench/scaling.py's smooth
+twist and travelling bend wave over --large-frames frames, which libsac codes at a fixed step
+(--large-step, default the encoder's 0.02 mean edge lengths, order-free) since rate control
+would take many passes over 200k vertices (--large-target: at the target all the same); its
+row says which. Of each animation the first --frames frames are coded.
+
+libsac's streams are cached (encoding at the target takes minutes): --cache (default
+~/.cache/libsac-bench/decode_speed or $XDG_CACHE_HOME/libsac-bench/decode_speed), one file per
+clip, frame count, encoder options, library version and input hash; --fresh encodes again.
+The peers' streams are encoded every run (seconds). bench/README.md has what it measured.
+"""
+import argparse
+import gc
+import hashlib
+import inspect
+import json
+import os
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+from bench import rd, scaling  # noqa: E402  (rd imports sac, from python/ if it is not installed)
+from bench.peers import _common as pc, draco_frames, meshopt_delta  # noqa: E402
+
+sac = rd.sac
+SHARED = ["pdance", "pjump", "samba", "chickencrossing", "horse_collapse"]
+BUNDLED = ROOT / "python" / "sac" / "data"
+DEFAULT_CLIPS = SHARED + ["cloth_vellum_drape", "grid"]
+TARGET = {"target_sted": rd.STED_TARGET, "target_kg": rd.KG_TARGET, "reorder": True}
+PEER_BITS = 12
+NO_THREADS = "n/a (no thread option)"
+
+
+# ---- clips -------------------------------------------------------------------------------------
+
+def grid_mesh(size):
+    """A size x size vertex grid over the unit square in the xy plane, z a gentle bump field:
+    (faces (2 (size-1)^2, 3) int32, vertices (size^2, 3) float64)."""
+    u = np.linspace(0.0, 1.0, size)
+    x, y = np.meshgrid(u, u, indexing="ij")
+    z = 0.03 * np.sin(3 * np.pi * x) * np.sin(3 * np.pi * y)
+    verts = np.stack([x.ravel(), y.ravel(), z.ravel()], 1)
+    i, j = np.meshgrid(np.arange(size - 1), np.arange(size - 1), indexing="ij")
+    a = (i * size + j).ravel()
+    b, c, d = a + size, a + 1, a + size + 1
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([c, b, d], 1)])
+    return faces.astype(np.int32), verts
+
+
+def load_clip(name, a):
+    """(faces, frames, encoder options) or None (with a message) where the clip is absent."""
+    if name == "grid":
+        faces, verts = grid_mesh(a.large_size)
+        options = dict(TARGET) if a.large_target else {"step": a.large_step, "reorder": True}
+        return faces, scaling.animate(verts, a.large_frames), options
+    folder = BUNDLED if (BUNDLED / (name + ".npz")).exists() else pathlib.Path(a.data)
+    if not (folder / (name + ".npz")).exists():
+        print("decode_speed: no %s in %s, skipped" % (name, folder), flush=True)
+        return None
+    faces, frames = rd.load_animation(name, folder, a.frames)
+    return faces, frames, dict(TARGET)
+
+
+# ---- libsac's stream, cached -------------------------------------------------------------------
+
+def cache_dir(a):
+    if a.cache:
+        return pathlib.Path(a.cache)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(base) / "libsac-bench" / "decode_speed"
+
+
+def libsac_stream(name, faces, frames, options, a):
+    """(stream bytes, vertex map, encode seconds or None when cached) for the clip, encoded with
+    `options` on --backend, or read from the cache (written after an encode)."""
+    h = hashlib.sha1(np.ascontiguousarray(faces).tobytes())
+    h.update(np.ascontiguousarray(frames).tobytes())
+    h.update(rd.params_str(options).encode())
+    path = cache_dir(a) / ("%s-%df-sac%s-%s.npz" % (name, len(frames), sac.__version__, h.hexdigest()[:12]))
+    if path.exists() and not a.fresh:
+        with np.load(path) as z:
+            data = z["data"].tobytes()
+            try:
+                sac.info(data)
+                return data, z["vertex_map"], None
+            except sac.SacError as e:  # an unreadable cache file is replaced, not trusted
+                print("decode_speed: %s unreadable (%s): encoding again" % (path, e), flush=True)
+    print("decode_speed: %s: encoding %d frames x %d vertices (%s)..."
+          % (name, len(frames), frames.shape[1], rd.params_str(options)), flush=True)
+    t0 = time.perf_counter()
+    res = sac.encode_with_details(faces, frames, backend=a.backend, **options)
+    seconds = time.perf_counter() - t0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, data=np.frombuffer(res.data, np.uint8), vertex_map=res.stats["vertex_map"])
+    os.replace(tmp, path)
+    print("decode_speed: %s: encoded in %.0f s, cached as %s" % (name, seconds, path), flush=True)
+    return res.data, res.stats["vertex_map"], seconds
+
+
+# ---- timing ------------------------------------------------------------------------------------
+
+def best_of(repeat, fn):
+    """{"wall": s, "cpu": s}: the smallest wall-clock and the smallest CPU time (this process,
+    all threads) of `repeat` calls of fn(), with the garbage collector off."""
+    walls, cpus = [], []
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+    finally:
+        gc.enable()
+    return {"wall": min(walls), "cpu": min(cpus)}
+
+
+def thread_kwargs(fn, threads):
+    """{"threads": threads} if fn takes a `threads` keyword, {} if it does not, None where it
+    cannot tell (a **kwargs catch-all: the caller tries and catches TypeError)."""
+    params = inspect.signature(fn).parameters
+    if "threads" in params:
+        return {"threads": threads}
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return None
+    return {}
+
+
+def libsac_times(data, n, t, ctx, repeat, threads):
+    """{"decode": s, "player": s} per clip: the best of `repeat`; None for a thread count the
+    binding cannot be given (threads=None: the binding's own default, no argument)."""
+    out = {}
+    for label, fn, run in (("decode", sac.decode, lambda kw: sac.decode(data, context=ctx, **kw)),
+                           ("player", sac.Decoder.__init__, lambda kw: player(data, n, t, ctx, kw))):
+        kw = {} if threads is None else thread_kwargs(fn, threads)
+        if kw is None:  # takes **kwargs: ask it
+            try:
+                run({"threads": threads})
+                kw = {"threads": threads}
+            except TypeError:
+                kw = {}
+        if threads is not None and not kw:
+            out[label] = None
+            continue
+        out[label] = best_of(repeat, lambda: run(kw))
+    return out
+
+
+def player(data, n, t, ctx, kw):
+    """A player's decode: a Decoder, then every frame into one reused buffer."""
+    buf = np.empty((n, 3), dtype=np.float32)
+    dec = sac.Decoder(data, context=ctx, **kw)
+    for _ in range(t):
+        dec.next_frame(buf)
+    dec.close()
+
+
+def draco_time(data, repeat):
+    bufs = draco_frames._frames(data)
+
+    def once():
+        for b in bufs:
+            pc.DracoPy.decode(b).points
+    return best_of(repeat, once)
+
+
+def spans(reader, count):
+    """The (start, end) in the reader's buffer of its next `count` sections."""
+    out = []
+    for _ in range(count):
+        size = len(reader.get())
+        out.append((reader.pos - size, reader.pos))
+    return out
+
+
+def meshopt_time(data, post, repeat):
+    """The codec's calls alone (see the module's doc): zstd, the index and the vertex decodes,
+    each frame's bytes cut from its buffer at offsets found beforehand."""
+    mo = pc.meshoptimizer
+    r = pc.Reader(data)
+    t, n, m, _bits = r.get_struct("IIIB")
+    r.get(), r.get()  # lo, step: the dequantization, not timed
+    ib = r.get()
+    if post == "zstd":
+        packed = r.get()
+        at = spans(pc.Reader(pc.decompress(packed)), t)
+    else:
+        at = spans(r, t)
+
+    def once():
+        ibuf, buf = (pc.decompress(ib), pc.decompress(packed)) if post == "zstd" else (ib, data)
+        mo.decode_index_buffer(m * 3, 4, ibuf)
+        for lo, hi in at:
+            mo.decode_vertex_buffer(n, 8, buf[lo:hi])
+    return best_of(repeat, once)
+
+
+def quality(faces, frames, dec, perm):
+    """(KG %, STED) of a method's decoded frames, perm[i] the decoded index of input vertex i
+    (per frame when 2-D)."""
+    perm = np.asarray(perm)
+    if perm.ndim == 2:
+        out = np.stack([np.asarray(d)[p] for d, p in zip(dec, perm)])
+    else:
+        out = np.asarray(dec)[:, perm]
+    out = np.ascontiguousarray(out, dtype=np.float32)
+    return float(sac.kg_error(frames, out)), float(sac.sted(faces, frames, out))
+
+
+# ---- one clip ----------------------------------------------------------------------------------
+
+def measure_clip(name, a, ctx, all_threads):
+    clip = load_clip(name, a)
+    if clip is None:
+        return None
+    faces, frames, options = clip
+    t, n, _ = frames.shape
+    row = {"clip": name, "n": n, "m": len(faces), "t": t, "coding": "target" if "target_sted" in options
+           else "step %g" % options["step"], "options": rd.params_str(options)}
+    data, vmap, enc_s = libsac_stream(name, faces, frames, options, a)
+    info = sac.info(data)
+    _, dec = sac.decode(data, context=ctx)
+    kg, st = quality(faces, frames, dec, vmap)
+    row["sac"] = {"bytes": len(data), "bpvf": 8.0 * len(data) / (n * t), "kg": kg, "sted": st,
+                  "grid_step": info["grid_step"], "vertex_steps": info["vertex_steps"], "encode_s": enc_s}
+    load = [os.getloadavg()[0]]
+    row["sac"]["1"] = libsac_times(data, n, t, ctx, a.repeat, 1 if a.threads_arg else None)
+    row["sac"]["all"] = libsac_times(data, n, t, ctx, a.repeat, all_threads)
+    peers = {"draco": (draco_frames, lambda d: draco_time(d, a.repeat)),
+             "meshopt": (meshopt_delta, lambda d: meshopt_time(d, None, a.repeat)),
+             "meshopt_zstd": (meshopt_delta, lambda d: meshopt_time(d, "zstd", a.repeat))}
+    for key, (mod, timer) in peers.items():
+        ok, why = mod.available()
+        if not ok:
+            print("decode_speed: %s skipped (%s)" % (key, why), flush=True)
+            continue
+        post = "zstd" if key == "meshopt_zstd" else None
+        kw = {} if mod is draco_frames else {"post": post}
+        d = mod.encode(faces, frames, bits=PEER_BITS, **kw)
+        _, pdec = mod.decode(d, **kw)
+        kg, st = quality(faces, frames, pdec, mod.match(faces, frames, d))
+        row[key] = {"bytes": len(d), "bpvf": 8.0 * len(d) / (n * t), "kg": kg, "sted": st, "time": timer(d),
+                    "version": mod.version()}
+    load.append(os.getloadavg()[0])
+    row["load"] = load
+    return row
+
+
+# ---- report ------------------------------------------------------------------------------------
+
+def per_frame(row, times):
+    """'ms/frame (ns/vertex)' of a whole clip's best_of() times (wall clock)."""
+    if times is None:
+        return NO_THREADS
+    s = times["wall"]
+    return "%.3f (%.0f)" % (1e3 * s / row["t"], 1e9 * s / (row["t"] * row["n"]))
+
+
+def tables(rows):
+    lines = ["Decode time, ms per frame (ns per vertex and frame), best of the repetitions; libsac's "
+             "player loop (Decoder + next_frame) and sac.decode, 1 thread and all threads:", "",
+             "| clip | vertices | frames | libsac 1 thread | libsac all threads | sac.decode 1 thread | "
+             "Draco | meshopt | meshopt + zstd |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        s = r["sac"]
+        cells = [per_frame(r, s["1"]["player"]), per_frame(r, s["all"]["player"]), per_frame(r, s["1"]["decode"])]
+        cells += [per_frame(r, r[k]["time"]) if k in r else "-" for k in ("draco", "meshopt", "meshopt_zstd")]
+        lines.append("| %s | %d | %d | %s |" % (r["clip"], r["n"], r["t"], " | ".join(cells)))
+    lines += ["", "Speed ratio, peer time / libsac time (player loop; >= 1: libsac at least as fast), "
+              "1 thread / all threads:", "",
+              "| clip | libsac/Draco | libsac/meshopt | libsac/meshopt + zstd |", "|---|---|---|---|"]
+    for r in rows:
+        cells = []
+        for k in ("draco", "meshopt", "meshopt_zstd"):
+            if k not in r:
+                cells.append("-")
+                continue
+            one, allt = r["sac"]["1"]["player"], r["sac"]["all"]["player"]
+            peer = r[k]["time"]["wall"]
+            cells.append("%.2f / %s" % (peer / one["wall"], NO_THREADS if allt is None
+                                          else "%.2f" % (peer / allt["wall"])))
+        lines.append("| %s | %s |" % (r["clip"], " | ".join(cells)))
+    lines += ["", "Rate and error of the streams timed: bpvf (KG %, STED):", "",
+              "| clip | libsac coding | libsac | Draco | meshopt | meshopt + zstd |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = ["%.3f (%.3f, %.4f)" % (r[k]["bpvf"], r[k]["kg"], r[k]["sted"]) if k in r else "-"
+                 for k in ("sac", "draco", "meshopt", "meshopt_zstd")]
+        lines.append("| %s | %s | %s |" % (r["clip"], r["coding"], " | ".join(cells)))
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--clips", default=",".join(DEFAULT_CLIPS), help="comma-separated (default: %(default)s)")
+    ap.add_argument("--frames", type=int, default=48, help="the first N frames of each animation (0: all; default 48)")
+    ap.add_argument("--repeat", type=int, default=3, help="whole-clip decodes per method, the best kept (default 3)")
+    ap.add_argument("--json", default="", help="write the results here")
+    ap.add_argument("--data", default=str(rd.DATA), help="the shared animations (default: ../shared/data)")
+    ap.add_argument("--backend", default="cpu", help="libsac's backend (default: cpu)")
+    ap.add_argument("--large-size", type=int, default=464, help="grid: vertices per side (default 464: 215k)")
+    ap.add_argument("--large-frames", type=int, default=16, help="grid: frames (default 16)")
+    ap.add_argument("--large-step", type=float, default=0.02, help="grid: libsac's fixed step (default 0.02)")
+    ap.add_argument("--large-target", action="store_true", help="grid: rate control to the target instead")
+    ap.add_argument("--cache", default="", help="libsac's stream cache (default ~/.cache/libsac-bench/decode_speed)")
+    ap.add_argument("--fresh", action="store_true", help="encode libsac's streams again (replacing the cache)")
+    a = ap.parse_args(argv)
+    if a.repeat < 1 or a.frames < 0 or a.large_size < 2 or a.large_frames < 1 or a.large_step <= 0:
+        ap.error("--repeat, --large-size, --large-frames and --large-step must be positive, --frames >= 0")
+    all_threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    # threads=1 is passed only where some decode entry point takes a thread count
+    a.threads_arg = any(thread_kwargs(f, 1) != {} for f in (sac.decode, sac.Decoder.__init__))
+    ctx = sac.Context(a.backend)
+    started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+    rows = []
+    for name in filter(None, a.clips.split(",")):
+        r = measure_clip(name, a, ctx, all_threads)
+        if r is not None:
+            rows.append(r)
+            print("decode_speed: %s done (load %.1f-%.1f)" % (name, min(r["load"]), max(r["load"])), flush=True)
+    text = tables(rows)
+    print(text)
+    if a.json:
+        meta = {"command": " ".join(["python3", "bench/decode_speed.py"] + (argv or sys.argv[1:])),
+                "started": started, "ended": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+                "sac_version": sac.__version__, "backend": a.backend, "repeat": a.repeat, "cpus": all_threads,
+                "threads_option": a.threads_arg,
+                "units": "times: {wall, cpu} seconds per whole clip (t frames), the best of repeat"}
+        pathlib.Path(a.json).write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+        print("decode_speed: wrote %s" % a.json)
+
+
+if __name__ == "__main__":
+    main()
