@@ -19,8 +19,15 @@ import numpy as np
 # ----------------------------------------------------------------------------- helpers
 
 def _runner():
-    from sac.formats import _bpy_runner
-    return _bpy_runner
+    """sac/formats/_bpy_runner.py of this source tree, loaded by its path (without sac or libsac)."""
+    import importlib.util
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "python", "sac", "formats",
+                        "_bpy_runner.py")
+    if "_bpy_runner" not in sys.modules:
+        spec = importlib.util.spec_from_file_location("_bpy_runner", path)
+        sys.modules["_bpy_runner"] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules["_bpy_runner"])
+    return sys.modules["_bpy_runner"]
 
 
 def grid(nx, ny, size=2.0):
@@ -107,7 +114,9 @@ def gltf_eval(p):
     scene.render.fps, scene.render.fps_base = int(round(fps)), int(round(fps)) / fps
     res = bpy.ops.import_scene.gltf(filepath=p["path"], merge_vertices=False)
     assert "FINISHED" in res, res
-    meshes = [o for o in bpy.data.objects if o.type == "MESH"]
+    # (the importer also makes an icosphere for the bones' display, used by no scene object)
+    meshes = [o for o in scene.objects if o.type == "MESH" and not o.users_collection[0].hide_viewport
+              and o.name != "Icosphere"]
     if p.get("node") is not None:
         meshes = [o for o in meshes if o.name == p["node"]]
     assert len(meshes) == 1, [o.name for o in bpy.data.objects]
@@ -123,7 +132,98 @@ def gltf_eval(p):
     np.savez(p["out"], frames=r.blender_to_yup(out), faces=r.fan(*polys))
 
 
-OPS = {"abc_scene": abc_scene, "gltf_eval": gltf_eval}
+BONES = {   # name: (head, tail, parent), Blender's Z-up coordinates
+    "root": ((0, 0, 0.0), (0, 0, 0.9), None), "spine": ((0, 0, 0.9), (0, 0, 1.8), "root"),
+    "head": ((0, 0, 1.8), (0, 0, 2.3), "spine"), "arm.L": ((0.1, 0, 1.6), (1.1, 0, 1.6), "spine"),
+    "arm.R": ((-0.1, 0, 1.6), (-1.1, 0, 1.6), "spine"), "leg.L": ((0.25, 0, 0.9), (0.25, 0, 0.0), "root"),
+    "leg.R": ((-0.25, 0, 0.9), (-0.25, 0, 0.0), "root")}
+
+
+def _segment_distance(p, a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    u = np.clip(((p - a) @ (b - a)) / ((b - a) @ (b - a)), 0, 1)
+    return np.linalg.norm(p - (a + u[:, None] * (b - a)), axis=1)
+
+
+def character(p):
+    """A character Blender builds: an armature of 7 bones and a body of tubes around them, each
+    vertex weighted to its nearest bones (at most 4, as glTF's first set), a shape key, bones
+    keyed at frames 1, 6 and 12 (24 fps), exported by Blender's glTF exporter (its actions merged into one
+    animation). Writes the
+    .glb and the scene's own evaluation: frames (12, n, 3) and the rest positions, Y-up."""
+    import bpy
+    from mathutils import Quaternion
+    r = _runner()
+    scene = r.empty_scene()
+    scene.render.fps, scene.frame_start, scene.frame_end = 24, 1, 12
+    arm_data = bpy.data.armatures.new("Rig")
+    arm = bpy.data.objects.new("Rig", arm_data)
+    scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    for name, (head, tail, parent) in BONES.items():
+        b = arm_data.edit_bones.new(name)
+        b.head, b.tail = head, tail
+        if parent:
+            b.parent = arm_data.edit_bones[parent]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    pos, faces = [], []
+    for name, (head, tail, _) in BONES.items():
+        h, t = np.array(head, float), np.array(tail, float)
+        length = np.linalg.norm(t - h)
+        cp, cf = cylinder(6, 8, length, 0.12 if name != "head" else 0.2)
+        axis = (t - h) / length
+        ref = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
+        e1 = np.cross(axis, ref)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(axis, e1)
+        cf = cf + sum(len(x) for x in pos)
+        pos.append(h + cp[:, :1] * e1 + cp[:, 1:2] * e2 + cp[:, 2:3] * axis)
+        faces.append(cf)
+    pos, faces = np.concatenate(pos), np.concatenate(faces)
+    body = r.mesh_object("Body", faces, pos)
+    for poly in body.data.polygons:
+        poly.use_smooth = True
+    dist = np.stack([_segment_distance(pos, h, t) for h, t, _ in BONES.values()], axis=1)
+    w = np.exp(-(dist / 0.25) ** 2)
+    keep = np.argsort(-w, axis=1)[:, :4]
+    for j, name in enumerate(BONES):
+        g = body.vertex_groups.new(name=name)
+        for v in np.flatnonzero((keep == j).any(axis=1)):
+            g.add([int(v)], float(w[v, j] / np.take_along_axis(w[v:v + 1], keep[v:v + 1], 1).sum()), "REPLACE")
+    body.parent = arm
+    mod = body.modifiers.new("armature", "ARMATURE")
+    mod.object = arm
+    body.shape_key_add(name="Basis")
+    key = body.shape_key_add(name="Bulge")
+    for i, v in enumerate(key.data):
+        if pos[i, 2] > 1.8:
+            v.co = (pos[i, 0] * 1.4, pos[i, 1] * 1.4, pos[i, 2])
+    key.value = 0.0
+    key.keyframe_insert("value", frame=1)
+    key.value = 1.0
+    key.keyframe_insert("value", frame=12)
+    poses = {1: {}, 6: {"spine": ((0, 1, 0), 0.4), "arm.L": ((1, 0, 0), 0.9), "arm.R": ((0, 0, 1), -0.7),
+                        "leg.L": ((1, 0, 0), 0.5), "head": ((0, 0, 1), 0.6)},
+             12: {"spine": ((1, 0, 0), -0.3), "arm.L": ((0, 1, 1), -0.8), "arm.R": ((1, 1, 0), 0.9),
+                  "leg.R": ((1, 0, 0), -0.6), "head": ((0, 1, 0), -0.4)}}
+    for frame, pose in poses.items():
+        for name, pb in arm.pose.bones.items():
+            axis, angle = pose.get(name, ((0, 0, 1), 0.0))
+            pb.rotation_mode = "QUATERNION"
+            pb.rotation_quaternion = Quaternion(axis, angle)
+            pb.keyframe_insert("rotation_quaternion", frame=frame)
+        arm.pose.bones["root"].location = (0.0, 0.3 * (frame - 1) / 11, 0.0)
+        arm.pose.bones["root"].keyframe_insert("location", frame=frame)
+    frames, _ = sample(scene, body, list(range(1, 13)))
+    res = bpy.ops.export_scene.gltf(filepath=p["glb"], export_format="GLB", export_animations=True,
+                                    export_skins=True, export_morph=True, export_yup=True,
+                                    export_animation_mode="ACTIVE_ACTIONS")   # one animation: bones and shape key
+    assert "FINISHED" in res, res
+    np.savez(p["out"], frames=frames, rest=r.blender_to_yup(pos), faces=faces)
+
+
+OPS = {"abc_scene": abc_scene, "gltf_eval": gltf_eval, "character": character}
 
 if __name__ == "__main__":
     try:
