@@ -37,13 +37,13 @@ LD_PRELOAD="$(clang -print-file-name=libclang_rt.asan-x86_64.so)" ASAN_OPTIONS=d
   tests/python/test_input_checks.py tests/python/test_gop.py tests/python/test_fits.py tests/python/test_reorder.py \
   tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py tests/python/test_vertex_steps.py \
   -k "not rate_control and not error_targets and not papers_own_sted and not cost_fewer_bits_at_the_same_sted and not chooses_the_group_size"
-echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the two slowest under valgrind)"
+echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the two slowest under valgrind; --fair-sched for the pool's threads)"
 # Excluded: codec (its every-prefix loop, ~7 min under valgrind; test_golden decodes every
 # prefix of two streams instead), spectral (~3 min of eigen solves), opencl_* (PoCL compiles
 # kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp).
 vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*')
 OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
-  --wrap="valgrind --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tools/valgrind-pocl.supp" \
+  --wrap="valgrind --fair-sched=yes --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tools/valgrind-pocl.supp" \
   $vg_tests
 echo "sanitizers: $(( $(date +%s) - san_start )) s"
 

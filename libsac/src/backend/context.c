@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "common/alloc.h"
 
@@ -22,6 +23,18 @@ void sac_context_options_init(sac_context_options *options)
     if (!options) return;
     memset(options, 0, sizeof *options);
     options->struct_size = sizeof *options;
+}
+
+#define SAC_MAX_THREADS 256
+
+/* The pool size for options.threads: 0 = the online cores; capped at SAC_MAX_THREADS. */
+static unsigned pool_threads(unsigned requested)
+{
+    if (requested == 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        requested = n < 1 ? 1 : n > SAC_MAX_THREADS ? SAC_MAX_THREADS : (unsigned)n;
+    }
+    return requested > SAC_MAX_THREADS ? SAC_MAX_THREADS : requested;
 }
 
 /* SAC_OPENCL=0 (or off/no/false) keeps "auto" on the C path. */
@@ -66,6 +79,7 @@ sac_error sac_context_create(const sac_context_options *options, sac_context **o
         err = sac__fail(&ctx->message, SAC_ERROR_INVALID_ARGUMENT,
                         "unknown backend \"%s\" (expected cpu, opencl, auto or opencl:<device>)", b);
     }
+    if (err == SAC_OK) err = sac__pool_create(ctx->alloc, &ctx->message, pool_threads(opt.threads), &ctx->pool);
     if (err != SAC_OK) {
         /* There is no context to ask afterwards: hand the message to the caller's buffer. */
         if (opt.error_message && opt.error_message_size)
@@ -81,6 +95,7 @@ sac_error sac_context_create(const sac_context_options *options, sac_context **o
 void sac_context_destroy(sac_context *ctx)
 {
     if (!ctx) return;
+    sac__pool_destroy(ctx->pool);
     sac__opencl_destroy(ctx->cl);
     pthread_mutex_destroy(&ctx->lock);
     sac__free(ctx->alloc, ctx);

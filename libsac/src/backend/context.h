@@ -6,6 +6,7 @@
 #include "sac.h"
 #include "common/error.h"
 #include "backend/opencl.h"
+#include "common/pool.h"
 
 struct sac_context {
     sac_allocator allocator;   /* copy of the caller's hooks (or zeros: malloc) */
@@ -14,6 +15,7 @@ struct sac_context {
     sac_message message;
     char backend[600];         /* "cpu" or "opencl:<device>" */
     sac_opencl *cl;            /* NULL on the C path */
+    sac_pool *pool;            /* the decoders' threads (sac_context_options.threads); owned */
 };
 
 /* Records a failure in the context (thread-safe) and returns err. */
