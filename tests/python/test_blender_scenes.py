@@ -223,7 +223,169 @@ def character(p):
     np.savez(p["out"], frames=frames, rest=r.blender_to_yup(pos), faces=faces)
 
 
-OPS = {"abc_scene": abc_scene, "gltf_eval": gltf_eval, "character": character}
+# ----------------------------------------------------------------------------- the add-on
+
+def _limb(r, scene):
+    """A tube on a two-bone armature, the upper bone keyed, and a keyed shape key."""
+    import bpy
+    from mathutils import Quaternion
+    pos, faces = cylinder(11, 8, 2.0, 0.2)
+    body = r.mesh_object("Limb", faces, pos)
+    arm_data = bpy.data.armatures.new("Bones")
+    arm = bpy.data.objects.new("Bones", arm_data)
+    scene.collection.objects.link(arm)
+    bpy.context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    lower = arm_data.edit_bones.new("lower")
+    lower.head, lower.tail = (0, 0, 0), (0, 0, 1)
+    upper = arm_data.edit_bones.new("upper")
+    upper.head, upper.tail, upper.parent = (0, 0, 1), (0, 0, 2), lower
+    bpy.ops.object.mode_set(mode="OBJECT")
+    w_up = np.clip((pos[:, 2] - 0.7) / 0.6, 0, 1)
+    g_lo, g_up = body.vertex_groups.new(name="lower"), body.vertex_groups.new(name="upper")
+    for v in range(len(pos)):
+        g_lo.add([v], float(1 - w_up[v]), "REPLACE")
+        g_up.add([v], float(w_up[v]), "REPLACE")
+    body.modifiers.new("armature", "ARMATURE").object = arm
+    body.shape_key_add(name="Basis")
+    key = body.shape_key_add(name="Thick")
+    for i, v in enumerate(key.data):
+        v.co = (pos[i, 0] * 1.5, pos[i, 1] * 1.5, pos[i, 2])
+    for f, angle, thick in ((1, 0.0, 0.0), (10, 1.3, 1.0)):
+        pb = arm.pose.bones["upper"]
+        pb.rotation_mode = "QUATERNION"
+        pb.rotation_quaternion = Quaternion((1, 0, 0), angle)
+        pb.keyframe_insert("rotation_quaternion", frame=f)
+        arm.pose.bones["lower"].rotation_mode = "QUATERNION"
+        arm.pose.bones["lower"].rotation_quaternion = Quaternion((0, 1, 0), angle / 3)
+        arm.pose.bones["lower"].keyframe_insert("rotation_quaternion", frame=f)
+        key.value = thick
+        key.keyframe_insert("value", frame=f)
+    return body
+
+
+def _cloth(r, scene):
+    """A 12 x 12 sheet at z = 1 under a cloth simulation, one edge pinned."""
+    pos, faces = grid(12, 12)
+    pos[:, 2] = 1.0
+    body = r.mesh_object("Cloth", faces, pos)
+    pin = body.vertex_groups.new(name="pin")
+    pin.add([int(v) for v in np.flatnonzero(pos[:, 1] > 0.99)], 1.0, "REPLACE")
+    mod = body.modifiers.new("cloth", "CLOTH")
+    mod.settings.quality = 3
+    mod.settings.vertex_group_mass = "pin"
+    mod.point_cache.frame_start, mod.point_cache.frame_end = 1, scene.frame_end
+    return body
+
+
+def _render(scene, obj, path):
+    """A small Cycles (CPU) still of obj at the scene's current frame."""
+    import bpy
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    lo, hi = np.array(obj.bound_box).min(0), np.array(obj.bound_box).max(0)
+    centre, size = (lo + hi) / 2, float(np.max(hi - lo))
+    cam.location = (centre[0] + 0.8 * size, centre[1] - 1.5 * size, centre[2] + 1.1 * size)
+    direction = np.array(centre) - np.array(cam.location)
+    from mathutils import Vector
+    cam.rotation_euler = Vector(direction).to_track_quat("-Z", "Y").to_euler()
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
+    sun.rotation_euler = (1.0, 0.2, 1.1)
+    sun.data.energy = 4.0
+    scene.collection.objects.link(sun)
+    mat = bpy.data.materials.new("clay")
+    mat.diffuse_color = (0.8, 0.45, 0.25, 1.0)
+    mat.use_nodes = True
+    mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.8, 0.45, 0.25, 1.0)
+    obj.data.materials.append(mat)
+    for poly in obj.data.polygons:
+        poly.use_smooth = True
+    world = bpy.data.worlds.new("World")
+    world.color = (0.35, 0.37, 0.42)
+    scene.world = world
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 16
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 480, 300, 100
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.image_settings.color_mode = "RGB"
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+
+
+def addon(p):
+    """Installs the add-on from its zip, builds a scene (kind "armature", "cloth" or "build"),
+    exports the object's evaluated frames with File > Export > libsac, imports the .sac back
+    with File > Import > libsac and plays it: the scene's own evaluation, the imported mesh
+    at every frame in order and at frames out of order, and the export's figures."""
+    import bpy
+    import addon_utils    # (importable once bpy is)
+    r = _runner()
+    scene = r.empty_scene()
+    res = bpy.ops.preferences.addon_install(filepath=p["zip"], overwrite=True)
+    assert "FINISHED" in res, res
+    mod = addon_utils.enable("sac_libsac", default_set=True, handle_error=None)
+    assert mod is not None and hasattr(bpy.ops.export_scene, "libsac"), "the add-on did not register"
+    scene.frame_start, scene.frame_end = 1, p["frames"]
+    if p["kind"] == "import":     # only play (and render) the clip at p["sac"]
+        bpy.ops.import_scene.libsac(filepath=p["sac"])
+        clip = bpy.context.view_layer.objects.active
+        scene.frame_set(p["frames"])
+        _render(scene, clip, p["render"])
+        return
+    if p["kind"] == "armature":
+        obj = _limb(r, scene)
+    elif p["kind"] == "cloth":
+        obj = _cloth(r, scene)
+    else:
+        pos, faces = grid(6, 6)
+        obj = r.mesh_object("Growing", faces, pos)
+        obj.modifiers.new("build", "BUILD").frame_duration = p["frames"] - 1
+    frames = list(range(1, p["frames"] + 1))
+    out = {}
+    if p["kind"] != "build":
+        out["scene"], out["faces"] = sample(scene, obj, frames)
+    for o in scene.objects:
+        o.select_set(o == obj)
+    bpy.context.view_layer.objects.active = obj
+    try:
+        bpy.ops.export_scene.libsac(filepath=p["sac"], target=p["target"], value=p["value"], mode=p["mode"])
+    except RuntimeError as exc:    # an operator's ERROR report, in background mode
+        out["export_error"] = np.array(str(exc))
+        np.savez(p["out"], **out)
+        return
+    out["figures"] = np.array(json.dumps(scene["libsac_export"].to_dict()))
+    obj.hide_set(True)
+    scene.frame_set(1)
+    bpy.ops.import_scene.libsac(filepath=p["sac"])
+    clip = bpy.context.view_layer.objects.active
+    assert clip is not obj and clip["sac_path"] == os.path.abspath(p["sac"])
+
+    def shown():
+        co = np.empty(len(clip.data.vertices) * 3, dtype=np.float32)
+        clip.data.vertices.foreach_get("co", co)
+        return r.blender_to_yup(co.reshape(-1, 3).astype(np.float64))
+    played = []
+    for f in frames:
+        scene.frame_set(f)
+        played.append(shown())
+    out["played"] = np.array(played)
+    out["scrub_frames"] = np.array([7, 3, p["frames"], 1, 5, 5, 2])
+    scrubbed = []
+    for f in out["scrub_frames"]:
+        scene.frame_set(int(f))
+        scrubbed.append(shown())
+    out["scrubbed"] = np.array(scrubbed)
+    entry = mod._DECODERS[os.path.abspath(p["sac"])]
+    out["held"] = np.array([type(entry["decoder"]).__name__, type(entry["decoder"]).__module__])
+    if p.get("render"):
+        scene.frame_set(p["frames"])
+        _render(scene, clip, p["render"])
+    np.savez(p["out"], **out)
+
+
+OPS = {"abc_scene": abc_scene, "gltf_eval": gltf_eval, "character": character, "addon": addon}
 
 if __name__ == "__main__":
     try:
