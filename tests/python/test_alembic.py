@@ -19,8 +19,7 @@ from sac.formats import _bpy
 from conftest import make_animation
 
 SCENES = pathlib.Path(__file__).resolve().with_name("test_blender_scenes.py")
-needs_bpy = pytest.mark.skipif(_bpy.python() is None, reason="no python with bpy (Blender as a module): "
-                               "bash tools/setup_bpy.sh makes build-bpy/venv, or set SAC_BPY_PYTHON")
+needs_bpy = pytest.mark.skipif(_bpy.python() is None, reason=_bpy.why_not())
 
 
 def blender(op, tmp_path, **params):

@@ -16,8 +16,7 @@ import sac
 from sac.formats import _bpy
 
 SCENES = pathlib.Path(__file__).resolve().with_name("test_blender_scenes.py")
-needs_bpy = pytest.mark.skipif(_bpy.python() is None, reason="no python with bpy (Blender as a module): "
-                               "bash tools/setup_bpy.sh makes build-bpy/venv, or set SAC_BPY_PYTHON")
+needs_bpy = pytest.mark.skipif(_bpy.python() is None, reason=_bpy.why_not())
 
 
 @pytest.fixture(scope="module")

@@ -23,8 +23,7 @@ pytest.importorskip("pygltflib")
 from sac.formats import gltf as G   # noqa: E402  (after the skip)
 
 SCENES = pathlib.Path(__file__).resolve().with_name("test_blender_scenes.py")
-needs_bpy = pytest.mark.skipif(_bpy.python() is None, reason="no python with bpy (Blender as a module): "
-                               "bash tools/setup_bpy.sh makes build-bpy/venv, or set SAC_BPY_PYTHON")
+needs_bpy = pytest.mark.skipif(_bpy.python() is None, reason=_bpy.why_not())
 
 
 # ----------------------------------------------------------------------------- building files

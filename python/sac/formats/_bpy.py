@@ -30,8 +30,17 @@ _found = {}
 
 def _source_tree_venv():
     root = pathlib.Path(__file__).resolve().parents[3]   # formats -> sac -> python -> repo
-    p = root / "build-bpy" / "venv" / "bin" / "python"
-    return str(p) if p.exists() else None
+    venv = root / "build-bpy" / "venv"
+    p = venv / "bin" / "python"
+    # a venv whose bpy install did not finish is not one
+    return str(p) if p.exists() and any(venv.glob("lib/python3*/site-packages/bpy/__init__.*")) else None
+
+
+def why_not():
+    """Why python() is None, in a sentence (for skip reasons and errors)."""
+    if os.environ.get("SAC_BPY_PYTHON") == "":
+        return "SAC_BPY_PYTHON is set and empty: bpy is switched off"
+    return "no python with bpy (Blender as a module): bash tools/setup_bpy.sh makes build-bpy/venv, or set SAC_BPY_PYTHON"
 
 
 def python():
