@@ -47,6 +47,16 @@ OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
   $vg_tests
 echo "sanitizers: $(( $(date +%s) - san_start )) s"
 
+# ---- web: the decoder as WebAssembly (web/) in headless chromium. Set-up here (apt emscripten
+# and chromium, npm ci of web/package-lock.json, the plain and SIMD128 builds; bounded), the
+# browser tests (tests/python/test_web.py) in the PoCL pytest below, failing, not skipping,
+# if a piece is missing (SAC_EXPECT_WEB).
+echo "== web: set-up of the WebAssembly decoder and its browser tests (web/setup.sh)"
+web_start=$(date +%s)
+timeout 480 bash web/setup.sh
+export SAC_EXPECT_WEB=1
+echo "web set-up: $(( $(date +%s) - web_start )) s"
+
 # ---- Blender (optional): bpy 4.5.4 pins numpy<2, so tools/setup_bpy.sh gives it a venv of its own
 # (build-bpy/venv; the main environment never gets it). Its tests (the add-on's round trips, Alembic,
 # skinned glTF against Blender's importer) run here once (the install bounded to 150 s, the tests to

@@ -28,11 +28,16 @@ for variant in plain simd; do
   fi
   if [ ! -f "$dir/build.ninja" ]; then
     meson setup "$dir" --cross-file web/emscripten.ini -Ddecoder_only=true -Ddefault_library=static \
-      -Db_staticpic=false --buildtype=release -Dc_args="$c_args" >"$dir.setup.log" 2>&1 ||
-      { cat "$dir.setup.log"; rm -rf "$dir"; exit 1; }
+      -Db_staticpic=false --buildtype=release -Dc_args="$c_args" >"${TMPDIR:-/tmp}/sac-web-setup.log" 2>&1 ||
+      { cat "${TMPDIR:-/tmp}/sac-web-setup.log"; rm -rf "$dir"; exit 1; }
   fi
   ninja -C "$dir" libsac/libsac.a >/dev/null
-  emcc "${simd[@]}" -O3 -std=c99 -Ilibsac/include -c web/src/sac_web.c -o "$dir/sac_web.o"
+  wasm="$out/sac_decoder_$variant.wasm"
+  # relink only when the library, the helper or this script changed
+  if [ -f "$wasm" ] && [ -z "$(find "$dir/libsac/libsac.a" web/src/sac_web.c web/build.sh -newer "$wasm")" ]; then
+    continue
+  fi
+  emcc "${simd[@]}" -O3 -std=c99 -Wall -Wextra -Ilibsac/include -c web/src/sac_web.c -o "$dir/sac_web.o"
   emcc "${simd[@]}" "${link_flags[@]}" "$dir/sac_web.o" "$dir/libsac/libsac.a" -o "$out/sac_decoder_$variant.js"
 done
 ls -l "$out"/*.wasm

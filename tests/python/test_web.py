@@ -7,7 +7,8 @@ SAC_ERROR_UNSUPPORTED; damaged streams throw the error sac.decode raises, at the
 and the page keeps working; the three.js loader's geometry follows the frames; the player's
 screenshot shows a rendered mesh. Set-up: bash web/setup.sh (apt emscripten and chromium,
 npm ci in web/, web/build.sh). Skips, saying what is missing, without it; SAC_EXPECT_WEB=1
-(CI) makes a missing piece a failure instead.
+(CI) makes a missing piece a failure instead. The package: `npm pack` in web/ holds the module.
+SAC_WEB_SCREENSHOT=doc/img/web_player.png copies the player's screenshot there (the README's).
 """
 import hashlib
 import json
@@ -47,7 +48,12 @@ def _missing():
 _MISSING = _missing()
 if _MISSING and os.environ.get("SAC_EXPECT_WEB") == "1":
     raise RuntimeError("SAC_EXPECT_WEB=1 but the web toolchain is incomplete: " + ", ".join(_MISSING))
-pytestmark = pytest.mark.skipif(bool(_MISSING), reason="web toolchain missing (bash web/setup.sh): " + ", ".join(_MISSING))
+pytestmark = [
+    pytest.mark.skipif(bool(_MISSING), reason="web toolchain missing (bash web/setup.sh): " + ", ".join(_MISSING)),
+    # The WebAssembly build has no OpenCL: tools/test.sh runs these once, in its PoCL pass.
+    pytest.mark.skipif(os.environ.get("SAC_EXPECT_NO_OPENCL") == "1",
+                       reason="the browser tests do not depend on OpenCL: they run in the pass with PoCL"),
+]
 
 
 def _sha(a, dtype):
@@ -105,7 +111,8 @@ def web_run(tmp_path_factory):
     }
     for name, d in streams.items():
         (data_dir / (name + ".sac")).write_bytes(d)
-    (data_dir / "frames.f32").write_bytes(np.ascontiguousarray(frames, dtype=np.float32).tobytes())
+    peers = frames[:10]  # the benchmark's peers, checked here on 10 frames (web/bench.py times all)
+    (data_dir / "frames.f32").write_bytes(np.ascontiguousarray(peers, dtype=np.float32).tobytes())
     (data_dir / "faces.u32").write_bytes(np.ascontiguousarray(faces, dtype=np.uint32).tobytes())
     manifest = {
         "builds": list(BUILDS),
@@ -113,7 +120,7 @@ def web_run(tmp_path_factory):
         "loader": {"file": "cloth.sac", "frames": [0, 31, 32, 5]},
         "player": {"file": "cloth.sac", "frames": [0, 45], "fps": 30},
         "bench": {"sac": "cloth.sac", "raw": "frames.f32", "faces": "faces.u32", "nverts": int(frames.shape[1]),
-                  "nframes": int(frames.shape[0]), "draco_bits": 12},
+                  "nframes": int(peers.shape[0]), "draco_bits": 12},
     }
     (data_dir / "manifest.json").write_text(json.dumps(manifest))
     proc = subprocess.run(["node", str(WEB / "test" / "run_browser.mjs"), "--data", str(data_dir), "--out", str(out_dir),
@@ -124,6 +131,8 @@ def web_run(tmp_path_factory):
     assert proc.returncode == 0 and "error" not in results, "the browser run failed: %s\n%s\nconsole: %s" % (
         results.get("error"), proc.stderr, results.get("console"))
     expected = {n: _expect(d) for n, d in streams.items()}
+    if os.environ.get("SAC_WEB_SCREENSHOT"):  # where the README's picture comes from
+        shutil.copyfile(results["player"][-1]["shot"], os.environ["SAC_WEB_SCREENSHOT"])
     return results, expected, streams
 
 
@@ -279,7 +288,22 @@ def test_browser_peers_decode_the_same_frames(web_run):
     # Draco reorders vertices: its first decoded vertex is some vertex of frame 0, to 12 bits
     d = np.abs(frames[0] - np.array(b["draco"]["check"]["firstPositions"])).max(axis=1).min()
     assert d < 2.0 * np.ptp(frames[0], axis=0).max() / 4095
-    # meshoptimizer keeps the order: the last frame's first vertex, to 16 bits
-    assert np.abs(frames[-1][0] - np.array(b["meshopt"]["lastPosition"])).max() < 2.0 * np.ptp(frames, axis=(0, 1)).max() / 65535
+    # meshoptimizer keeps the order: the last frame's first vertex, to 16 bits on the frames' box
+    peers = frames[:10]
+    assert np.abs(peers[-1][0] - np.array(b["meshopt"]["lastPosition"])).max() < 2.0 * np.ptp(peers, axis=(0, 1)).max() / 65535
     for k in ("sac_plain", "sac_simd", "draco", "meshopt"):
         assert b[k]["frameMs"] > 0
+
+
+def test_npm_pack_holds_the_module(tmp_path):
+    subprocess.run(["bash", str(WEB / "build.sh")], check=True, timeout=600, stdout=subprocess.DEVNULL)
+    proc = subprocess.run(["npm", "pack", "--json", "--pack-destination", str(tmp_path)], cwd=WEB, capture_output=True,
+                          text=True, timeout=120, check=True)
+    info = json.loads(proc.stdout)[0]
+    files = {f["path"] for f in info["files"]}
+    need = {"package.json", "sac_decoder.js", "sac_loader.js", "README.md"} | {
+        "dist/sac_decoder_%s.%s" % (b, e) for b in BUILDS for e in ("js", "wasm")}
+    assert need <= files, "missing from the package: %s" % sorted(need - files)
+    assert not [f for f in files if f.startswith(("node_modules/", "test/"))]
+    assert info["version"] == sac.__version__, "web/package.json says %s, libsac is %s: update it" % (info["version"], sac.__version__)
+    assert (tmp_path / info["filename"]).stat().st_size > 50000

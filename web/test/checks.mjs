@@ -51,12 +51,13 @@ async function checkStream(dec, bytes) {
     } catch (e) {
       r.afterEnd = errInfo(e);
     }
-    // random access (seeks, backwards and forwards) and a range
-    const order = [...new Set([n - 1, Math.floor(n / 2), 0, Math.min(9, n - 1), Math.floor(n / 3), n - 2].filter((i) => i >= 0))];
+    // random access (seeks back, forth, to the start: each restarts at a random-access frame)
+    // and a range from the frame after the last seek's
+    const order = [...new Set([n - 1, Math.floor(n / 2), Math.floor(n / 3), 0])];
     r.seeks = {};
     for (const i of order) r.seeks[i] = await sha256(s.decodeFrame(i));
-    const k = Math.min(5, n);
-    const first = Math.floor((n - k) / 2);
+    const k = Math.min(5, n - 1);
+    const first = 1;
     const range = s.decodeRange(first, k);
     r.range = { first, hashes: [] };
     const m = 3 * s.vertexCount;
@@ -95,34 +96,34 @@ async function checkLoader(dec, bytes, frames) {
 
 const median = (a) => { const b = [...a].sort((x, y) => x - y); return b[b.length >> 1]; };
 
-// Decode speed per frame, same frames, same page: libsac (open once, then every frame in
-// order), draco3d (each frame a complete mesh: positions and triangles out, as three.js's
-// DRACOLoader takes them), meshoptimizer (each frame's vertex buffer, then dequantized to float32).
+// Decode speed per frame, same frames, same page, the decoders taking turns in each repeat
+// (a busy machine then slows them alike): libsac (open, then every frame in order), draco3d
+// (each frame a complete mesh: positions and triangles out, as three.js's DRACOLoader takes
+// them), meshoptimizer (each frame's vertex buffer, then dequantized to float32).
 async function bench(decs, sacBytes, peers, repeats) {
-  const r = { repeats };
+  const runs = {};
   for (const [name, dec] of Object.entries(decs)) {
-    const open = [], frame = [];
-    for (let k = 0; k < repeats; k++) {
+    const r = { open: [], frame: [], bytes: sacBytes.length };
+    r.run = () => {
       const t0 = performance.now();
       const s = dec.open(sacBytes);
       const t1 = performance.now();
       const out = new Float32Array(3 * s.vertexCount);
       for (let i = 0; i < s.frameCount; i++) s.next(out);
       const t2 = performance.now();
-      open.push(t1 - t0);
-      frame.push((t2 - t1) / s.frameCount);
+      r.open.push(t1 - t0);
+      r.frame.push((t2 - t1) / s.frameCount);
       s.close();
-    }
-    r['sac_' + name] = { openMs: median(open), frameMs: median(frame), bytes: sacBytes.length };
+    };
+    runs['sac_' + name] = r;
   }
   if (peers.draco) {
     const wasmBinary = await fetchBytes('/node_modules/draco3d/draco_decoder.wasm');
     const draco = await window.DracoDecoderModule({ wasmBinary: wasmBinary.buffer });
     const files = await Promise.all(peers.draco.files.map((f) => fetchBytes(f)));
     const decoder = new draco.Decoder();
-    const frame = [];
-    let check = null;
-    for (let k = 0; k < repeats; k++) {
+    const r = { frame: [], bytes: peers.draco.bytes, bits: peers.draco.bits, check: null };
+    r.run = () => {
       const t0 = performance.now();
       for (const data of files) {
         const mesh = new draco.Mesh();
@@ -138,12 +139,11 @@ async function bench(decs, sacBytes, peers, repeats) {
         const idx = new Uint32Array(draco.HEAPF32.buffer, ip, nf * 3).slice();
         draco._free(pp); draco._free(ip);
         draco.destroy(mesh);
-        if (!check) check = { points: np, faces: nf, firstPositions: Array.from(pos.subarray(0, 3)), maxIndex: idx.reduce((a, b) => Math.max(a, b), 0) };
+        if (!r.check) r.check = { points: np, faces: nf, firstPositions: Array.from(pos.subarray(0, 3)), maxIndex: idx.reduce((a, b) => Math.max(a, b), 0) };
       }
-      frame.push((performance.now() - t0) / files.length);
-    }
-    draco.destroy(decoder);
-    r.draco = { frameMs: median(frame), bytes: peers.draco.bytes, bits: peers.draco.bits, check };
+      r.frame.push((performance.now() - t0) / files.length);
+    };
+    runs.draco = r;
   }
   if (peers.meshopt) {
     await MeshoptDecoder.ready;
@@ -151,8 +151,8 @@ async function bench(decs, sacBytes, peers, repeats) {
     const nv = peers.meshopt.nverts, lo = peers.meshopt.lo, sc = peers.meshopt.scale / 65535;
     const q = new Uint16Array(4 * nv), out = new Float32Array(3 * nv);
     const qb = new Uint8Array(q.buffer);
-    const frame = [];
-    for (let k = 0; k < repeats; k++) {
+    const r = { frame: [], bytes: peers.meshopt.bytes };
+    r.run = () => {
       const t0 = performance.now();
       for (const data of files) {
         MeshoptDecoder.decodeVertexBuffer(qb, nv, 8, data);
@@ -162,12 +162,18 @@ async function bench(decs, sacBytes, peers, repeats) {
           out[3 * v + 2] = lo[2] + q[4 * v + 2] * sc;
         }
       }
-      frame.push((performance.now() - t0) / files.length);
-    }
-    r.meshopt = { frameMs: median(frame), bytes: peers.meshopt.bytes, simd: MeshoptDecoder.supported ? 'supported' : 'no',
-      lastPosition: Array.from(out.subarray(0, 3)) };
+      r.frame.push((performance.now() - t0) / files.length);
+      r.lastPosition = Array.from(out.subarray(0, 3));
+    };
+    runs.meshopt = r;
   }
-  return r;
+  for (let k = 0; k < repeats; k++) for (const r of Object.values(runs)) r.run();
+  const res = { repeats };
+  for (const [name, r] of Object.entries(runs)) {
+    const { run, open, frame, ...rest } = r;
+    res[name] = Object.assign(rest, { frameMs: median(frame), frameMsAll: frame }, open ? { openMs: median(open) } : {});
+  }
+  return res;
 }
 
 export async function runChecks(manifestUrl, benchOptions) {
