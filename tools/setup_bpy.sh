@@ -16,8 +16,10 @@ if ! "$BASE" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
   exit 1
 fi
 [ -x "$VENV/bin/python" ] || "$BASE" -m venv "$VENV"
+rm -f "$VENV/.sac-bpy-ok"     # sac takes the venv only once bpy imports in it (an interrupted install is not one)
 if ! "$VENV/bin/python" -c 'import bpy, numpy, cffi, sys; sys.exit(bpy.app.version_string.split()[0] != "4.5.4")' 2>/dev/null; then
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check $PACKAGES 2>&1 | grep -v "Running pip as the 'root' user" || true
 fi
 "$VENV/bin/python" -c 'import bpy, numpy; print("setup_bpy: ok (bpy %s, numpy %s)" % (bpy.app.version_string, numpy.__version__))'
+touch "$VENV/.sac-bpy-ok"
 echo "setup_bpy: $VENV took $(( $(date +%s) - start )) s"

@@ -59,12 +59,13 @@ echo "web set-up: $(( $(date +%s) - web_start )) s"
 
 # ---- Blender (optional): bpy 4.5.4 pins numpy<2, so tools/setup_bpy.sh gives it a venv of its own
 # (build-bpy/venv; the main environment never gets it). Its tests (the add-on's round trips, Alembic,
-# skinned glTF against Blender's importer) run here once (the install bounded to 150 s, the tests to
-# 240 s) and are switched off (SAC_BPY_PYTHON empty) for the two full pytest runs below.
+# skinned glTF against Blender's importer) run here once (the install bounded to 300 s: 150 s measured
+# with no pip cache on a loaded 2-core machine; the tests to 300 s) and are switched off
+# (SAC_BPY_PYTHON empty) for the two full pytest runs below.
 bpy_start=$(date +%s)
 echo "== Blender (bpy in build-bpy/venv): the add-on, Alembic, skinned glTF against Blender's importer"
-if timeout 150 bash tools/setup_bpy.sh; then
-  timeout 240 python3 -m pytest -q -p no:cacheprovider \
+if timeout 300 bash tools/setup_bpy.sh; then
+  timeout 300 python3 -m pytest -q -p no:cacheprovider \
     tests/python/test_blender_addon.py tests/python/test_alembic.py tests/python/test_gltf_skin.py
 else
   echo "bpy: tools/setup_bpy.sh failed or ran out of time: the Blender tests skip"

@@ -7,7 +7,6 @@ vertex, morphs plus skin) and by Blender from an armature it builds; each is com
 Blender's own glTF importer evaluating the same file (positions within 1e-5 of the extent).
 Those comparisons run Blender (bpy) in a process of its own and skip, saying why, without it;
 the checks against closed forms run everywhere pygltflib is installed."""
-import base64
 import json
 import math
 import pathlib
@@ -243,7 +242,6 @@ def morph_skin_file(path):
     (LINEAR, 3 keys) under the skin's rotations (LINEAR, keyed every 0.1 s)."""
     times = np.round(np.arange(11) / 10.0, 6)
     pth, pos, faces = limb_file(path, times, "LINEAR")
-    doc = json.loads(G._json_bytes if False else "{}") if False else None
     raw = pathlib.Path(pth).read_bytes()
     jlen = struct.unpack("<I", raw[12:16])[0]
     js = json.loads(raw[20:20 + jlen])

@@ -7,7 +7,8 @@ with arrays passed through .npz files in a temporary folder.
 
 The interpreter used, in order: ``$SAC_BPY_PYTHON`` (a python that can import bpy; an empty
 value means "none"), this interpreter when it can import bpy, ``build-bpy/venv/bin/python``
-in the source tree this package runs from (editable installs).
+in the source tree this package runs from (editable installs), once ``tools/setup_bpy.sh``
+has checked it (``build-bpy/venv/.sac-bpy-ok``).
 """
 import importlib.util
 import json
@@ -32,8 +33,8 @@ def _source_tree_venv():
     root = pathlib.Path(__file__).resolve().parents[3]   # formats -> sac -> python -> repo
     venv = root / "build-bpy" / "venv"
     p = venv / "bin" / "python"
-    # a venv whose bpy install did not finish is not one
-    return str(p) if p.exists() and any(venv.glob("lib/python3*/site-packages/bpy/__init__.*")) else None
+    # tools/setup_bpy.sh leaves .sac-bpy-ok once bpy imports there: an interrupted install is not taken
+    return str(p) if p.exists() and (venv / ".sac-bpy-ok").exists() else None
 
 
 def why_not():
