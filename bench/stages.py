@@ -7,11 +7,9 @@ long axis plus a bend), frame 0 -> the deformed copy; and pjump (the paper's Jum
 0 -> 1. Steps, one frame each:
   gradient, polar, log, exp   the public stage API (sac.deformation_gradients, ...) on a "cpu"
                               context and on an OpenCL context (double and float);
-  fields, project,            the internal launchers (fused polar+log packing, the dense l x m
-  reconstruct, compose,       projection and its inverse at l = 100, exp + J = U P, and the
-  encode 3a-3c,               encoder's fused frame: gradients -> fields -> descriptors with J
-  poisson rhs                 and the fields resident on the device; the Poisson solve's
-                              right-hand side from prev and J, area-weighted) timed by
+  reconstruct, encode 3a-3c   the internal launchers (the dense l x m reconstruction at l = 100,
+                              and the encoder's fused frame: gradients -> fields -> descriptors
+                              with J and the fields resident on the device) timed by
                               bench/stages_dense.c, which this script builds against the
                               build's libsac_internal.a (next to the libsac the package loaded)
                               unless --dense-exe names a built one.
@@ -108,7 +106,7 @@ def dense_exe(given):
     archive = libdir / "libsac_internal.a"
     cc = shutil.which(os.environ.get("CC", "cc"))
     if not archive.exists() or not cc:
-        print("bench: no %s or no C compiler: the fields/project/reconstruct rows are left out" % archive,
+        print("bench: no %s or no C compiler: the encode 3a-3c and reconstruct rows are left out" % archive,
               file=sys.stderr)
         return None
     exe = pathlib.Path(tempfile.mkdtemp(prefix="sac_bench_")) / "stages_dense"
@@ -140,8 +138,7 @@ def dense_steps(exe, faces, src, dst, reps, device):
         print("bench: stages_dense failed (%d): %s" % (r.returncode, r.stderr), file=sys.stderr)
         return {}
     d = json.loads(r.stdout)
-    names = {"fields_from_gradients": "fields", "project": "project", "reconstruct": "reconstruct",
-             "gradients_from_fields": "compose", "encode_frame": "encode 3a-3c", "poisson_rhs": "poisson rhs"}
+    names = {"reconstruct": "reconstruct", "encode_frame": "encode 3a-3c"}
     return {names[k]: v for k, v in d["steps"].items()}
 
 
@@ -173,8 +170,7 @@ def main():
         if exe:
             steps.update(dense_steps(exe, faces, src, dst, a.reps, a.device))
         results["meshes"][name] = {"m": len(faces), "n": len(src), "steps": steps}
-        for step in ("gradient", "polar", "log", "fields", "project", "encode 3a-3c", "reconstruct", "exp", "compose",
-                     "poisson rhs"):
+        for step in ("gradient", "polar", "log", "encode 3a-3c", "reconstruct", "exp"):
             if step not in steps:
                 continue
             t = steps[step]

@@ -1,17 +1,15 @@
-/* stages_dense.c - times the per-frame steps that the public API does not expose (the fused
- * fields packing both ways, the dense projection and reconstruction): the C path against the
- * OpenCL launchers, in one run. bench/stages.py runs it; it can also run alone.
+/* stages_dense.c - times the per-frame steps of the paper mode that the public API does not
+ * expose (the dense reconstruction, the encoder's fused frame): the C path against the OpenCL
+ * launchers, in one run. bench/stages.py runs it; it can also run alone.
  *
  *   stages_dense MESH.bin L REPS
  *   MESH.bin: u64 n, u64 m, faces (m x 3 u32), src (n x 3 f64), dst (n x 3 f64): one frame.
  *
  * Prints one JSON object: {"m":..., "l":..., "device":..., "steps": {step: {"c": s, "cl_double":
  * s, "cl_float": s}}}, each the median of REPS calls (after one warm-up call that builds the
- * kernels). Steps: fields_from_gradients, project, reconstruct, gradients_from_fields, and
- * encode_frame (3a-3c: sac__gradients + fields + project in C; sac__opencl_frame_descriptors,
- * with J and the fields resident on the device), and poisson_rhs (the Poisson solve's right-hand
- * side from src and J: sac__poisson_rhs; sac__opencl_rhs_compute, faces and CSR resident). The operators are random: the time of a
- * dense product does not depend on the values.
+ * kernels). Steps: reconstruct, and encode_frame (3a-3c: sac__gradients + fields + project in
+ * C; sac__opencl_frame_descriptors, with J and the fields resident on the device). The
+ * operators are random: the time of a dense product does not depend on the values.
  * Link: the internal archive (libsac_internal.a) and OpenCL. */
 #include <math.h>
 #include <stdio.h>
@@ -20,11 +18,9 @@
 #include <time.h>
 
 #include "backend/opencl.h"
-#include "backend/opencl_rhs.h"
 #include "backend/opencl_stages.h"
 #include "geometry/fields.h"
 #include "geometry/gradient.h"
-#include "solve/poisson_rhs.h"
 #include "spectral/projection.h"
 
 #define MAX_REPS 200
@@ -54,53 +50,30 @@ typedef struct bench {
     const double *src, *dst;
     double *J;
     const double *F, *D;
-    double *outF, *outD, *outJ, *outB;
+    double *outF, *outD;
     sac_projection proj;
     sac_opencl *cl;
     sac_opencl_dense *P[2], *R[2]; /* [0] float, [1] double */
     sac_opencl_frame *fr[2];
-    sac_opencl_rhs *rhs[2];
 } bench;
 
-/* step: 0 fields_from_gradients, 1 project, 2 reconstruct, 3 gradients_from_fields, 4 encode_frame,
- * 5 poisson_rhs.
- * path: 0 C, 1 OpenCL float, 2 OpenCL double. Returns nonzero on failure. */
+/* step: 0 reconstruct, 1 encode_frame. path: 0 C, 1 OpenCL float, 2 OpenCL double. Returns
+ * nonzero on failure. */
 static int run(bench *b, int step, int path)
 {
     sac_message msg;
     msg.text[0] = 0;
     sac_error err = SAC_OK;
     int dbl = path == 2;
-    switch (step) {
-    case 0:
-        if (path == 0) sac__fields_from_gradients(b->m, b->J, 1, b->outF, NULL, NULL);
-        else err = sac__opencl_fields_from_gradients(b->cl, NULL, &msg, dbl, b->m, b->J, 1, b->outF, NULL, NULL, NULL);
-        break;
-    case 1:
-        if (path == 0) sac__project(&b->proj, b->F, b->outD);
-        else err = sac__opencl_project(b->P[dbl], &msg, b->F, b->outD);
-        break;
-    case 2:
+    if (step == 0) {
         if (path == 0) sac__reconstruct(&b->proj, b->D, b->outF);
         else err = sac__opencl_reconstruct(b->R[dbl], &msg, b->D, b->outF);
-        break;
-    case 3:
-        if (path == 0) sac__gradients_from_fields(b->m, b->F, 1, b->outJ);
-        else err = sac__opencl_gradients_from_fields(b->cl, NULL, &msg, dbl, b->m, b->F, 1, b->outJ);
-        break;
-    case 5:
-        if (path == 0) sac__poisson_rhs(b->n, b->m, b->faces, b->src, b->J, SAC_POISSON_AREA, b->outB);
-        else err = sac__opencl_rhs_compute(b->rhs[dbl], &msg, b->src, b->J, SAC_POISSON_AREA, b->outB);
-        break;
-    default:
-        if (path == 0) {
-            sac__gradients(b->m, b->faces, b->src, b->dst, b->J);
-            sac__fields_from_gradients(b->m, b->J, 1, b->outF, NULL, NULL);
-            sac__project(&b->proj, b->outF, b->outD);
-        } else {
-            err = sac__opencl_frame_descriptors(b->fr[dbl], &msg, b->src, b->dst, 1, b->outD, NULL, NULL);
-        }
-        break;
+    } else if (path == 0) {
+        sac__gradients(b->m, b->faces, b->src, b->dst, b->J);
+        sac__fields_from_gradients(b->m, b->J, 1, b->outF, NULL, NULL);
+        sac__project(&b->proj, b->outF, b->outD);
+    } else {
+        err = sac__opencl_frame_descriptors(b->fr[dbl], &msg, b->src, b->dst, 1, b->outD, NULL, NULL);
     }
     if (err != SAC_OK) fprintf(stderr, "stages_dense: %s\n", msg.text);
     return err != SAC_OK;
@@ -148,11 +121,9 @@ int main(int argc, char **argv)
     double *F = malloc(9 * m * sizeof *F), *D = malloc(9 * l * sizeof *D);
     b.outF = malloc(9 * m * sizeof *b.outF);
     b.outD = malloc(9 * l * sizeof *b.outD);
-    b.outJ = malloc(9 * m * sizeof *b.outJ);
-    b.outB = malloc(3 * b.n * sizeof *b.outB);
     b.proj.PmT = malloc(m * l * sizeof(double));
     b.proj.Rt = malloc(m * l * sizeof(double));
-    if (!F || !D || !b.outF || !b.outD || !b.outJ || !b.outB || !b.proj.PmT || !b.proj.Rt) return 3;
+    if (!F || !D || !b.outF || !b.outD || !b.proj.PmT || !b.proj.Rt) return 3;
     b.proj.ntris = m;
     b.proj.l = l;
     for (size_t i = 0; i < m * l; i++) b.proj.PmT[i] = (uniform(&s) - 0.5) / (double)m;
@@ -176,18 +147,16 @@ int main(int argc, char **argv)
     for (int dbl = 0; dbl <= have64; dbl++)
         if (sac__opencl_projection_create(b.cl, NULL, &msg, dbl, l, m, b.proj.PmT, &b.P[dbl]) != SAC_OK ||
             sac__opencl_reconstruction_create(b.cl, NULL, &msg, dbl, l, m, b.proj.Rt, &b.R[dbl]) != SAC_OK ||
-            sac__opencl_frame_create(b.cl, NULL, &msg, b.n, m, faces, b.P[dbl], &b.fr[dbl]) != SAC_OK ||
-            sac__opencl_rhs_create(b.cl, NULL, &msg, dbl, b.n, m, faces, &b.rhs[dbl]) != SAC_OK) {
+            sac__opencl_frame_create(b.cl, NULL, &msg, b.n, m, faces, b.P[dbl], &b.fr[dbl]) != SAC_OK) {
             fprintf(stderr, "stages_dense: %s\n", msg.text);
             return 4;
         }
-    static const char *const names[6] = {"fields_from_gradients", "project", "reconstruct", "gradients_from_fields",
-                                   "encode_frame", "poisson_rhs"};
+    static const char *const names[2] = {"reconstruct", "encode_frame"};
     static const char *const paths[3] = {"c", "cl_float", "cl_double"};
     printf("{\"m\": %zu, \"l\": %zu, \"device\": \"%s\", \"steps\": {", m, l, sac__opencl_device_name(b.cl));
     /* the paths of a step alternate within each round, so changing load hits all of them */
     double t[3][MAX_REPS];
-    for (int step = 0; step < 6; step++) {
+    for (int step = 0; step < 2; step++) {
         int npaths = have64 ? 3 : 2;
         for (int path = 0; path < npaths; path++)
             if (run(&b, step, path)) return 5; /* warm-up: builds the programs */
@@ -205,7 +174,6 @@ int main(int argc, char **argv)
     printf("}}\n");
     for (int dbl = 0; dbl < 2; dbl++) {
         sac__opencl_frame_destroy(b.fr[dbl]);
-        sac__opencl_rhs_destroy(b.rhs[dbl]);
         sac__opencl_dense_destroy(b.P[dbl]);
         sac__opencl_dense_destroy(b.R[dbl]);
     }
@@ -218,8 +186,6 @@ int main(int argc, char **argv)
     free(D);
     free(b.outF);
     free(b.outD);
-    free(b.outJ);
-    free(b.outB);
     free(b.proj.PmT);
     free(b.proj.Rt);
     return 0;

@@ -13,7 +13,6 @@ kernel_files = files(
   'polar.cl',
   'rotation.cl',
   'projection.cl',
-  'poisson_rhs.cl',
 )
 kernels_embedded = custom_target('kernels_embedded',
   input: [kernel_files, fields_program],

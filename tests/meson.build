@@ -5,7 +5,6 @@ c_tests = {
   'codec': 'c/test_codec.c',
   'face_order': 'c/test_face_order.c',
   'opencl_stages': 'c/test_opencl_stages.c',
-  'opencl_rhs': 'c/test_opencl_rhs.c',
   'geometry': 'c/test_geometry.c',
   'golden': 'c/test_golden.c',
   'gop': 'c/test_gop.c',

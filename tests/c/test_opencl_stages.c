@@ -1,11 +1,12 @@
-/* test_opencl_stages.c - the OpenCL launchers that Python cannot reach (fields both ways, the
- * dense projection and reconstruction) against the C path, in double and in float.
+/* test_opencl_stages.c - the OpenCL launchers that Python cannot reach (the dense
+ * reconstruction, the encoder's fused frame: gradients -> fields -> projection) against the
+ * C path, in double and in float.
  *
  * Tolerances (relative Frobenius norm over the batch, against the C reference):
- *   double 1e-12, float 1e-5; the raw-J ablation exactly (a transposition, rounded to float
- *   for float). Repeated dense applications must give the same bits (fixed summation order).
- *   The fused encoder frame (sac__opencl_frame_descriptors) against the C chain, same bounds.
- * Exits 0 with "skipped" when there is no OpenCL device or libsac has no OpenCL. */
+ *   double 1e-12, float 1e-5. Repeated dense applications must give the same bits (fixed
+ *   summation order). The fused encoder frame (sac__opencl_frame_descriptors) against the C
+ *   chain, same bounds.
+ * Exits 77 (meson's "skipped") when there is no OpenCL device or libsac has no OpenCL. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,7 +16,6 @@
 #include "backend/opencl_stages.h"
 #include "geometry/fields.h"
 #include "geometry/gradient.h"
-#include "geometry/rotation.h"
 #include "spectral/projection.h"
 
 static void check(int *failures, int ok, const char *what, double value, double tol)
@@ -43,105 +43,12 @@ static double uniform(unsigned long long *s)
     return (double)(*s >> 11) / 9007199254740992.0;
 }
 
-/* count gradients: a third near-rotations (angle < 2.5, stretch 0.8..1.2), a third general
- * (entries in [-1, 1]), a sixth near-singular (one singular value +-1e-3..1e-12 of the others,
- * no noise: U is still well defined there, since s2 + s3 ~ 1), a sixth with det < 0 (a
- * reflected near-rotation). Returns how many have |s3| < 1e-6: below float resolution, where
- * the float kernel cannot tell the sign of det J (so its FLIPPED count may differ). */
-static size_t make_gradients(size_t count, double *J)
-{
-    size_t unresolved = 0;
-    unsigned long long s = 0x9E3779B97F4A7C15ull;
-    for (size_t j = 0; j < count; j++) {
-        double *M = J + 9 * j;
-        int kind = (int)(j % 6);
-        if (kind == 2 || kind == 3) {
-            for (int i = 0; i < 9; i++) M[i] = 2.0 * uniform(&s) - 1.0;
-            continue;
-        }
-        double a[3], U[9];
-        for (int i = 0; i < 3; i++) a[i] = (2.0 * uniform(&s) - 1.0) * 1.4;
-        sac__rotation_exp3(a, U);
-        double d[3] = {0.8 + 0.4 * uniform(&s), 0.8 + 0.4 * uniform(&s), 0.8 + 0.4 * uniform(&s)};
-        double noise = 0.01;
-        if (kind == 4) {
-            d[2] = (uniform(&s) < 0.5 ? -1.0 : 1.0) * pow(10.0, -3.0 - 9.0 * uniform(&s));
-            unresolved += fabs(d[2]) < 1e-6;
-            noise = 0;
-        }
-        if (kind == 5) d[1] = -d[1];
-        for (int r = 0; r < 3; r++)
-            for (int c = 0; c < 3; c++) M[3 * r + c] = U[3 * r + c] * d[c] + noise * (uniform(&s) - 0.5);
-    }
-    return unresolved;
-}
-
-static void test_fields(int *failures, sac_opencl *cl, int dbl)
-{
-    const size_t m = 6000;
-    double *J = malloc(9 * m * sizeof *J), *F0 = malloc(9 * m * sizeof *F0), *F1 = malloc(9 * m * sizeof *F1);
-    double *J0 = malloc(9 * m * sizeof *J0), *J1 = malloc(9 * m * sizeof *J1);
-    if (!J || !F0 || !F1 || !J0 || !J1) {
-        check(failures, 0, "allocation", 0, 0);
-        return;
-    }
-    const double tol = dbl ? 1e-12 : 1e-5;
-    const char *p = dbl ? "double" : "float";
-    char what[120];
-    size_t unresolved = make_gradients(m, J);
-    size_t nf0 = 0, ns0 = 0, nf1 = 0, ns1 = 0;
-    unsigned fl1 = 0;
-    sac_message msg;
-    msg.text[0] = 0;
-    unsigned fl0 = sac__fields_from_gradients(m, J, 1, F0, &nf0, &ns0);
-    sac_error err = sac__opencl_fields_from_gradients(cl, NULL, &msg, dbl, m, J, 1, F1, &nf1, &ns1, &fl1);
-    if (err != SAC_OK) printf("     %s\n", msg.text);
-    snprintf(what, sizeof what, "fields_from_gradients %s: log U (fields 0-2)", p);
-    check(failures, err == SAC_OK && rel(F1, F0, 3 * m) < tol, what, rel(F1, F0, 3 * m), tol);
-    snprintf(what, sizeof what, "fields_from_gradients %s: P (fields 3-8)", p);
-    double eP = rel(F1 + 3 * m, F0 + 3 * m, 6 * m);
-    check(failures, err == SAC_OK && eP < tol, what, eP, tol);
-    snprintf(what, sizeof what, "fields_from_gradients %s: flipped count - C's (%zu)", p, nf0);
-    double dflip = fabs((double)nf1 - (double)nf0);
-    check(failures, dflip <= (dbl ? 0.0 : (double)unresolved), what, dflip, dbl ? 0 : (double)unresolved);
-    if (dbl) {
-        snprintf(what, sizeof what, "fields_from_gradients %s: singular count - C's (%zu), OR flags", p, ns0);
-        check(failures, ns1 == ns0 && fl1 == fl0, what, fabs((double)ns1 - (double)ns0), 0);
-    }
-
-    /* back: from the C path's fields, so both start from the same input */
-    sac__gradients_from_fields(m, F0, 1, J0);
-    err = sac__opencl_gradients_from_fields(cl, NULL, &msg, dbl, m, F0, 1, J1);
-    snprintf(what, sizeof what, "gradients_from_fields %s: J = exp(a) P", p);
-    check(failures, err == SAC_OK && rel(J1, J0, 9 * m) < tol, what, rel(J1, J0, 9 * m), tol);
-    snprintf(what, sizeof what, "round trip %s: J -> fields -> J", p);
-    check(failures, err == SAC_OK && rel(J1, J, 9 * m) < 10 * tol, what, rel(J1, J, 9 * m), 10 * tol);
-
-    /* the raw-J ablation: a transposition */
-    sac__fields_from_gradients(m, J, 0, F0, NULL, NULL);
-    err = sac__opencl_fields_from_gradients(cl, NULL, &msg, dbl, m, J, 0, F1, NULL, NULL, NULL);
-    double worst = 0;
-    for (size_t i = 0; i < 9 * m; i++) worst = fmax(worst, fabs(F1[i] - (dbl ? F0[i] : (double)(float)F0[i])));
-    snprintf(what, sizeof what, "fields_from_gradients %s, raw J: exact", p);
-    check(failures, err == SAC_OK && worst == 0, what, worst, 0);
-    err = sac__opencl_gradients_from_fields(cl, NULL, &msg, dbl, m, F0, 0, J1);
-    worst = 0;
-    for (size_t i = 0; i < 9 * m; i++) worst = fmax(worst, fabs(J1[i] - (dbl ? J[i] : (double)(float)J[i])));
-    snprintf(what, sizeof what, "gradients_from_fields %s, raw J: exact", p);
-    check(failures, err == SAC_OK && worst == 0, what, worst, 0);
-    free(J);
-    free(F0);
-    free(F1);
-    free(J0);
-    free(J1);
-}
-
 static void test_dense(int *failures, sac_opencl *cl, int dbl, size_t m, size_t l)
 {
     double *PmT = malloc(m * l * sizeof *PmT), *Rt = malloc(m * l * sizeof *Rt);
     double *F = malloc(9 * m * sizeof *F), *F0 = malloc(9 * m * sizeof *F0), *F1 = malloc(9 * m * sizeof *F1);
-    double *D0 = malloc(9 * l * sizeof *D0), *D1 = malloc(9 * l * sizeof *D1), *D2 = malloc(9 * l * sizeof *D2);
-    if (!PmT || !Rt || !F || !F0 || !F1 || !D0 || !D1 || !D2) {
+    double *D0 = malloc(9 * l * sizeof *D0);
+    if (!PmT || !Rt || !F || !F0 || !F1 || !D0) {
         check(failures, 0, "allocation", 0, 0);
         return;
     }
@@ -170,13 +77,6 @@ static void test_dense(int *failures, sac_opencl *cl, int dbl, size_t m, size_t 
         goto out;
     }
     sac__project(&proj, F, D0);
-    err = sac__opencl_project(P, &msg, F, D1);
-    if (err == SAC_OK) err = sac__opencl_project(P, &msg, F, D2);
-    snprintf(what, sizeof what, "project %s, m %zu l %zu", p, m, l);
-    check(failures, err == SAC_OK && rel(D1, D0, 9 * l) < tol, what, rel(D1, D0, 9 * l), tol);
-    snprintf(what, sizeof what, "project %s: two applications, same bits", p);
-    check(failures, err == SAC_OK && memcmp(D1, D2, 9 * l * sizeof *D1) == 0, what, 0, 0);
-
     sac__reconstruct(&proj, D0, F0);
     err = sac__opencl_reconstruct(R, &msg, D0, F1);
     snprintf(what, sizeof what, "reconstruct %s, m %zu l %zu", p, m, l);
@@ -202,8 +102,6 @@ out:
     free(F0);
     free(F1);
     free(D0);
-    free(D1);
-    free(D2);
 }
 
 /* The fused encoder frame (gradients -> fields -> descriptors on the device) against the C
@@ -274,12 +172,15 @@ static void test_frame(int *failures, sac_opencl *cl, int dbl)
         double dcount = fabs((double)nf1 - (double)nf0) + fabs((double)ns1 - (double)ns0);
         check(failures, nf1 == nf0 && ns1 == ns0, what, dcount, 0);
     }
-    /* the operator still works on its own after the pipeline borrowed it */
-    sac__fields_from_gradients(m, J, 1, F, NULL, NULL);
-    sac__project(&proj, F, D0);
-    err = sac__opencl_project(P, &msg, F, D1);
-    snprintf(what, sizeof what, "project %s after the frame pipeline", p);
-    check(failures, err == SAC_OK && rel(D1, D0, 9 * l) < tol, what, rel(D1, D0, 9 * l), tol);
+    /* a second frame through the same buffers gives the same bits */
+    double *D2 = malloc(9 * l * sizeof *D2);
+    err = D2 ? sac__opencl_frame_descriptors(fr, &msg, src, dst, 1, D2, NULL, NULL) : SAC_ERROR_OUT_OF_MEMORY;
+    double *D3 = malloc(9 * l * sizeof *D3);
+    if (err == SAC_OK) err = D3 ? sac__opencl_frame_descriptors(fr, &msg, src, dst, 1, D3, NULL, NULL) : SAC_ERROR_OUT_OF_MEMORY;
+    snprintf(what, sizeof what, "frame pipeline %s: two frames, same bits", p);
+    check(failures, err == SAC_OK && memcmp(D2, D3, 9 * l * sizeof *D2) == 0, what, 0, 0);
+    free(D2);
+    free(D3);
 out:
     sac__opencl_frame_destroy(fr);
     sac__opencl_dense_destroy(P);
@@ -302,7 +203,7 @@ int main(void)
     sac_error err = sac__opencl_create(NULL, &msg, getenv("SAC_TEST_DEVICE"), &cl);
     if (err == SAC_ERROR_NO_DEVICE || err == SAC_ERROR_UNSUPPORTED) {
         printf("test_opencl_stages: skipped (%s)\n", msg.text);
-        return 0;
+        return 77;
     }
     if (err != SAC_OK) {
         printf("FAIL opening an OpenCL device: %s\n", msg.text);
@@ -311,7 +212,6 @@ int main(void)
     printf("device: %s (fp64: %s)\n", sac__opencl_device_name(cl), sac__opencl_has_fp64(cl) ? "yes" : "no");
     for (int dbl = 1; dbl >= 0; dbl--) {
         if (dbl && !sac__opencl_has_fp64(cl)) continue;
-        test_fields(&failures, cl, dbl);
         test_dense(&failures, cl, dbl, 5000, 37);  /* l not a multiple of 4 or 64, m not of 2048 */
         test_dense(&failures, cl, dbl, 20000, 100);
         test_frame(&failures, cl, dbl);

@@ -87,7 +87,15 @@ sac_error sac_context_create(const sac_context_options *options, sac_context **o
         sac_context_destroy(ctx);
         return err;
     }
-    if (ctx->cl) snprintf(ctx->backend, sizeof ctx->backend, "opencl:%s", sac__opencl_device_name(ctx->cl));
+    ctx->be = &sac__backend_cpu;
+#ifdef SAC_HAVE_OPENCL
+    if (ctx->cl) {
+        ctx->be = &sac__backend_opencl;
+        snprintf(ctx->backend, sizeof ctx->backend, "opencl:%s%s", sac__opencl_device_name(ctx->cl),
+                 sac__opencl_has_fp64(ctx->cl) ? ""
+                 : " (no cl_khr_fp64: the paper mode's reconstruction and the post-filter run on the C path)");
+    }
+#endif
     *out = ctx;
     return SAC_OK;
 }

@@ -5,6 +5,7 @@
 #include <pthread.h>
 #include "sac.h"
 #include "common/error.h"
+#include "backend/backend.h"
 #include "backend/opencl.h"
 #include "common/pool.h"
 
@@ -13,8 +14,9 @@ struct sac_context {
     const sac_allocator *alloc;/* &allocator when hooks were given, else NULL */
     pthread_mutex_t lock;      /* guards message */
     sac_message message;
-    char backend[600];         /* "cpu" or "opencl:<device>" */
-    sac_opencl *cl;            /* NULL on the C path */
+    char backend[700];         /* "cpu" or "opencl:<device>" (and what runs on C, if any) */
+    sac_opencl *cl;            /* the device the OpenCL table runs on; NULL on the C path */
+    const sac_backend *be;     /* the stage table, chosen at creation: cpu, or opencl with cl */
     sac_pool *pool;            /* the decoders' threads (sac_context_options.threads); owned */
 };
 

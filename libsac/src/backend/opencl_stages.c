@@ -1,5 +1,5 @@
 /* opencl_stages.c - launchers of the per-frame stage kernels (kernels/polar.cl, rotation.cl,
- * fields.cl, projection.cl).
+ * fields.cl, projection.cl, gradient.cl).
  *
  * The per-triangle launchers share one pattern (run_per_item): stage the inputs as REAL
  * planes on the host, one work-item per triangle with local size 64 and the global size
@@ -36,22 +36,6 @@ sac_error sac__opencl_rotation_exp(sac_opencl *cl, const sac_allocator *a, sac_m
     (void)cl; (void)a; (void)use_double; (void)count; (void)in_a; (void)U;
     return unsupported(msg);
 }
-sac_error sac__opencl_fields_from_gradients(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
-                                            int use_double, size_t ntris, const double *J, int polar,
-                                            double *fields, size_t *flipped, size_t *singular,
-                                            unsigned *flags)
-{
-    (void)cl; (void)a; (void)use_double; (void)ntris; (void)J; (void)polar; (void)fields; (void)flipped;
-    (void)singular; (void)flags;
-    return unsupported(msg);
-}
-sac_error sac__opencl_gradients_from_fields(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
-                                            int use_double, size_t ntris, const double *fields, int polar,
-                                            double *J)
-{
-    (void)cl; (void)a; (void)use_double; (void)ntris; (void)fields; (void)polar; (void)J;
-    return unsupported(msg);
-}
 sac_error sac__opencl_projection_create(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
                                         int use_double, size_t l, size_t m, const double *PmT,
                                         sac_opencl_dense **out)
@@ -68,17 +52,11 @@ sac_error sac__opencl_reconstruction_create(sac_opencl *cl, const sac_allocator 
     *out = NULL;
     return unsupported(msg);
 }
-sac_error sac__opencl_project(sac_opencl_dense *op, sac_message *msg, const double *fields, double *desc)
-{
-    (void)op; (void)fields; (void)desc;
-    return unsupported(msg);
-}
 sac_error sac__opencl_reconstruct(sac_opencl_dense *op, sac_message *msg, const double *desc, double *fields)
 {
     (void)op; (void)desc; (void)fields;
     return unsupported(msg);
 }
-int sac__opencl_dense_is_double(const sac_opencl_dense *op) { (void)op; return 0; }
 void sac__opencl_dense_destroy(sac_opencl_dense *op) { (void)op; }
 sac_error sac__opencl_frame_create(sac_opencl *cl, const sac_allocator *a, sac_message *msg, size_t nverts,
                                    size_t ntris, const uint32_t *faces, sac_opencl_dense *project,
@@ -143,17 +121,6 @@ static void from_planes(const void *planes, size_t count, int width, int dbl, do
             for (size_t j = 0; j < count; j++) dst[(size_t)width * j + (size_t)k] = (double)f[j];
         }
     }
-}
-
-/* A copy of n doubles in REAL (already planes: the fields layout). */
-static void *to_real(const sac_allocator *a, const double *src, size_t n, int dbl)
-{
-    void *buf = sac__alloc(a, n, dbl ? sizeof(double) : sizeof(float));
-    if (!buf) return NULL;
-    if (dbl) memcpy(buf, src, n * sizeof(double));
-    else
-        for (size_t i = 0; i < n; i++) ((float *)buf)[i] = (float)src[i];
-    return buf;
 }
 
 static void from_real(const void *src, size_t n, int dbl, double *dst)
@@ -340,73 +307,6 @@ sac_error sac__opencl_rotation_exp(sac_opencl *cl, const sac_allocator *a, sac_m
     return err;
 }
 
-sac_error sac__opencl_fields_from_gradients(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
-                                            int use_double, size_t ntris, const double *J, int polar,
-                                            double *fields, size_t *flipped, size_t *singular,
-                                            unsigned *flags)
-{
-    const int dbl = effective_double(cl, use_double);
-    if (!polar) {
-        /* the raw-J ablation: fields[f*m + j] = J[9j + f], rounded as the kernels would */
-        for (size_t j = 0; j < ntris; j++)
-            for (size_t f = 0; f < 9; f++) {
-                double x = J[9 * j + f];
-                fields[f * ntris + j] = dbl ? x : (double)(float)x;
-            }
-        count_flags(NULL, 0, flipped, singular, flags);
-        return SAC_OK;
-    }
-    const size_t rs = dbl ? sizeof(double) : sizeof(float);
-    void *hJ = to_planes(a, J, ntris, 9, dbl);
-    void *hF = sac__alloc(a, 9 * ntris, rs);
-    unsigned char *hf = sac__alloc(a, ntris ? ntris : 1, 1);
-    if (!hJ || !hF || !hf) {
-        sac__free(a, hJ);
-        sac__free(a, hF);
-        sac__free(a, hf);
-        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    }
-    item_buf bufs[3] = {{hJ, 9 * ntris * rs, 0}, {hF, 9 * ntris * rs, 1}, {hf, ntris, 1}};
-    sac_error err = run_per_item(cl, msg, "fields", "sac_fields_from_gradients", dbl, ntris, bufs, 3);
-    if (err == SAC_OK) {
-        from_real(hF, 9 * ntris, dbl, fields);
-        count_flags(hf, ntris, flipped, singular, flags);
-    }
-    sac__free(a, hJ);
-    sac__free(a, hF);
-    sac__free(a, hf);
-    return err;
-}
-
-sac_error sac__opencl_gradients_from_fields(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
-                                            int use_double, size_t ntris, const double *fields, int polar,
-                                            double *J)
-{
-    const int dbl = effective_double(cl, use_double);
-    if (!polar) {
-        for (size_t j = 0; j < ntris; j++)
-            for (size_t f = 0; f < 9; f++) {
-                double x = fields[f * ntris + j];
-                J[9 * j + f] = dbl ? x : (double)(float)x;
-            }
-        return SAC_OK;
-    }
-    const size_t rs = dbl ? sizeof(double) : sizeof(float);
-    void *hF = to_real(a, fields, 9 * ntris, dbl);
-    void *hJ = sac__alloc(a, 9 * ntris, rs);
-    if (!hJ || !hF) {
-        sac__free(a, hJ);
-        sac__free(a, hF);
-        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    }
-    item_buf bufs[2] = {{hF, 9 * ntris * rs, 0}, {hJ, 9 * ntris * rs, 1}};
-    sac_error err = run_per_item(cl, msg, "fields", "sac_gradients_from_fields", dbl, ntris, bufs, 2);
-    if (err == SAC_OK) from_planes(hJ, ntris, 9, dbl, J);
-    sac__free(a, hJ);
-    sac__free(a, hF);
-    return err;
-}
-
 /* ---- dense operators ---- */
 
 struct sac_opencl_dense {
@@ -433,8 +333,6 @@ void sac__opencl_dense_destroy(sac_opencl_dense *op)
     sac__free(op->alloc, op->hY);
     sac__free(op->alloc, op);
 }
-
-int sac__opencl_dense_is_double(const sac_opencl_dense *op) { return op->dbl; }
 
 static sac_error dense_create(sac_opencl *cl, const sac_allocator *a, sac_message *msg, int use_double, int tall,
                               size_t rows, size_t cols, const double *A, sac_opencl_dense **out)
@@ -586,12 +484,6 @@ static sac_error dense_apply(sac_opencl_dense *op, sac_message *msg, const doubl
     return SAC_OK;
 }
 
-sac_error sac__opencl_project(sac_opencl_dense *op, sac_message *msg, const double *fields, double *desc)
-{
-    if (op->tall) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "sac__opencl_project needs a projection operator");
-    return dense_apply(op, msg, fields, desc);
-}
-
 sac_error sac__opencl_reconstruct(sac_opencl_dense *op, sac_message *msg, const double *desc, double *fields)
 {
     if (!op->tall)
@@ -725,10 +617,7 @@ sac_error sac__opencl_frame_descriptors(sac_opencl_frame *fr, sac_message *msg, 
         err = clEnqueueReadBuffer(queue, fr->flags, CL_FALSE, 0, m, fr->hflags, 0, NULL, NULL);
     /* the raw-J ablation projects the J planes themselves: plane k of J is field k */
     if (err == CL_SUCCESS) err = dense_enqueue(fr->project, polar ? fr->fields : fr->J);
-    /* leave the operator reading its own input buffer again */
-    cl_int err2 = clSetKernelArg(fr->project->k1, 4, sizeof(cl_mem), &fr->project->X);
     sac__opencl_unlock(fr->cl);
-    if (err == CL_SUCCESS) err = err2;
     if (err != CL_SUCCESS) return sac__fail(msg, SAC_ERROR_OPENCL, "the OpenCL frame pipeline failed (%d)", (int)err);
     from_real(fr->project->hY, 9 * fr->project->rows, fr->dbl, desc);
     if (polar) count_flags(fr->hflags, m, flipped, singular, NULL);

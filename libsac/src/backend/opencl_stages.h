@@ -1,5 +1,6 @@
 /* opencl_stages.h - OpenCL launchers of the per-frame stages: polar decomposition, rotation
- * log and exp, the fused fields <-> gradients packing, and the dense MHB operators.
+ * log and exp (the stage API), the dense MHB operators and the encoder's fused frame (the
+ * paper mode).
  *
  * Every launcher takes and returns the C path's layouts (doubles; 3x3 matrices row-major per
  * triangle, fields as 9 planes field-major), so it can replace the C call one for one.
@@ -28,17 +29,6 @@ sac_error sac__opencl_rotation_log(sac_opencl *cl, const sac_allocator *a, sac_m
 sac_error sac__opencl_rotation_exp(sac_opencl *cl, const sac_allocator *a, sac_message *msg, int use_double,
                                    size_t count, const double *in_a, double *U);
 
-/* As sac__fields_from_gradients / sac__gradients_from_fields (geometry/fields.h): J ntris x 9
- * row-major, fields 9 x ntris. polar == 0 (the raw-J ablation) is a transposition, done on the
- * host. flipped / singular / flags as in sac__opencl_polar (0 when polar == 0). */
-sac_error sac__opencl_fields_from_gradients(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
-                                            int use_double, size_t ntris, const double *J, int polar,
-                                            double *fields, size_t *flipped, size_t *singular,
-                                            unsigned *flags);
-sac_error sac__opencl_gradients_from_fields(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
-                                            int use_double, size_t ntris, const double *fields, int polar,
-                                            double *J);
-
 /* A dense operator resident on the device, uploaded once per animation, applied per frame to
  * the nine field planes, in the layouts of spectral/projection.h (sac_projection):
  *   projection:     PmT, m x l row-major (Pm column-major): desc[f*l + k] = sum_j PmT[j*l + k] fields[f*m + j];
@@ -60,20 +50,17 @@ sac_error sac__opencl_projection_create(sac_opencl *cl, const sac_allocator *a, 
 sac_error sac__opencl_reconstruction_create(sac_opencl *cl, const sac_allocator *a, sac_message *msg,
                                             int use_double, size_t l, size_t m, const double *Rt,
                                             sac_opencl_dense **out);
-/* fields (9 x m) -> desc (9 x l) with a projection operator. */
-sac_error sac__opencl_project(sac_opencl_dense *op, sac_message *msg, const double *fields, double *desc);
+/* A projection operator is applied by sac__opencl_frame_descriptors. */
 /* desc (9 x l) -> fields (9 x m) with a reconstruction operator. */
 sac_error sac__opencl_reconstruct(sac_opencl_dense *op, sac_message *msg, const double *desc, double *fields);
-/* 1 if the operator computes in double. */
-int sac__opencl_dense_is_double(const sac_opencl_dense *op);
 void sac__opencl_dense_destroy(sac_opencl_dense *op);
 
 /* The encoder's steps 3a-3c of one frame on the device, with J and the fields resident there:
  * positions in (prev, target: nverts x 3), descriptors out (9 x l), through the kernels of
  * gradient.cl, fields.cl (polar != 0; for the raw-J ablation the J planes are the fields) and
  * projection.cl. Same results as sac__gradients + sac__fields_from_gradients + sac__project
- * (to the tolerances of each). project must be a projection operator of the same precision
- * (sac__opencl_dense_is_double) for this mesh's ntris; it is not owned. The frame object
+ * (to the tolerances of each). project must be a projection operator for this mesh's ntris;
+ * the frame computes in its precision; it is not owned. The frame object
  * keeps its buffers between frames; faces are uploaded once. flipped / singular as in
  * sac__opencl_fields_from_gradients (0 for the ablation). The degenerate-triangle count of
  * sac__gradients is not produced (the gradient kernel does not report it). */

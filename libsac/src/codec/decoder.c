@@ -363,7 +363,7 @@ static sac_error open_paper(sac_decoder *d, const scan_result *res, sac_message 
     sac_reader mr, br;
     sac__reader_init(&mr, d->data + res->mesh_at, res->mesh_len);
     sac__reader_init(&br, d->data + res->basis_at, res->basis_len);
-    return sac__paper_open(d->a, msg, &d->h, d->ctx->cl, &mr, &br, d->faces, d->pos0, &d->s);
+    return sac__paper_open(d->a, msg, &d->h, d->ctx, &mr, &br, d->faces, d->pos0, &d->s);
 }
 
 /* Predictive mode: the grid from GRID, frame 0 (and the faces) from MESH, the plan. */

@@ -239,7 +239,7 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
     h.frame0_bits = (uint8_t)o.frame0_bits;
     h.bases_requested = (uint16_t)o.bases;
     h.iframe_period = o.iframe_period;
-    if ((err = sac__session_create(a, &msg, &h, faces, prev, NULL, 0, ctx->cl, 1, &s)) != SAC_OK) goto done;
+    if ((err = sac__session_create(a, &msg, &h, faces, prev, NULL, 0, ctx, 1, &s)) != SAC_OK) goto done;
     /* The decoder checks its basis against the stream's float32 fingerprint; eigenvalues scale
      * as 1 / size^2 and overflow float32 below a size of about 1e-18: such a stream could not
      * be decoded, so refuse the mesh here. */
@@ -290,15 +290,15 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
         sac__fail(&msg, err, "out of memory");
         goto done;
     }
-    st.t_gradient = s->t_gradient;
-    st.t_polar = s->t_polar;
-    st.t_project = s->t_project;
+    st.t_gradient = s->stats.t_gradient;
+    st.t_polar = s->stats.t_polar;
+    st.t_project = s->stats.t_project;
     st.t_code = s->t_code;
     st.t_restore = s->t_restore;
     st.t_solve = s->t_solve;
     st.bases = s->basis.l;
-    st.flipped = s->flipped;
-    st.degenerate = s->degenerate;
+    st.flipped = s->stats.flipped;
+    st.degenerate = s->stats.degenerate;
     *out_data = sac__writer_release(&w, out_size);
     if (stats) {
         size_t keep = stats->struct_size;

@@ -8,7 +8,7 @@
 #include "paper/basis.h"
 #include "paper/session.h"
 
-sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_header *hdr, sac_opencl *cl,
+sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_header *hdr, sac_context *ctx,
                           sac_reader *mesh, sac_reader *basis, uint32_t *faces, double *pos0, struct sac_session **out)
 {
     *out = NULL;
@@ -24,7 +24,7 @@ sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_he
     err = sac__codec_basis_read(basis, msg, hdr->bases, clusters, &nclusters, &fp);
     if (err == SAC_OK) {
         sac_header h = *hdr;
-        err = sac__session_create(a, msg, &h, faces, pos0, clusters, nclusters, cl, 0, &s);
+        err = sac__session_create(a, msg, &h, faces, pos0, clusters, nclusters, ctx, 0, &s);
         if (err == SAC_ERROR_BAD_MESH) { /* no encoder writes a frame 0 it refuses: the stream is damaged */
             char why[600];
             snprintf(why, sizeof why, "%.590s", msg->text);

@@ -7,7 +7,6 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "sac.h"
-#include "backend/opencl.h"
 #include "codec/format.h"
 #include "common/bytes.h"
 #include "common/error.h"
@@ -15,9 +14,10 @@
 struct sac_session;
 
 /* Frame 0 from the MESH payload (into faces, ntris x 3, and pos0, nverts x 3), then the basis
- * rebuilt from it and checked against the BASIS payload. cl: the context's device or NULL.
+ * rebuilt from it and checked against the BASIS payload. ctx: the context (its backend table
+ * runs the per-frame stages).
  * On success *out is the session the frames decode with; on failure NULL and msg says why. */
-sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_header *h, sac_opencl *cl,
+sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_header *h, sac_context *ctx,
                           sac_reader *mesh, sac_reader *basis, uint32_t *faces, double *pos0, struct sac_session **out);
 /* Decodes frame f (>= 1) from its section's payload (type: SAC_SECTION_PFRAME or _IFRAME)
  * into out; prev is frame f - 1 as decoded. */

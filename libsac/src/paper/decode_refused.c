@@ -1,10 +1,10 @@
 /* decode_refused.c - the paper mode's decoder in the decoder-only build: absent (see decode.h). */
 #include "paper/decode.h"
 
-sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_header *h, sac_opencl *cl,
+sac_error sac__paper_open(const sac_allocator *a, sac_message *msg, const sac_header *h, sac_context *ctx,
                           sac_reader *mesh, sac_reader *basis, uint32_t *faces, double *pos0, struct sac_session **out)
 {
-    (void)a, (void)h, (void)cl, (void)mesh, (void)basis, (void)faces, (void)pos0;
+    (void)a, (void)h, (void)ctx, (void)mesh, (void)basis, (void)faces, (void)pos0;
     *out = NULL;
     return sac__fail(msg, SAC_ERROR_UNSUPPORTED,
                      "a paper-mode stream (mode 0): this libsac is a decoder-only build, which decodes the predictive mode only");

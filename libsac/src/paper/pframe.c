@@ -15,7 +15,6 @@
 #include "coding/rangecoder.h"
 #include "coding/symbols.h"
 #include "geometry/fields.h"
-#include "geometry/gradient.h"
 
 #define SAC_UINT_TREE_BITS 10
 
@@ -45,12 +44,8 @@ static sac_error restore_frame(sac_session *s, sac_message *msg, const uint32_t 
     double t = sac__now();
     for (int f = 0; f < SAC_NFIELDS; f++)
         sac__dequantize_minmax(qk + (size_t)f * l, l, s->h.bits, mn[f], mx[f], s->desc + (size_t)f * l);
-    if (s->cl_reconstruct) {
-        sac_error e = sac__opencl_reconstruct(s->cl_reconstruct, msg, s->desc, s->fields);
-        if (e != SAC_OK) return e;
-    } else {
-        sac__codec_reconstruct(&s->basis, s->desc, s->fields);
-    }
+    sac_error e = s->be->paper_reconstruct(s->be_state, msg, s->desc, s->fields);
+    if (e != SAC_OK) return e;
     sac__gradients_from_fields(m, s->fields, (s->h.flags & SAC_FLAG_POLAR) != 0, s->J);
     anchor_targets(s, anchor_q, s->anchor_pos);
     double t2 = sac__now();
@@ -63,28 +58,11 @@ static sac_error restore_frame(sac_session *s, sac_message *msg, const uint32_t 
 sac_error sac__pframe_encode(sac_session *s, sac_message *msg, uint32_t frame, const double *prev,
                              const double *target, sac_writer *w, double *out)
 {
-    const size_t l = s->basis.l, m = s->h.ntris, nc = s->topo->ncomponents;
+    const size_t l = s->basis.l, nc = s->topo->ncomponents;
     const int polar = (s->h.flags & SAC_FLAG_POLAR) != 0, entropy = (s->h.flags & SAC_FLAG_ENTROPY) != 0;
-    double t = sac__now(), t1, t2, t3;
-    size_t flipped = 0, singular = 0;
-    if (s->cl_frame) { /* 3a-3c on the device; the degenerate count is a host pass */
-        for (size_t j = 0; j < m; j++) {
-            const uint32_t *f = s->faces + 3 * j;
-            s->degenerate += (size_t)sac__triangle_is_degenerate(prev + 3 * (size_t)f[0], prev + 3 * (size_t)f[1],
-                                                                 prev + 3 * (size_t)f[2]);
-        }
-        sac_error e = sac__opencl_frame_descriptors(s->cl_frame, msg, prev, target, polar, s->desc, &flipped, &singular);
-        if (e != SAC_OK) return e;
-        t1 = t2 = t3 = sac__now();
-    } else {
-        s->degenerate += sac__gradients(m, s->faces, prev, target, s->J);       /* 3a */
-        t1 = sac__now();
-        sac__fields_from_gradients(m, s->J, polar, s->fields, &flipped, &singular); /* 3b, log */
-        t2 = sac__now();
-        sac__codec_project(&s->basis, s->fields, s->desc);                       /* 3c */
-        t3 = sac__now();
-    }
-    s->flipped += flipped;
+    sac_error e = s->be->paper_descriptors(s->be_state, msg, prev, target, polar, s->desc, &s->stats); /* 3a-3c */
+    if (e != SAC_OK) return e;
+    double t3 = sac__now();
 
     float mn[SAC_NFIELDS], mx[SAC_NFIELDS];                                  /* 3d */
     for (int f = 0; f < SAC_NFIELDS; f++) {
@@ -127,9 +105,6 @@ sac_error sac__pframe_encode(sac_session *s, sac_message *msg, uint32_t frame, c
         for (size_t k = 0; k < SAC_NFIELDS * l; k++) sac__bitw_put(&bw, s->qk[k], s->h.bits);
         sac__bitw_flush(&bw);
     }
-    s->t_gradient += t1 - t;
-    s->t_polar += t2 - t1;
-    s->t_project += t3 - t2;
     s->t_code += sac__now() - t3;
     if (sac__writer_error(w) != SAC_OK) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     return restore_frame(s, msg, s->qk, mn, mx, s->anchor_q, prev, out);

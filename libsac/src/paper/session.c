@@ -6,6 +6,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "backend/context.h"
 #include "common/alloc.h"
 
 double sac__now(void)
@@ -23,9 +24,7 @@ void sac__session_destroy(sac_session *s)
     sac__topology_free(s->topo);
     sac__codec_basis_free(a, &s->basis);
     sac__poisson_destroy(s->poisson);
-    sac__opencl_frame_destroy(s->cl_frame);
-    sac__opencl_dense_destroy(s->cl_project);
-    sac__opencl_dense_destroy(s->cl_reconstruct);
+    if (s->be_state) s->be->paper_destroy(s->be_state);
     sac__free(a, s->anchor_q);
     sac__free(a, s->fields);
     sac__free(a, s->desc);
@@ -36,7 +35,7 @@ void sac__session_destroy(sac_session *s)
 }
 
 sac_error sac__session_create(const sac_allocator *a, sac_message *msg, sac_header *h, const uint32_t *faces,
-                              const double *pos0, const uint16_t *clusters, size_t nclusters, sac_opencl *cl,
+                              const double *pos0, const uint16_t *clusters, size_t nclusters, sac_context *ctx,
                               int encoder, sac_session **out)
 {
     *out = NULL;
@@ -91,18 +90,9 @@ sac_error sac__session_create(const sac_allocator *a, sac_message *msg, sac_head
         goto fail;
     }
     sac__session_reset_anchors(s, pos0);
-    if (cl) {
-        const double *PmT, *Rt;
-        sac__codec_basis_operators(&s->basis, &PmT, &Rt);
-        s->cl = cl;
-        if (encoder) {
-            err = sac__opencl_projection_create(cl, a, msg, 1, l, m, PmT, &s->cl_project);
-            if (err == SAC_OK) err = sac__opencl_frame_create(cl, a, msg, n, m, faces, s->cl_project, &s->cl_frame);
-        }
-        if (err == SAC_OK && sac__opencl_has_fp64(cl))
-            err = sac__opencl_reconstruction_create(cl, a, msg, 1, l, m, Rt, &s->cl_reconstruct);
-        if (err != SAC_OK) goto fail;
-    }
+    s->be = ctx ? ctx->be : &sac__backend_cpu;
+    const sac_backend_paper_mesh mesh = {n, m, l, s->faces, &s->basis, s->J, s->fields};
+    if ((err = s->be->paper_create(ctx, msg, &mesh, encoder, &s->be_state)) != SAC_OK) goto fail;
     *out = s;
     return SAC_OK;
 fail:

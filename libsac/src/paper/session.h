@@ -13,8 +13,7 @@
 #include "codec/format.h"
 #include "mesh/topology.h"
 #include "solve/poisson.h"
-#include "backend/opencl.h"
-#include "backend/opencl_stages.h"
+#include "backend/backend.h"
 
 #define SAC_NFIELDS 9
 
@@ -34,24 +33,23 @@ typedef struct sac_session {
     uint32_t *qk;           /* 9 x l quantized descriptors */
     double *J;              /* ntris x 9 */
     double *anchor_pos;     /* ncomponents x 3 */
-    /* OpenCL (NULL on the C path): encoder steps 3a-3c on the device, and the descriptor ->
-     * field reconstruction of 3e when the device has fp64 (bit-identical to C there, so the
-     * closed loop is the same on every backend; exp, J = U P and the solve stay on C). */
-    sac_opencl *cl;
-    sac_opencl_dense *cl_project, *cl_reconstruct;
-    sac_opencl_frame *cl_frame;
-    /* step timers (encoder stats; the decoder fills them too) */
-    double t_gradient, t_polar, t_project, t_code, t_restore, t_solve;
-    size_t flipped, degenerate;
+    /* the context's backend table and its state for this session: steps 3a-3c and the
+     * descriptor -> field reconstruction of 3e (exp, J = U P and the solve stay on C) */
+    const sac_backend *be;
+    sac_backend_paper *be_state;
+    /* step timers and counts (encoder stats; the decoder fills them too) */
+    sac_backend_paper_stats stats;
+    double t_code, t_restore, t_solve;
 } sac_session;
 
 /* h must hold nverts, ntris, nframes, mode, flags, bits, frame0_bits, bases_requested,
  * iframe_period. pos0 is M'_0. clusters/nclusters: the BASIS partition read from a
  * stream, or NULL to let the basis rule decide (encoder). Fills h->bases and
- * h->ncomponents. */
+ * h->ncomponents. ctx: the context whose backend table runs the per-frame stages (NULL: the C
+ * reference). */
 sac_error sac__session_create(const sac_allocator *a, sac_message *msg, sac_header *h, const uint32_t *faces,
                               const double *pos0, const uint16_t *clusters, size_t nclusters,
-                              sac_opencl *cl, int encoder, sac_session **out);
+                              sac_context *ctx, int encoder, sac_session **out);
 void sac__session_destroy(sac_session *s);
 
 /* Anchors of the given positions to the grid and back; resets the anchor predictor. */

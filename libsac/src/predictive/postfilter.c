@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "predictive/postfilter.h"
+#include "backend/context.h"
 #include "predictive/gop.h"
 #include "geometry/local_fit.h"
 #include "geometry/normals.h"
@@ -15,11 +16,17 @@ struct sac_postfilter {
     double *nrm;            /* scratch: the normals of a pass's frames ((gop + 1) x n x 3) */
     unsigned gop;
     double *pass, *est;     /* scratch: one pass's output of a segment (gop x n x 3), an estimate */
+    const sac_backend *be;  /* the table whose postfilter_estimate runs (the C reference until bound) */
+    sac_backend_filter *be_state;
+    sac_backend_filter *cpu_state; /* while bound to another table: the C reference's, its fallback */
+    sac_message fallback;   /* why a bound table fell back to the C reference; empty if it did not */
 };
 
 void sac__postfilter_destroy(sac_postfilter *pf)
 {
     if (!pf) return;
+    if (pf->be_state) pf->be->filter_destroy(pf->be_state);
+    if (pf->cpu_state) sac__backend_cpu.filter_destroy(pf->cpu_state);
     sac__free(pf->a, pf->start);
     sac__free(pf->a, pf->ring);
     sac__free(pf->a, pf->nrm);
@@ -81,9 +88,42 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     }
     pf->start[n] = at;
     sac__free(a, len);
+    pf->be = &sac__backend_cpu;
+    pf->be_state = pf->cpu_state = NULL;
+    pf->fallback.text[0] = 0;
+    const sac_backend_filter_mesh mesh = {n, pf->start, pf->ring};
+    sac_error err = sac__cpu_filter_create(a, msg, NULL, &mesh, &pf->be_state);
+    if (err != SAC_OK) {
+        sac__postfilter_destroy(pf);
+        return err;
+    }
     *out = pf;
     return SAC_OK;
 }
+
+sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message *msg)
+{
+    const sac_backend_filter_mesh mesh = {pf->n, pf->start, pf->ring};
+    sac_backend_filter *st = NULL, *cpu = NULL;
+    sac_error err = ctx->be->filter_create(ctx, msg, &mesh, &st);
+    if (err == SAC_OK) err = sac__backend_cpu.filter_create(ctx, msg, &mesh, &cpu);
+    if (err != SAC_OK) {
+        if (st) ctx->be->filter_destroy(st);
+        return err;
+    }
+    pf->be->filter_destroy(pf->be_state);
+    if (pf->cpu_state) sac__backend_cpu.filter_destroy(pf->cpu_state);
+    pf->be = ctx->be;
+    pf->be_state = st;
+    pf->cpu_state = cpu;
+    if (pf->be == &sac__backend_cpu) { /* the C reference needs no fallback */
+        sac__backend_cpu.filter_destroy(cpu);
+        pf->cpu_state = NULL;
+    }
+    return SAC_OK;
+}
+
+const char *sac__postfilter_fallback(const sac_postfilter *pf) { return pf->fallback.text; }
 
 /* The frames frame f (a < f <= b) is estimated from: f + o for o = -1, 1, -2, 2, -4, 4 in that
  * order, those in [a, b]. Returns how many. */
@@ -116,7 +156,7 @@ typedef struct ring_target {
     double qc[3], d[3 * SAC_POSTFILTER_RING];
 } ring_target;
 
-static void ring_gather(const sac_postfilter *pf, size_t v, const double *q, ring_target *t)
+static void ring_gather(const sac_backend_filter_mesh *pf, size_t v, const double *q, ring_target *t)
 {
     const uint32_t r0 = pf->start[v], count = pf->start[v + 1] - r0;
     t->count = count;
@@ -136,7 +176,7 @@ static void ring_gather(const sac_postfilter *pf, size_t v, const double *q, rin
  * q's (no polar decomposition: 6 fits per vertex and frame). Writes J's image of p_v into
  * out; 0 where there is no fit (fewer than 3 neighbours, a singular system, or a map whose
  * squared Frobenius norm is not at most 3 SAC_LOCAL_FIT_MAX_STRETCH^2). */
-static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const ring_target *t, const double np[3],
+static int ring_fit(const sac_backend_filter_mesh *pf, size_t v, const double *p, const ring_target *t, const double np[3],
                     const double nq[3], double out[3])
 {
     const uint32_t r0 = pf->start[v], count = t->count;
@@ -178,14 +218,12 @@ static int ring_fit(const sac_postfilter *pf, size_t v, const double *p, const r
     return 1;
 }
 
-/* est (n x 3): frame cur (normals ncur) estimated from the k frames refs (normals nrefs): per
- * vertex v, the mean over the refs whose fit exists of v carried by ring_fit; cur_v where none
- * does, or where the mean is not finite. */
-static void estimate(const sac_postfilter *pf, const double *cur, const double *ncur, const double *const *refs,
-                     const double *const *nrefs, size_t k, double *est)
+void sac__postfilter_estimate_range(const sac_backend_filter_mesh *pf, size_t v0, size_t v1, const double *cur,
+                                    const double *ncur, const double *const *refs, const double *const *nrefs,
+                                    size_t k, double *est)
 {
     ring_target t;
-    for (size_t v = 0; v < pf->n; v++) {
+    for (size_t v = v0; v < v1; v++) {
         double acc[3] = {0, 0, 0}, o[3];
         unsigned used = 0;
         ring_gather(pf, v, cur, &t);
@@ -200,6 +238,23 @@ static void estimate(const sac_postfilter *pf, const double *cur, const double *
             est[3 * v + (size_t)r] = isfinite(e) ? e : cur[3 * v + (size_t)r];
         }
     }
+}
+
+/* pf->est = the estimate of frame cur through the bound table; where that fails (a device
+ * error) the C reference, which gives the same bits, computes it instead and pf stays on it,
+ * keeping the device's message (sac__postfilter_fallback). */
+static void estimate(sac_postfilter *pf, const double *cur, const double *ncur, const double *const *refs,
+                     const double *const *nrefs, size_t k)
+{
+    if (pf->be != &sac__backend_cpu) {
+        if (pf->be->postfilter_estimate(pf->be_state, &pf->fallback, cur, ncur, refs, nrefs, k, pf->est) == SAC_OK)
+            return;
+        pf->be->filter_destroy(pf->be_state);
+        pf->be = &sac__backend_cpu;
+        pf->be_state = pf->cpu_state;
+        pf->cpu_state = NULL;
+    }
+    pf->be->postfilter_estimate(pf->be_state, NULL, cur, ncur, refs, nrefs, k, pf->est);
 }
 
 /* Encoder: the kappa in 0..SAC_POSTFILTER_ONE that brings cur + kappa/16 (est - cur) nearest
@@ -248,12 +303,10 @@ void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra
                 const double *refs[SAC_POSTFILTER_WINDOW], *nrefs[SAC_POSTFILTER_WINDOW];
                 const size_t nw = window(a, b, f, win);
                 for (size_t j = 0; j < nw; j++) refs[j] = src[win[j] - a], nrefs[j] = nsrc[win[j] - a];
+                if (target || (k = kappa[p * len + i]) != 0) estimate(pf, cur, nsrc[f - a], refs, nrefs, nw);
                 if (target) {
-                    estimate(pf, cur, nsrc[f - a], refs, nrefs, nw, pf->est);
                     k = choose_kappa(pf->n, cur, pf->est, target[i]);
                     kappa[p * len + i] = (uint8_t)k;
-                } else if ((k = kappa[p * len + i]) != 0) {
-                    estimate(pf, cur, nsrc[f - a], refs, nrefs, nw, pf->est);
                 }
             } else if (target) {
                 kappa[p * len + i] = 0;

@@ -13,6 +13,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include "backend/backend.h"
 #include "common/alloc.h"
 #include "common/error.h"
 
@@ -31,6 +32,23 @@ typedef struct sac_postfilter sac_postfilter;
 sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_t n, size_t m, const uint32_t *faces,
                                  unsigned gop, sac_postfilter **out);
 void sac__postfilter_destroy(sac_postfilter *pf);
+
+/* Runs the estimates on ctx's backend table (backend.h) from now on, with its threads; until
+ * then pf runs the C reference inline. Every table gives the same bits. On failure (the
+ * device's state could not be made: its error) pf is unchanged. ctx must outlive pf. */
+sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message *msg);
+/* Why the bound table's estimate failed and pf went back to the C reference (which computes
+ * the same bits); "" if it never did. */
+const char *sac__postfilter_fallback(const sac_postfilter *pf);
+
+/* The C reference of one estimate, for vertices v0 <= v < v1 (each independent of the others):
+ * frame cur (normals ncur) from the k frames refs (normals nrefs), all n x 3; est[3v + r] =
+ * the mean over the refs whose fit exists of v carried by v's 1-ring fit; cur_v where none
+ * does, or where the mean is not finite. The order of its operations is part of the format
+ * (kernels/postfilter.cl repeats it). */
+void sac__postfilter_estimate_range(const sac_backend_filter_mesh *mesh, size_t v0, size_t v1, const double *cur,
+                                    const double *ncur, const double *const *refs, const double *const *nrefs,
+                                    size_t k, double *est);
 
 /* Segment (a, b] (b - a <= gop), passes times over: in[i] (i = 0 .. b - a) frame a + i as
  * decoded; out[i - 1] (i = 1 .. b - a) receives frame a + i's output. Each pass filters every

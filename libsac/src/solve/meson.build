@@ -1,2 +1,2 @@
 # solve: the Poisson reconstruction (paper mode).
-sac_full_sources += files('poisson.c', 'poisson_rhs.c')
+sac_full_sources += files('poisson.c')

@@ -1,0 +1,104 @@
+/* backend.h - the one interface between the codec and its compute backends: a table of stage
+ * functions. A context chooses its table once, when it is created (sac__backend_cpu, or
+ * sac__backend_opencl when it opened a device), and the codec calls the stages through
+ * ctx->be without asking which backend runs them.
+ *
+ * Every table computes what the C reference (backend/cpu.c) computes: where a stage is part
+ * of a bitstream's arithmetic (the paper mode's descriptor -> field reconstruction, the
+ * predictive mode's post-filter estimate) an OpenCL stage runs in double with the C path's
+ * operation order, or the OpenCL table runs the C reference for it (a device without
+ * cl_khr_fp64; the context's backend string then says so). Encoder-only stages (the paper
+ * mode's descriptors, the public stage API in float) may differ at rounding level.
+ *
+ * Per-session state (sac_backend_paper, sac_backend_filter) is opaque: created by the table's
+ * *_create with the context, used by one thread at a time, destroyed before the context. */
+#ifndef SAC_BACKEND_BACKEND_H
+#define SAC_BACKEND_BACKEND_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "sac.h"
+#include "common/error.h"
+
+struct sac_codec_basis;
+struct sac_pool;
+
+/* The paper mode's mesh, for a session's per-frame stages. All pointers are the session's and
+ * outlive the state: basis (its C operators; PmT / Rt of sac__codec_basis_operators are
+ * uploaded by a device at create), faces (ntris x 3), and the scratch J (ntris x 9) and
+ * fields (9 x ntris) that the C stages may overwrite at any call. */
+typedef struct sac_backend_paper_mesh {
+    size_t nverts, ntris, l;
+    const uint32_t *faces;
+    const struct sac_codec_basis *basis;
+    double *J, *fields;
+} sac_backend_paper_mesh;
+
+/* What the encoder's steps 3a-3c of one frame add to the session's statistics. */
+typedef struct sac_backend_paper_stats {
+    size_t degenerate, flipped;
+    double t_gradient, t_polar, t_project; /* seconds */
+} sac_backend_paper_stats;
+
+/* The post-filter's mesh: each vertex's 1-ring as CSR (vertex v's neighbours are
+ * ring[start[v] .. start[v + 1]), ascending, at most SAC_POSTFILTER_RING each). The arrays
+ * are the post-filter's and outlive the state. */
+typedef struct sac_backend_filter_mesh {
+    size_t n;
+    const uint32_t *start, *ring;
+} sac_backend_filter_mesh;
+
+typedef struct sac_backend_paper sac_backend_paper;
+typedef struct sac_backend_filter sac_backend_filter;
+
+typedef struct sac_backend {
+    const char *name; /* "cpu" or "opencl" */
+
+    /* ---- the public stage API (backend/stages.c has checked the arguments): as
+     * sac__gradients, sac__polar3_batch, sac__rotation_log_batch and sac__rotation_exp_batch,
+     * in double (use_double) or rounded to float. ctx: the context (its device, allocator). */
+    sac_error (*gradients)(sac_context *ctx, sac_message *msg, int use_double, size_t nverts, size_t ntris,
+                           const uint32_t *faces, const double *src, const double *dst, double *J);
+    sac_error (*polar)(sac_context *ctx, sac_message *msg, int use_double, size_t count, const double *J, double *U,
+                       double *P);
+    sac_error (*rotation_log)(sac_context *ctx, sac_message *msg, int use_double, size_t count, const double *U,
+                              double *a);
+    sac_error (*rotation_exp)(sac_context *ctx, sac_message *msg, int use_double, size_t count, const double *a,
+                              double *U);
+
+    /* ---- the paper mode (paper/session.c, paper/pframe.c). encoder: the state also runs
+     * paper_descriptors (a decoder's never does). */
+    sac_error (*paper_create)(sac_context *ctx, sac_message *msg, const sac_backend_paper_mesh *mesh, int encoder,
+                              sac_backend_paper **out);
+    /* Steps 3a-3c: desc (9 x l) from the frames prev and target (nverts x 3); polar 0 is the
+     * raw-J ablation. Adds to *stats. */
+    sac_error (*paper_descriptors)(sac_backend_paper *st, sac_message *msg, const double *prev, const double *target,
+                                   int polar, double *desc, sac_backend_paper_stats *stats);
+    /* Step 3e's reconstruction: fields (9 x ntris) from desc (9 x l), bit-identical on every
+     * table (part of the closed loop). */
+    sac_error (*paper_reconstruct)(sac_backend_paper *st, sac_message *msg, const double *desc, double *fields);
+    void (*paper_destroy)(sac_backend_paper *st);
+
+    /* ---- the predictive mode's post-filter (predictive/postfilter.c) */
+    sac_error (*filter_create)(sac_context *ctx, sac_message *msg, const sac_backend_filter_mesh *mesh,
+                               sac_backend_filter **out);
+    /* est (n x 3) = sac__postfilter_estimate_range over all n vertices, bit-identical on every
+     * table: frame cur (its normals ncur) from the k <= SAC_POSTFILTER_WINDOW frames refs
+     * (normals nrefs), all n x 3. */
+    sac_error (*postfilter_estimate)(sac_backend_filter *st, sac_message *msg, const double *cur, const double *ncur,
+                                     const double *const *refs, const double *const *nrefs, size_t k, double *est);
+    void (*filter_destroy)(sac_backend_filter *st);
+} sac_backend;
+
+/* The C reference; a NULL ctx is allowed in its *_create (no pool: loops run inline). */
+extern const sac_backend sac__backend_cpu;
+#ifdef SAC_HAVE_OPENCL
+/* The OpenCL table (backend/opencl_backend.c): ctx->cl must be open. */
+extern const sac_backend sac__backend_opencl;
+#endif
+
+/* The C reference's post-filter state, for a table that falls back to it. pool may be NULL. */
+sac_error sac__cpu_filter_create(const sac_allocator *a, sac_message *msg, struct sac_pool *pool,
+                                 const sac_backend_filter_mesh *mesh, sac_backend_filter **out);
+
+#endif
