@@ -6,7 +6,8 @@ extension                     module          what it holds
 ============================  ==============  ==========================================
 ``.pc2``                      ``pc2``         point cache (Blender, Maya, 3ds Max): positions only
 ``.mdd``                      ``mdd``         point cache (LightWave, Houdini, Blender), big-endian
-``.glb``, ``.gltf``           ``gltf``        glTF 2.0: frames as morph targets + a weights animation
+``.glb``, ``.gltf``           ``gltf``        glTF 2.0: morph targets, skins and node animations
+                                              baked (read); morph targets (written)
 ``.usd``, ``.usda``,          ``usd``         USD: a UsdGeomMesh with time-sampled points
 ``.usdc``
 ``.abc``                      ``alembic``     Alembic: a PolyMesh with animated positions (bpy)
