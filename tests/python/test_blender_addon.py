@@ -77,6 +77,19 @@ def test_armature_animation_round_trip(tmp_path, monkeypatch, addon_zip):
 
 
 @needs_bpy
+def test_paper_mode_export(tmp_path, monkeypatch, addon_zip):
+    """The mode is an export option: the paper's method (its bases capped at n - 1 here)."""
+    params, out = run_addon(tmp_path, monkeypatch, addon_zip, "armature", mode="paper")
+    data = pathlib.Path(params["sac"]).read_bytes()
+    info = sac.info(data)
+    assert info["mode"] == "paper" and info["bases"] <= info["nverts"] - 1
+    faces, decoded = sac.decode(data)
+    assert np.allclose(out["played"], decoded, rtol=0, atol=1e-6)
+    figures = json.loads(str(out["figures"]))
+    assert abs(sac.kg_error(out["scene"].astype(np.float32), decoded) - figures["kg"]) <= 1e-3 * figures["kg"]
+
+
+@needs_bpy
 def test_cloth_simulation_round_trip(tmp_path, monkeypatch, addon_zip):
     params, out = run_addon(tmp_path, monkeypatch, addon_zip, "cloth", target="KG", value=0.5)
     data = pathlib.Path(params["sac"]).read_bytes()

@@ -266,8 +266,8 @@ class ExportSac(bpy.types.Operator, ExportHelper):
             faces, pos = evaluated_frames(context, obj, frames, wm.progress_update)
             pos = _from_blender(pos, self.up).astype("float32")
             options = {"mode": self.mode}
-            if self.mode == "paper":
-                options.update(bases=self.bases, bits=self.bits)
+            if self.mode == "paper":   # at most n - 1 bases on an n-vertex mesh
+                options.update(bases=min(self.bases, max(pos.shape[1] - 1, 1)), bits=self.bits)
             else:
                 key = {"STED": "target_sted", "KG": "target_kg", "BPVF": "target_bpvf", "STEP": "step"}[self.target]
                 options[key] = self.value
