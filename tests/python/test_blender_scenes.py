@@ -7,6 +7,9 @@ bpy (``sac.formats._bpy.run_script``), never imported by pytest's process. It ho
 PARAMS.json holds the operation's arguments, output paths included; arrays come back in .npz
 files. Positions are in Y-up file coordinates (Blender's (X, Y, Z) is the file's (X, Z, -Y)).
 Scenes are kept small (a few hundred vertices, under 20 frames): the tests run on 2 cores.
+
+doc/img/blender_import_drape.png is ``addon`` with kind "import" (the bundled sample encoded
+at STED 0.01, imported by the add-on and rendered with Cycles at its frame 60).
 """
 import json
 import math
