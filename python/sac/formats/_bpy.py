@@ -50,7 +50,10 @@ def python():
     if env is not None:
         return env or None
     if "self" not in _found:
-        _found["self"] = importlib.util.find_spec("bpy") is not None
+        # bpy as a module (a file); inside Blender itself bpy is built in and sys.executable is
+        # Blender's bundled python, which cannot import it
+        spec = importlib.util.find_spec("bpy")
+        _found["self"] = spec is not None and spec.origin not in (None, "built-in")
     if _found["self"]:
         return sys.executable
     return _source_tree_venv()
