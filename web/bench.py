@@ -7,7 +7,9 @@ Prints a Markdown table for bench/README.md ("WebAssembly decoder"). After bash 
 """
 import argparse
 import gzip
+import hashlib
 import json
+import os
 import re
 import pathlib
 import subprocess
@@ -71,7 +73,7 @@ def main():
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--draco-bits", type=int, default=12)
     args = ap.parse_args()
-    subprocess.run(["bash", str(WEB / "build.sh")], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(["bash", str(WEB / "build.sh"), "--simd"], check=True, stdout=subprocess.DEVNULL)
     faces, frames = sac.load(args.input)
     data = sac.encode(faces, frames)
     with tempfile.TemporaryDirectory() as tmp:
@@ -91,12 +93,13 @@ def main():
     b = res["checks"]["bench"]
     t, n = frames.shape[:2]
     nm = WEB / "node_modules"
-    print("%s: %d frames, %d vertices, %d triangles; %s; median of %d runs over all frames"
-          % (pathlib.Path(args.input).name, t, n, len(faces), res["browser"], args.repeats))
+    print("%s: %d frames, %d vertices, %d triangles; %s; median of %d runs over all frames, the decoders "
+          "taking turns; load average %.1f at the end" % (pathlib.Path(args.input).name, t, n, len(faces),
+                                                          res["browser"], args.repeats, os.getloadavg()[0]))
     print()
     print("| decoder (WebAssembly, same page) | ms per frame | frames per second | stream bytes (all frames) |")
     print("|---|---:|---:|---:|")
-    for key, label in (("sac_simd", "libsac, SIMD128 build"), ("sac_plain", "libsac, plain build"),
+    for key, label in (("sac_plain", "libsac, plain build (the package's)"), ("sac_simd", "libsac, SIMD128 build (build.sh --simd)"),
                        ("draco", "draco3d %s (a mesh per frame, %d-bit positions, positions + triangles out)"
                         % (json.loads((nm / "draco3d" / "package.json").read_text())["version"], args.draco_bits)),
                        ("meshopt", "meshoptimizer %s (vertex codec, 16-bit positions, dequantized to float32)"
@@ -107,14 +110,18 @@ def main():
     print("| libsac, native C (Python binding, this machine, for reference) | %.3f | %.0f | %d |"
           % (native, 1e3 / native, len(data)))
     print()
-    print("libsac open (frame 0's mesh, connectivity): %.2f ms (SIMD), %.2f ms (plain)"
-          % (b["sac_simd"]["openMs"], b["sac_plain"]["openMs"]))
+    print("libsac open (frame 0's mesh, connectivity): %.2f ms (plain), %.2f ms (SIMD)"
+          % (b["sac_plain"]["openMs"], b["sac_simd"]["openMs"]))
+    expect = [hashlib.sha256(np.ascontiguousarray(f, dtype=np.float32).tobytes()).hexdigest() for f in sac.decode(data)[1]]
+    builds = res["checks"]["builds"]
+    print("every frame bit-identical to sac.decode's (SHA-256 per frame): plain %s, SIMD %s"
+          % tuple(builds[k]["streams"]["clip"]["frames"] == expect for k in ("plain", "simd")))
     print()
     print("| decoder module | raw bytes | gzip -9 bytes |")
     print("|---|---:|---:|")
-    for label, p in (("libsac sac_decoder_simd.wasm", WEB / "dist" / "sac_decoder_simd.wasm"),
-                     ("libsac sac_decoder_plain.wasm", WEB / "dist" / "sac_decoder_plain.wasm"),
-                     ("libsac sac_decoder_simd.js (emscripten glue)", WEB / "dist" / "sac_decoder_simd.js"),
+    for label, p in (("libsac sac_decoder_plain.wasm", WEB / "dist" / "sac_decoder_plain.wasm"),
+                     ("libsac sac_decoder_simd.wasm", WEB / "dist" / "sac_decoder_simd.wasm"),
+                     ("libsac sac_decoder_plain.js (emscripten glue)", WEB / "dist" / "sac_decoder_plain.js"),
                      ("libsac sac_decoder.js (the API)", WEB / "sac_decoder.js"),
                      ("draco3d draco_decoder.wasm", nm / "draco3d" / "draco_decoder.wasm"),
                      ("draco3d draco_decoder_nodejs.js (glue)", nm / "draco3d" / "draco_decoder_nodejs.js"),

@@ -1,25 +1,28 @@
 #!/usr/bin/env bash
 # Builds libsac's decoder as WebAssembly: meson's decoder-only static library for emscripten
-# (web/emscripten.ini), then emcc links it with src/sac_web.c into two ES-module builds,
-#   web/dist/sac_decoder_plain.{js,wasm}  (WebAssembly MVP: every browser)
-#   web/dist/sac_decoder_simd.{js,wasm}   (-msimd128: chosen by sac_decoder.js where supported)
-# Needs emcc (apt: emscripten) on PATH; incremental (ninja). Usage: bash web/build.sh [builddir]
+# (web/emscripten.ini, in build-wasm-plain/), then emcc links it with src/sac_web.c into an
+# ES module, web/dist/sac_decoder_plain.{js,wasm}. With --simd also a -msimd128 build
+# (build-wasm-simd/, dist/sac_decoder_simd.*; createSacDecoder({ simd: true })), which
+# web/bench.py measures: it decodes slower than the plain one (bench/README.md), so the
+# package's default is the plain build. Needs emcc (apt: emscripten); incremental.
+# Usage: bash web/build.sh [--simd]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export NODE_PATH=/usr/share/nodejs   # emcc's JS optimizer needs Debian's acorn under a non-Debian node
-bdir="${1:-build-wasm}"
+variants=plain
+if [ "${1:-}" = --simd ]; then variants="plain simd"; fi
 out=web/dist
 mkdir -p "$out"
 
-exports='_sac_version_string,_sac_error_name,_sac_context_create,_sac_context_destroy,_sac_context_last_error,'
+exports='_sac_version_string,_sac_error_name,_sac_context_destroy,_sac_context_last_error,'
 exports+='_sac_decoder_create,_sac_decoder_destroy,_sac_decoder_faces,_sac_decoder_next_frame,'
-exports+='_sac_decoder_position,_sac_decoder_seek,_sac_decoder_last_error,_sacweb_info,_malloc,_free'
+exports+='_sac_decoder_position,_sac_decoder_seek,_sac_decoder_last_error,_sacweb_context_create,_sacweb_info,_malloc,_free'
 link_flags=(-O3 --no-entry -sMODULARIZE=1 -sEXPORT_ES6=1 -sEXPORT_NAME=createSacModule
   -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1 -sFILESYSTEM=0 -sTOTAL_STACK=1048576
   "-sEXPORTED_FUNCTIONS=$exports" -sEXPORTED_RUNTIME_METHODS=[] -sINCOMING_MODULE_JS_API=[locateFile,wasmBinary,instantiateWasm])
 
-for variant in plain simd; do
-  dir="$bdir-$variant"
+for variant in $variants; do
+  dir="build-wasm-$variant"
   simd=()
   c_args="['-fno-exceptions']"
   if [ "$variant" = simd ]; then

@@ -1,7 +1,7 @@
 // sac_decoder.js - libsac's decoder (the predictive mode) as WebAssembly, as an ES module.
 //
 //   import { SacDecoder } from './sac_decoder.js';
-//   await SacDecoder.ready;                       // loads dist/sac_decoder_{simd,plain}.wasm
+//   await SacDecoder.ready;                       // loads dist/sac_decoder_plain.wasm
 //   const stream = SacDecoder.open(arrayBuffer);  // a .sac stream (ArrayBuffer or typed array)
 //   const faces = stream.faces();                 // Uint32Array, 3 per triangle
 //   const pos = stream.decodeFrame(i, out);       // Float32Array, 3 per vertex (out optional)
@@ -10,7 +10,7 @@
 // Errors are thrown as SacError: .errorName is the C enum's name ("SAC_ERROR_CORRUPT_STREAM"),
 // .code its value, .message "<name>: <libsac's message>". The decoder-only build refuses
 // paper-mode streams with SAC_ERROR_UNSUPPORTED. Browsers and web workers only (the module
-// fetches its .wasm beside this file, or from the URL given to createSacDecoder).
+// fetches its .wasm from dist/ beside this file, or from the baseUrl given to createSacDecoder).
 
 /** A libsac error: errorName (e.g. "SAC_ERROR_CORRUPT_STREAM"), code (its value), message. */
 export class SacError extends Error {
@@ -27,7 +27,7 @@ export class SacError extends Error {
 const SIMD_PROBE = new Uint8Array([0, 97, 115, 109, 1, 0, 0, 0, 1, 5, 1, 96, 0, 1, 123, 3, 2, 1, 0,
   10, 8, 1, 6, 0, 65, 0, 253, 15, 11]);
 
-/** true if this browser runs WebAssembly SIMD128 (the faster build). */
+/** true if this browser runs WebAssembly SIMD128 (which the optional SIMD build needs). */
 export function simdSupported() {
   try {
     return typeof WebAssembly === 'object' && WebAssembly.validate(SIMD_PROBE);
@@ -164,8 +164,8 @@ class Library {
     this.msg = M._malloc(MSG_SIZE);
     const pctx = M._malloc(4);
     try {
-      const err = M._sac_context_create(0, pctx);
-      if (err) throw new SacError(err, cString(M, M._sac_error_name(err)), 'sac_context_create');
+      const err = M._sacweb_context_create(pctx, this.msg, MSG_SIZE);
+      if (err) throw new SacError(err, cString(M, M._sac_error_name(err)), cString(M, this.msg) || 'sac_context_create');
       this.ctx = M.HEAPU32[pctx >> 2];
     } finally {
       M._free(pctx);
@@ -203,13 +203,15 @@ class Library {
 
 /**
  * A decoder object with its own WebAssembly instance.
- * options.simd: true / false to force a build (default: SIMD128 where the browser has it);
- * options.baseUrl: the folder holding sac_decoder_{simd,plain}.{js,wasm} (default: ./dist/ beside this file).
+ * options.simd: true loads the -msimd128 build (dist/sac_decoder_simd.*, made by
+ * `build.sh --simd`; measured slower than the default plain build, see bench/README.md);
+ * options.baseUrl: the folder holding sac_decoder_*.{js,wasm} (default: ./dist/ beside this file).
  * Returns { ready, open, simd, version }: await ready before open().
  */
 export function createSacDecoder(options = {}) {
   let lib = null;
-  const simd = options.simd === undefined ? simdSupported() : !!options.simd;
+  const simd = !!options.simd;
+  if (simd && !simdSupported()) throw new Error('createSacDecoder: this browser has no WebAssembly SIMD128');
   const base = new URL(options.baseUrl || './dist/', import.meta.url);
   const name = simd ? 'sac_decoder_simd' : 'sac_decoder_plain';
   const ready = import(new URL(name + '.js', base).href).then(async (mod) => {
@@ -229,10 +231,10 @@ export function createSacDecoder(options = {}) {
 }
 
 let shared = null;
-/** The default decoder (SIMD128 where supported), loaded on first use of .ready. */
+/** The default decoder (the plain build), loaded on first use of .ready. */
 export const SacDecoder = {
   get ready() { shared = shared || createSacDecoder(); return shared.ready; },
-  get simd() { return shared ? shared.simd : simdSupported(); },
+  get simd() { return false; },
   get version() { return shared ? shared.version : undefined; },
   open(data) {
     if (!shared) throw new Error('SacDecoder: await SacDecoder.ready before open()');

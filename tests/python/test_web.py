@@ -1,8 +1,8 @@
 """The decoder as WebAssembly (web/) in a real headless browser: Debian's chromium driven by
 puppeteer-core over a static server on 127.0.0.1 (web/test/run_browser.mjs).
 
-Every frame the browser decodes (both builds: plain and SIMD128) must equal sac.decode's bit
-for bit (a SHA-256 per frame of its float32 bytes); a paper-mode stream is refused with
+Every frame the browser decodes (the package's build; web/bench.py also checks the optional
+SIMD128 build's) must equal sac.decode's bit for bit (a SHA-256 per frame of its float32 bytes); a paper-mode stream is refused with
 SAC_ERROR_UNSUPPORTED; damaged streams throw the error sac.decode raises, at the same frame,
 and the page keeps working; the three.js loader's geometry follows the frames; the player's
 screenshot shows a rendered mesh. Set-up: bash web/setup.sh (apt emscripten and chromium,
@@ -28,7 +28,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 WEB = ROOT / "web"
 SAMPLE = ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz"
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-BUILDS = ("plain", "simd")
+BUILDS = ("plain",)
 
 
 def _missing():
@@ -160,10 +160,9 @@ def test_browser_frames_bit_identical(web_run, build, name):
     assert got["outOfRange"]["type"] == "RangeError"
 
 
-def test_browser_uses_simd_where_supported(web_run):
+def test_browser_build_and_version(web_run):
     results = web_run[0]["checks"]
-    assert results["simdSupported"] is True  # chromium has had SIMD128 since 91
-    assert results["builds"]["simd"]["simd"] is True and results["builds"]["plain"]["simd"] is False
+    assert results["builds"]["plain"]["simd"] is False
     assert results["builds"]["plain"]["version"] == sac.__version__
 
 
@@ -291,7 +290,7 @@ def test_browser_peers_decode_the_same_frames(web_run):
     # meshoptimizer keeps the order: the last frame's first vertex, to 16 bits on the frames' box
     peers = frames[:10]
     assert np.abs(peers[-1][0] - np.array(b["meshopt"]["lastPosition"])).max() < 2.0 * np.ptp(peers, axis=(0, 1)).max() / 65535
-    for k in ("sac_plain", "sac_simd", "draco", "meshopt"):
+    for k in ("sac_plain", "draco", "meshopt"):
         assert b[k]["frameMs"] > 0
 
 

@@ -1,9 +1,26 @@
 /*
- * sac_web.c - the one helper the WebAssembly module adds to libsac's C API: the stream's
- * counts as a flat array, so that the JavaScript wrapper (sac_decoder.js) need not know
- * sac_stream_info's layout (which may grow).
+ * sac_web.c - the two helpers the WebAssembly module adds to libsac's C API, so that the
+ * JavaScript wrapper (sac_decoder.js) need not know the layout of sac_context_options or
+ * sac_stream_info (which may grow): a context on the calling thread only, and the stream's
+ * counts as a flat array.
  */
+#include <stddef.h>
 #include <sac.h>
+
+/* sac_context_create with threads = 1 (the module has no shared memory, so it can start no
+ * thread) and the cpu backend; on failure *out is NULL and message (size bytes, may be NULL
+ * when size is 0) says why. */
+__attribute__((used, visibility("default")))
+sac_error sacweb_context_create(sac_context **out, char *message, unsigned size)
+{
+    sac_context_options o;
+    sac_context_options_init(&o);
+    o.threads = 1;
+    o.backend = "cpu";
+    o.error_message = message;
+    o.error_message_size = size;
+    return sac_context_create(&o, out);
+}
 
 /* The fields sacweb_info writes, in this order (sac_decoder.js names them the same way). */
 enum {

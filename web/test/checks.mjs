@@ -1,5 +1,5 @@
 // checks.mjs - what the browser tests measure in the page (run_browser.mjs calls runChecks):
-// every stream of the manifest decoded by each build (plain, SIMD128), each frame's SHA-256,
+// every stream of the manifest decoded by each build it names (plain, simd), each frame's SHA-256,
 // random access and ranges, the errors thrown; the three.js loader's geometry; and, when asked,
 // the decode speed against draco3d's and meshoptimizer's WebAssembly decoders on the same frames.
 // It reports only; tests/python/test_web.py compares the hashes with sac.decode's.
