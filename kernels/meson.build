@@ -13,6 +13,7 @@ kernel_files = files(
   'polar.cl',
   'rotation.cl',
   'projection.cl',
+  'postfilter.cl',
 )
 kernels_embedded = custom_target('kernels_embedded',
   input: [kernel_files, fields_program],

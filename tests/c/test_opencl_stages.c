@@ -5,15 +5,20 @@
  * Tolerances (relative Frobenius norm over the batch, against the C reference):
  *   double 1e-12, float 1e-5. Repeated dense applications must give the same bits (fixed
  *   summation order). The fused encoder frame (sac__opencl_frame_descriptors) against the C
- *   chain, same bounds.
+ *   chain, same bounds. The post-filter's estimate through the OpenCL table against the C
+ *   reference on random rings and frames, and the C reference on 1 and on 2 threads: the same
+ *   bits (tolerance 0: the arithmetic is part of the format).
  * Exits 77 (meson's "skipped") when there is no OpenCL device or libsac has no OpenCL. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "backend/backend.h"
+#include "backend/context.h"
 #include "backend/opencl.h"
 #include "backend/opencl_stages.h"
+#include "predictive/postfilter.h"
 #include "geometry/fields.h"
 #include "geometry/gradient.h"
 #include "spectral/projection.h"
@@ -194,6 +199,76 @@ out:
     free(D1);
 }
 
+/* n vertices with random rings (0..SAC_POSTFILTER_RING distinct neighbours, ascending; some
+ * collinear or coincident, so that fits fail too), cur and k refs with their normals. */
+static void test_postfilter(int *failures, sac_context *cl_ctx)
+{
+    const size_t n = 3000;
+    uint32_t *start = malloc((n + 1) * sizeof *start), *ring = malloc(n * SAC_POSTFILTER_RING * sizeof *ring);
+    double *x = malloc(14 * 3 * n * sizeof *x), *est0 = malloc(3 * n * sizeof *est0), *est1 = malloc(3 * n * sizeof *est1);
+    if (!start || !ring || !x || !est0 || !est1) {
+        check(failures, 0, "allocation", 0, 0);
+        return;
+    }
+    unsigned long long s = 4242;
+    uint32_t at = 0;
+    for (size_t v = 0; v < n; v++) {
+        start[v] = at;
+        uint32_t count = (uint32_t)(uniform(&s) * (SAC_POSTFILTER_RING + 1));
+        if (count > SAC_POSTFILTER_RING) count = SAC_POSTFILTER_RING;
+        uint32_t u = (uint32_t)(uniform(&s) * 40);
+        for (uint32_t i = 0; i < count && u < n; i++, u += 1 + (uint32_t)(uniform(&s) * (double)(n / 40))) ring[at++] = u;
+    }
+    start[n] = at;
+    for (size_t i = 0; i < 14 * 3 * n; i++) x[i] = uniform(&s) - 0.5;
+    for (size_t v = 0; v < n; v += 7) /* a collapsed vertex: all its neighbours' positions in frame 1 equal */
+        for (uint32_t i = start[v]; i < start[v + 1]; i++)
+            for (int r = 0; r < 3; r++) x[3 * n + 3 * (size_t)ring[i] + (size_t)r] = 0.25;
+    const double *cur = x, *ncur = x + 7 * 3 * n, *refs[6], *nrefs[6];
+    for (int j = 0; j < 6; j++) refs[j] = x + (size_t)(1 + j) * 3 * n, nrefs[j] = x + (size_t)(8 + j) * 3 * n;
+    const sac_backend_filter_mesh mesh = {n, start, ring};
+    sac_context *c1 = NULL, *c2 = NULL;
+    sac_context_options o;
+    sac_context_options_init(&o);
+    o.backend = "cpu";
+    o.threads = 1;
+    sac_error err = sac_context_create(&o, &c1);
+    o.threads = 2;
+    if (err == SAC_OK) err = sac_context_create(&o, &c2);
+    sac_context *ctxs[3] = {c1, c2, cl_ctx};
+    const char *names[3] = {"cpu, 1 thread", "cpu, 2 threads", "opencl"};
+    sac_message msg;
+    msg.text[0] = 0;
+    for (size_t k = 0; k <= 6 && err == SAC_OK; k += 3)
+        for (int c = 0; c < 3 && err == SAC_OK; c++) {
+            sac_backend_filter *st = NULL;
+            err = ctxs[c]->be->filter_create(ctxs[c], &msg, &mesh, &st);
+            if (err == SAC_OK) err = ctxs[c]->be->postfilter_estimate(st, &msg, cur, ncur, refs, nrefs, k, est1);
+            if (st) ctxs[c]->be->filter_destroy(st);
+            if (err != SAC_OK) printf("     %s\n", msg.text);
+            if (c == 0) sac__postfilter_estimate_range(&mesh, 0, n, cur, ncur, refs, nrefs, k, est0);
+            size_t differ = 0;
+            for (size_t i = 0; i < 3 * n; i++) differ += memcmp(&est0[i], &est1[i], sizeof *est0) != 0;
+            char what[120];
+            snprintf(what, sizeof what, "post-filter estimate, %zu refs, %s: values not bit-identical", k, names[c]);
+            check(failures, err == SAC_OK && differ == 0, what, (double)differ, 0);
+            if (c == 0 && k == 6) { /* the data exercises the fits: most vertices move */
+                size_t moved = 0;
+                for (size_t i = 0; i < 3 * n; i++) moved += est0[i] != cur[i];
+                check(failures, moved > 3 * n / 2, "post-filter estimate, 6 refs: coordinates moved by a fit",
+                      (double)moved, (double)(3 * n / 2));
+            }
+        }
+    if (err != SAC_OK) check(failures, 0, "the post-filter estimates ran", (double)err, 0);
+    sac_context_destroy(c1);
+    sac_context_destroy(c2);
+    free(start);
+    free(ring);
+    free(x);
+    free(est0);
+    free(est1);
+}
+
 int main(void)
 {
     int failures = 0;
@@ -217,6 +292,20 @@ int main(void)
         test_frame(&failures, cl, dbl);
     }
     sac__opencl_destroy(cl);
+    sac_context_options o;
+    sac_context_options_init(&o);
+    const char *dev = getenv("SAC_TEST_DEVICE");
+    char name[300];
+    snprintf(name, sizeof name, "opencl%s%s", dev ? ":" : "", dev ? dev : "");
+    o.backend = name;
+    sac_context *ctx = NULL;
+    if (sac_context_create(&o, &ctx) == SAC_OK) {
+        printf("context: %s\n", sac_context_backend(ctx));
+        test_postfilter(&failures, ctx);
+    } else {
+        check(&failures, 0, "an OpenCL context", 0, 0);
+    }
+    sac_context_destroy(ctx);
     printf("test_opencl_stages: %s\n", failures ? "FAILED" : "all passed");
     return failures != 0;
 }

@@ -90,14 +90,15 @@ typedef struct sac_backend {
     void (*filter_destroy)(sac_backend_filter *st);
 } sac_backend;
 
-/* The C reference; a NULL ctx is allowed in its *_create (no pool: loops run inline). */
+/* The C reference; a NULL ctx is allowed in its *_create (no pool: loops run inline). Its
+ * post-filter estimate runs on the context's thread pool (ctx->pool). */
 extern const sac_backend sac__backend_cpu;
 #ifdef SAC_HAVE_OPENCL
 /* The OpenCL table (backend/opencl_backend.c): ctx->cl must be open. */
 extern const sac_backend sac__backend_opencl;
 #endif
 
-/* The C reference's post-filter state, for a table that falls back to it. pool may be NULL. */
+/* The C reference's post-filter state with the threads of pool (may be NULL: inline). */
 sac_error sac__cpu_filter_create(const sac_allocator *a, sac_message *msg, struct sac_pool *pool,
                                  const sac_backend_filter_mesh *mesh, sac_backend_filter **out);
 

@@ -7,6 +7,7 @@
 
 #include "backend/context.h"
 #include "common/alloc.h"
+#include "common/pool.h"
 #include "predictive/postfilter.h"
 
 #ifndef SAC_DECODER_ONLY
@@ -144,7 +145,27 @@ sac_error sac__cpu_filter_create(const sac_allocator *a, sac_message *msg, struc
 static sac_error cpu_filter_create(sac_context *ctx, sac_message *msg, const sac_backend_filter_mesh *mesh,
                                    sac_backend_filter **out)
 {
-    return sac__cpu_filter_create(ctx ? ctx->alloc : NULL, msg, NULL, mesh, out);
+    return sac__cpu_filter_create(ctx ? ctx->alloc : NULL, msg, ctx ? ctx->pool : NULL, mesh, out);
+}
+
+/* Vertices per pool task: large enough that a task outweighs its hand-off, small enough that
+ * the tasks spread over the threads. Each vertex is independent, so any split gives the same bits. */
+#define FILTER_CHUNK 256
+
+typedef struct estimate_job {
+    const sac_backend_filter_mesh *mesh;
+    const double *cur, *ncur;
+    const double *const *refs, *const *nrefs;
+    size_t k;
+    double *est;
+} estimate_job;
+
+static void estimate_chunk(void *arg, size_t i, unsigned worker)
+{
+    (void)worker;
+    const estimate_job *j = arg;
+    const size_t v0 = i * FILTER_CHUNK, v1 = v0 + FILTER_CHUNK < j->mesh->n ? v0 + FILTER_CHUNK : j->mesh->n;
+    sac__postfilter_estimate_range(j->mesh, v0, v1, j->cur, j->ncur, j->refs, j->nrefs, j->k, j->est);
 }
 
 static sac_error cpu_postfilter_estimate(sac_backend_filter *st, sac_message *msg, const double *cur,
@@ -152,7 +173,8 @@ static sac_error cpu_postfilter_estimate(sac_backend_filter *st, sac_message *ms
                                          size_t k, double *est)
 {
     (void)msg;
-    sac__postfilter_estimate_range(&st->mesh, 0, st->mesh.n, cur, ncur, refs, nrefs, k, est);
+    estimate_job job = {&st->mesh, cur, ncur, refs, nrefs, k, est};
+    sac__pool_for(st->pool, (st->mesh.n + FILTER_CHUNK - 1) / FILTER_CHUNK, estimate_chunk, &job);
     return SAC_OK;
 }
 

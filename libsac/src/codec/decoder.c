@@ -425,6 +425,7 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (err == SAC_OK && res->filter) {
         d->filter = (unsigned)res->filter;
         err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, d->gop, &d->pf);
+        if (err == SAC_OK) err = sac__postfilter_bind(d->pf, d->ctx, msg); /* the context's backend and threads */
         if (err == SAC_OK && !(d->filt = sac__alloc(d->a, (size_t)d->gop * 3 * n, sizeof(double))))
             err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
     }
