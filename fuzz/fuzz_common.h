@@ -1,4 +1,4 @@
-/* fuzz_common.h - helpers shared by the fuzz targets: a cpu context, and the repair of a
+/* fuzz_common.h - helpers shared by the fuzz targets: a cpu context (3 threads), and the repair of a
  * stream's checksums so that mutations reach the parsers behind them (a mutated byte
  * almost always breaks a crc, and a fuzzer would otherwise test only the crc checks). */
 #ifndef SAC_FUZZ_COMMON_H
@@ -13,11 +13,13 @@
 #include "sac.h"
 #include "common/crc32.h"
 
+/* A cpu context on 3 threads: damaged streams reach the decoder's pool too. */
 static inline sac_context *fuzz_context(void)
 {
     sac_context_options o;
     sac_context_options_init(&o);
     o.backend = "cpu";
+    o.threads = 3;
     sac_context *ctx = NULL;
     if (sac_context_create(&o, &ctx) != SAC_OK) return NULL;
     return ctx;

@@ -4,8 +4,9 @@
  * mutations reach the section parsers, the mesh decoder and the frame decoders; and, when
  * the repair changed it, as given, so that the crc paths run too. Every API call on the
  * decoder is exercised: info, faces, frame-at-a-time decoding to the end, seeking back
- * and forth, whole-stream decoding. The only acceptable outcomes are stream errors
- * (stream_error below); the sanitizers turn anything else into a crash. */
+ * and forth, ranges, whole-stream decoding, on a context of 3 threads. The only
+ * acceptable outcomes are stream errors (stream_error below); the sanitizers turn anything
+ * else into a crash. */
 #include <stdlib.h>
 
 #include "fuzz_common.h"
@@ -65,6 +66,19 @@ static void decode_all(sac_context *ctx, const uint8_t *data, size_t size)
     if (sac_decoder_seek(d, 0) == SAC_OK && sac_decoder_next_frame(d, pos, n3) != SAC_OK) abort();
     if (t > 2 && sac_decoder_seek(d, t / 2) == SAC_OK) (void)sac_decoder_next_frame(d, pos, n3);
     if (sac_decoder_seek(d, t) != SAC_ERROR_INVALID_ARGUMENT) abort();
+    /* a range of the frames that decoded one by one decodes, its last frame as a seek gives it */
+    if (good > 1 && n3 * good <= FUZZ_MAX_FLOATS) {
+        float *range = malloc(n3 * good * sizeof *range), *one = malloc(n3 * sizeof *one);
+        if (!range || !one) abort();
+        const size_t first = good / 3, count = good - first;
+        if (stream_error(ctx, d, sac_decoder_decode_range(d, first, count, range, n3 * count), "sac_decoder_decode_range") != SAC_OK)
+            abort();
+        if (sac_decoder_seek(d, good - 1) != SAC_OK || sac_decoder_next_frame(d, one, n3) != SAC_OK ||
+            memcmp(one, range + (count - 1) * n3, n3 * sizeof *one) != 0)
+            abort();
+        free(range);
+        free(one);
+    }
     sac_decoder_destroy(d);
 
     if (n3 * t <= FUZZ_MAX_FLOATS) {

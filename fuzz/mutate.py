@@ -63,9 +63,13 @@ def worker():
                 sac.info(data)
             except sac.errors.SacError:
                 pass
-            dec = sac.Decoder(data, backend="cpu")
+            dec = sac.Decoder(data, backend="cpu", threads=3)  # damaged streams on the pool too
             for _ in range(dec.nframes):
                 digests.append(hashlib.sha1(dec.next_frame().tobytes()).hexdigest()[:16])
+            if len(digests) > 1:  # a range of frames that decoded gives the same frames
+                got = dec.decode_range(1, len(digests) - 1)
+                if [hashlib.sha1(g.tobytes()).hexdigest()[:16] for g in got] != digests[1:]:
+                    status = "err RANGE_DIFFERS"
             try:
                 dec.next_frame()
                 status = "err NO_END_OF_STREAM"

@@ -9,6 +9,7 @@ c_tests = {
   'golden': 'c/test_golden.c',
   'gop': 'c/test_gop.c',
   'pool': 'c/test_pool.c',
+  'decode_threads': 'c/test_decode_threads.c',
   'pred_order': 'c/test_pred_order.c',
   'input_checks': 'c/test_input_checks.c',
   'fuzz_decode_replay': '../fuzz/replay_decode.c',

@@ -25,7 +25,7 @@ ninja -C build-asan >/dev/null
 ubsan=halt_on_error=1:print_stacktrace=1
 UBSAN_OPTIONS=$ubsan LSAN_OPTIONS="suppressions=$PWD/tools/lsan-pocl.supp" \
   ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=1 meson test -C build-asan --print-errorlogs -t 3
-echo "== sanitizers: pytest (binding, codec, command-line files, mutation, input checks, B-frames, local fits, reorder, both orders kept, intra grid and drift cap, mixed references, temporal filter, vertex steps; no rate-control searches) on the ASan+UBSan library"
+echo "== sanitizers: pytest (binding, codec, command-line files, mutation, input checks, B-frames, local fits, reorder, both orders kept, intra grid and drift cap, mixed references, temporal filter, vertex steps, threads; no rate-control searches) on the ASan+UBSan library"
 # The Python process is not instrumented: the ASan runtime must be loaded first, and CPython's
 # deliberate leaks at exit are not reported. Left out here (they run in both pytest runs
 # below): the rate-control searches, a dozen encodes each of the same code paths. With them
@@ -35,13 +35,14 @@ LD_PRELOAD="$(clang -print-file-name=libclang_rt.asan-x86_64.so)" ASAN_OPTIONS=d
   SAC_LIBRARY="$PWD/build-asan/libsac/libsac.so" python3 -m pytest -q -p no:cacheprovider \
   tests/python/test_binding.py tests/python/test_codec.py tests/python/test_cli_files.py tests/python/test_mutation.py \
   tests/python/test_input_checks.py tests/python/test_gop.py tests/python/test_fits.py tests/python/test_reorder.py \
-  tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py tests/python/test_vertex_steps.py \
+  tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py tests/python/test_vertex_steps.py tests/python/test_threads.py \
   -k "not rate_control and not error_targets and not papers_own_sted and not cost_fewer_bits_at_the_same_sted and not chooses_the_group_size"
-echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the two slowest under valgrind; --fair-sched for the pool's threads)"
+echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the three slowest under valgrind; --fair-sched for the pool's threads)"
 # Excluded: codec (its every-prefix loop, ~7 min under valgrind; test_golden decodes every
 # prefix of two streams instead), spectral (~3 min of eigen solves), opencl_* (PoCL compiles
-# kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp).
-vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*')
+# kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp), decode_threads
+# (four encodes; it runs under ASan above, and the pool's own test, pool, runs here).
+vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads')
 OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
   --wrap="valgrind --fair-sched=yes --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tools/valgrind-pocl.supp" \
   $vg_tests

@@ -414,8 +414,28 @@ SAC_API size_t sac_decoder_position(const sac_decoder *dec);
 SAC_API sac_error sac_decoder_seek(sac_decoder *dec, size_t frame);
 SAC_API size_t sac_decoder_last_error(sac_decoder *dec, char *buf, size_t size);
 
+/* Decodes frames first .. first + count - 1 into positions (capacity in floats, >= count x
+ * nverts x 3; frame first + i at positions + 3 nverts i), as that many sac_decoder_next_frame
+ * calls after sac_decoder_seek(dec, first) would, and leaves the decoder there: the next
+ * frame-at-a-time call returns frame first + count. Predictive mode: the frames decode on the
+ * context's threads (sac_context_options.threads), the same bits for every thread count.
+ * Errors: SAC_ERROR_INVALID_ARGUMENT (NULL dec or positions, count 0, frames past the last),
+ * SAC_ERROR_BUFFER_TOO_SMALL; a damaged frame returns its error, the frames before it in
+ * positions stay valid. Allocates nothing beyond the decoder's own memory. */
+SAC_API sac_error sac_decoder_decode_range(sac_decoder *dec, size_t first, size_t count, float *positions,
+                                           size_t capacity);
+
+/* The most bytes a decoder of the stream info describes (from sac_stream_info_get) allocates
+ * through the context's allocator, from sac_decoder_create to sac_decoder_destroy, on a
+ * context of threads threads (as sac_context_options.threads; 0: the online cores), the
+ * stream's own copy included; the context's own memory is not. Predictive mode only: 0 for a
+ * paper-mode stream (its basis and factorization are not bounded here) or an info that is
+ * NULL or not filled in. */
+SAC_API size_t sac_decoder_estimate_memory(const sac_stream_info *info, unsigned threads);
+
 /* Decodes a whole stream into frames (capacity in floats, >= nframes x nverts x 3) and,
- * if faces is not NULL, the connectivity (faces_capacity uint32 entries). */
+ * if faces is not NULL, the connectivity (faces_capacity uint32 entries), on the context's
+ * threads. */
 SAC_API sac_error sac_decode(sac_context *ctx, const void *data, size_t size, float *frames,
                              size_t capacity, uint32_t *faces, size_t faces_capacity);
 

@@ -3,7 +3,8 @@
  * bitstream or of the decoder's arithmetic fails here; each damaged stream fails with its
  * recorded error after its recorded number of frames, frame by frame and through sac_decode;
  * and every prefix of the valid streams stops with an error, never a crash (run it under
- * ASan or valgrind for the out-of-bounds part).
+ * ASan or valgrind for the out-of-bounds part). All of it on 1 thread and on 7 (the
+ * context's pool: the same bits, the same errors), the prefixes on 1.
  *
  * The folder is argv[1], else $SAC_GOLDEN_DIR, else ../golden next to this source file
  * (meson runs tests from the build root, where __FILE__ is a relative path). */
@@ -224,36 +225,43 @@ int main(int argc, char **argv)
         printf("FAIL: cannot open %s (pass the golden folder as argv[1] or $SAC_GOLDEN_DIR)\n", path);
         return 1;
     }
-    sac_context_options o;
-    sac_context_options_init(&o);
-    o.backend = "cpu";
-    sac_context *ctx = NULL;
-    if (sac_context_create(&o, &ctx) != SAC_OK) {
-        fclose(m);
-        printf("FAIL: no cpu context\n");
-        return 1;
-    }
-    char line[512];
     int valid = 0, damaged = 0;
-    while (fgets(line, sizeof line, m)) {
-        char file[256], expect[64], sha[80];
-        long frames;
-        if (line[0] == '#' || line[0] == '\n') continue;
-        if (sscanf(line, "%255s %63s %ld %79s", file, expect, &frames, sha) != 4) {
-            CHECK(0, "bad manifest line: %s", line);
-            continue;
+    /* every stream on 1 thread and on 7 (the pool's path: the same bits and the same errors) */
+    const unsigned thread_counts[] = {1, 7};
+    for (unsigned tc = 0; tc < 2; tc++) {
+        sac_context_options o;
+        sac_context_options_init(&o);
+        o.backend = "cpu";
+        o.threads = thread_counts[tc];
+        sac_context *ctx = NULL;
+        if (sac_context_create(&o, &ctx) != SAC_OK) {
+            fclose(m);
+            printf("FAIL: no cpu context\n");
+            return 1;
         }
-        int ok = strcmp(expect, "ok") == 0;
-        /* every prefix of the first valid stream of each mode (the slow part) */
-        int prefixes = ok && (strcmp(file, "paper-sheet.sac") == 0 || strcmp(file, "predictive-sheet.sac") == 0);
-        check_entry(ctx, dir, file, expect, frames, sha, prefixes);
-        if (ok) valid++;
-        else damaged++;
+        rewind(m);
+        valid = damaged = 0;
+        char line[512];
+        while (fgets(line, sizeof line, m)) {
+            char file[256], expect[64], sha[80];
+            long frames;
+            if (line[0] == '#' || line[0] == '\n') continue;
+            if (sscanf(line, "%255s %63s %ld %79s", file, expect, &frames, sha) != 4) {
+                CHECK(0, "bad manifest line: %s", line);
+                continue;
+            }
+            int ok = strcmp(expect, "ok") == 0;
+            /* every prefix of the first valid stream of each mode (the slow part; on 1 thread) */
+            int prefixes = tc == 0 && ok && (strcmp(file, "paper-sheet.sac") == 0 || strcmp(file, "predictive-sheet.sac") == 0);
+            check_entry(ctx, dir, file, expect, frames, sha, prefixes);
+            if (ok) valid++;
+            else damaged++;
+        }
+        sac_context_destroy(ctx);
     }
     fclose(m);
-    sac_context_destroy(ctx);
     CHECK(valid >= 3 && damaged >= 10, "the manifest lists %d valid and %d damaged streams", valid, damaged);
-    printf("golden: %d valid streams decode to their hashes, %d damaged ones fail as recorded\n", valid, damaged);
+    printf("golden: %d valid streams decode to their hashes, %d damaged ones fail as recorded, on 1 and 7 threads\n", valid, damaged);
     printf("%s\n", failures ? "FAILED" : "all golden checks passed");
     return failures != 0;
 }

@@ -25,15 +25,16 @@ void sac_context_options_init(sac_context_options *options)
     options->struct_size = sizeof *options;
 }
 
-#define SAC_MAX_THREADS 256
+unsigned sac__threads_online(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n < 1 ? 1 : n > SAC_MAX_THREADS ? SAC_MAX_THREADS : (unsigned)n;
+}
 
 /* The pool size for options.threads: 0 = the online cores; capped at SAC_MAX_THREADS. */
 static unsigned pool_threads(unsigned requested)
 {
-    if (requested == 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        requested = n < 1 ? 1 : n > SAC_MAX_THREADS ? SAC_MAX_THREADS : (unsigned)n;
-    }
+    if (requested == 0) return sac__threads_online();
     return requested > SAC_MAX_THREADS ? SAC_MAX_THREADS : requested;
 }
 

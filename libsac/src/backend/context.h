@@ -20,6 +20,11 @@ struct sac_context {
     sac_pool *pool;            /* the decoders' threads (sac_context_options.threads); owned */
 };
 
+/* The most threads a context's pool has (sac_context_options.threads is capped there). */
+#define SAC_MAX_THREADS 256
+/* The online cores, 1..SAC_MAX_THREADS: the pool's size for threads = 0. */
+unsigned sac__threads_online(void);
+
 /* Records a failure in the context (thread-safe) and returns err. */
 sac_error sac__ctx_fail(sac_context *ctx, sac_error err, const char *fmt, ...)
 #if defined(__GNUC__)

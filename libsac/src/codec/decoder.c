@@ -6,64 +6,19 @@
  * opens, and decoding stops at the damage with its error. Frame 0 and the basis are
  * rebuilt at creation, and the basis is checked against the stream's fingerprint. */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "backend/context.h"
+#include "codec/decoder_state.h"
 #include "paper/decode.h"
 #include "predictive/predictive.h"
 #include "predictive/gop.h"
 #include "predictive/postfilter.h"
 #include "mesh/topology.h"
 #include "common/alloc.h"
-
-struct sac_decoder {
-    sac_context *ctx;
-    const sac_allocator *a;
-    sac_message msg;
-    uint8_t *data;
-    size_t size;
-    sac_header h;
-    sac_stream_info info;
-    uint32_t *faces;
-    uint32_t *ids;         /* predictive mode, connectivity 2: each decoded vertex's input index (else NULL) */
-    double *pos0;          /* M'_0 */
-    double *prev, *cur;    /* the last decoded frame, and scratch */
-    size_t *offset;        /* nframes: where frame i's section starts (i >= 1) */
-    size_t available;      /* frames 0 .. available-1 have intact sections */
-    sac_error damage;      /* why frame `available` cannot be decoded (SAC_OK: none) */
-    char damage_text[SAC_MESSAGE_MAX];
-    size_t next;           /* frame the next sac_decoder_next_frame returns */
-    size_t decoded;        /* frame held in prev + 1 (0: none) */
-    struct sac_session *s;        /* paper mode */
-    sac_pred *pred;        /* predictive mode */
-    double grid_origin[3], grid_step;
-    int fits;              /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
-    double intra_step;     /* predictive mode: frame 0's and the I-frames' grid step (format 1.3) */
-    /* predictive mode: the coding plan (predictive/gop.h) and the decoded frames of the segment
-     * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
-     * residual sizes; hist holds the anchors before seg_a along the anchor chain, nearest
-     * first (a P-frame's second reference, and format 1.6's further references), hist_n of
-     * them, entry j in hist slot (hist_head + j) % hist_cap. */
-    unsigned gop;
-    sac_gop_entry *plan;
-    uint32_t *plan_pos;
-    double *slot, *hist;
-    uint32_t *hist_frame;
-    size_t hist_cap, hist_n, hist_head;
-    unsigned more;         /* format 1.6: the further references a frame may mix in (GRID) */
-    uint32_t *slot_rabs;
-    uint8_t *slot_done;
-    size_t seg_a, seg_b;
-    int seg_valid;
-    size_t intact;
-    sac_postfilter *pf;    /* format 1.8: the post-filter (NULL: the stream has none) */
-    unsigned filter;       /* its passes */
-    double *filt;          /* the output of the segment filt_a .. filt_b, frame filt_a + 1 first */
-    size_t filt_a, filt_b;
-    int filt_valid;
-};
+#include "predictive/batch.h"
 
 /* What the framing scan finds. */
 typedef struct scan_result {
@@ -355,6 +310,7 @@ void sac_decoder_destroy(sac_decoder *d)
     sac__free(a, d->hist_frame);
     sac__free(a, d->slot_rabs);
     sac__free(a, d->slot_done);
+    sac__dec_pred_free(d);
     sac__free(a, d);
 }
 
@@ -403,10 +359,11 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu unexpected bytes at the end of the MESH section", sac__reader_left(&mr));
     if ((err = sac__mesh_check_faces(msg, d->h.nverts, d->h.ntris, d->faces)) != SAC_OK)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "decoded connectivity is invalid: %.400s", msg->text);
-    const size_t n = d->h.nverts, t = d->h.nframes, slots = (size_t)d->gop + 1;
+    if ((err = sac__dec_pred_alloc(d, msg)) != SAC_OK) return err;
+    const size_t n = d->h.nverts, t = d->h.nframes, slots = d->slots;
     d->plan = sac__alloc(d->a, t, sizeof *d->plan);
     d->plan_pos = sac__alloc(d->a, t, sizeof *d->plan_pos);
-    d->slot = sac__alloc(d->a, slots * 3 * n, sizeof(double));
+    d->slot = sac__calloc(d->a, slots * 3 * n, sizeof(double)); /* defined even where a damaged frame stops early */
     d->more = res->more;
     d->hist_cap = res->more > 1 ? res->more : 1;
     d->hist = sac__alloc(d->a, d->hist_cap * 3 * n, sizeof(double));
@@ -504,176 +461,6 @@ sac_error sac_decoder_faces(sac_decoder *d, uint32_t *faces, size_t capacity)
     return SAC_OK;
 }
 
-/* Predictive mode: reads frame f's section and decodes it from refs (NULL: intra) into dst. */
-static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs *refs, double *dst, uint32_t *rabs)
-{
-    if (d->plan_pos[f] >= d->intact)
-        return sac__fail(&d->msg, d->damage, "decoding stopped at frame %zu: %s", f, d->damage_text);
-    sac_reader r, payload;
-    uint8_t type;
-    sac__reader_init(&r, d->data + d->offset[f], d->size - d->offset[f]);
-    sac_error err = sac__section_read(&r, &d->msg, &type, &payload);
-    if (err != SAC_OK) return err;
-    uint32_t stored = sac__get_u32(&payload);
-    if (sac__reader_failed(&payload) || stored != f)
-        return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "expected frame %zu, the stream holds frame %u", f, stored);
-    const int inter = refs || type == SAC_SECTION_RFRAME;
-    unsigned fit = 0, mix = 0;
-    if (inter && d->fits) {
-        fit = sac__get_u8(&payload);
-        mix = fit & SAC_PRED_FIT_MIX;
-        fit &= ~(unsigned)SAC_PRED_FIT_MIX;
-        if (sac__reader_failed(&payload) || fit >= SAC_PRED_FITS)
-            return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: local fit %u (0..%d)", f, fit, SAC_PRED_FITS - 1);
-        if (mix && !(refs && refs->nmore))
-            return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: its fit byte mixes further references it has none of", f);
-    }
-    if (!refs && type == SAC_SECTION_RFRAME) { /* a random-access frame from frame 0 */
-        const sac_pred_refs r0 = {.a = d->pos0, .fit = fit, .fresh = 1};
-        err = sac__pred_inter_decode(d->pred, &d->msg, &r0, &payload, dst, rabs);
-        memset(rabs, 0, d->h.nverts * sizeof *rabs);
-    } else if (!refs) {
-        err = sac__pred_intra_decode(d->a, &d->msg, &payload, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                     d->intra_step, SAC_PRED_CONN_NONE, NULL, dst);
-        memset(rabs, 0, d->h.nverts * sizeof *rabs);
-    } else {
-        sac_pred_refs rf = *refs;
-        rf.fit = fit;
-        if (!mix) rf.nmore = 0;
-        err = sac__pred_inter_decode(d->pred, &d->msg, &rf, &payload, dst, rabs);
-    }
-    if (err == SAC_OK && sac__reader_left(&payload) != 0)
-        err = sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: %zu unexpected trailing bytes", f, sac__reader_left(&payload));
-    return err;
-}
-
-static double *slot_pos(sac_decoder *d, size_t i) { return d->slot + i * 3 * (size_t)d->h.nverts; }
-static uint32_t *slot_rabs(sac_decoder *d, size_t i) { return d->slot_rabs + i * (size_t)d->h.nverts; }
-
-/* Predictive mode: where decoded frame x lies, in the segment's slots or the anchor history;
- * NULL if the decoder does not hold it. */
-static const double *held_frame(sac_decoder *d, uint32_t x)
-{
-    if (d->seg_valid && x >= d->seg_a && x <= d->seg_b && d->slot_done[x - d->seg_a]) return slot_pos(d, x - d->seg_a);
-    for (size_t j = 0; j < d->hist_n; j++) {
-        const size_t hs = (d->hist_head + j) % d->hist_cap;
-        if (d->hist_frame[hs] == x) return d->hist + hs * 3 * (size_t)d->h.nverts;
-    }
-    return NULL;
-}
-
-/* Predictive mode: anchor slot 0 (frame seg_a) becomes the nearest entry of the history. */
-static void hist_push(sac_decoder *d)
-{
-    d->hist_head = (d->hist_head + d->hist_cap - 1) % d->hist_cap;
-    memcpy(d->hist + d->hist_head * 3 * (size_t)d->h.nverts, slot_pos(d, 0), 3 * (size_t)d->h.nverts * sizeof(double));
-    d->hist_frame[d->hist_head] = (uint32_t)d->seg_a;
-    if (d->hist_n < d->hist_cap) d->hist_n++;
-}
-
-/* Predictive mode: decodes plan entry e into slot sl of the current segment. */
-static sac_error pred_decode_entry(sac_decoder *d, const sac_gop_entry *e, size_t sl)
-{
-    if (e->kind == SAC_GOP_INTRA) return pred_decode_frame(d, e->frame, NULL, slot_pos(d, sl), slot_rabs(d, sl));
-    const size_t a = d->seg_a, ia = e->ref_a - a;
-    const double *a2 = e->ref_a2 != SAC_GOP_NONE ? held_frame(d, e->ref_a2) : NULL;
-    if (e->ref_a2 != SAC_GOP_NONE && !a2)
-        return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its second reference is not decoded", (unsigned)e->frame);
-    sac_pred_refs r = {.a = slot_pos(d, ia),
-                       .rabs_a = sac__gop_is_intra(d->h.iframe_period, e->ref_a) ? NULL : slot_rabs(d, ia),
-                       .a2 = a2,
-                       .fresh = sac__gop_fresh_models(e, d->h.iframe_period)};
-    if (e->kind == SAC_GOP_B) {
-        r.b = slot_pos(d, e->ref_b - a);
-        r.alpha = (double)(e->frame - e->ref_a) / (double)(e->ref_b - e->ref_a);
-    }
-    uint32_t more[SAC_PRED_MORE_MAX];
-    r.nmore = (unsigned)sac__gop_more_refs(d->plan, d->plan_pos, e, d->more, more);
-    for (unsigned j = 0; j < r.nmore; j++)
-        if (!(r.more[j] = held_frame(d, more[j])))
-            return sac__fail(&d->msg, SAC_ERROR_INTERNAL, "frame %u: its reference %u is not decoded", (unsigned)e->frame,
-                             (unsigned)more[j]);
-    return pred_decode_frame(d, e->frame, &r, slot_pos(d, sl), slot_rabs(d, sl));
-}
-
-/* Predictive mode: makes anchor a slot 0, with the anchors before it in hist: from the segment
- * held when it ends at a (playback), else from the I-frame at or before a, anchor by anchor. */
-static sac_error pred_enter_segment(sac_decoder *d, size_t a, size_t b)
-{
-    const size_t n3 = 3 * (size_t)d->h.nverts, n = d->h.nverts;
-    sac_error err = SAC_OK;
-    if (!(d->seg_valid && d->seg_a == a)) {
-        if (d->seg_valid && d->seg_b == a && d->slot_done[a - d->seg_a]) {
-            hist_push(d);
-            memmove(slot_pos(d, 0), slot_pos(d, a - d->seg_a), n3 * sizeof(double));
-            memmove(slot_rabs(d, 0), slot_rabs(d, a - d->seg_a), n * sizeof(uint32_t));
-        } else {
-            const unsigned K = d->h.iframe_period;
-            size_t s = K ? a / K * K : 0;
-            d->seg_valid = 0;
-            d->hist_n = 0;
-            if (s == 0) {
-                memcpy(slot_pos(d, 0), d->pos0, n3 * sizeof(double));
-                memset(slot_rabs(d, 0), 0, n * sizeof(uint32_t));
-            } else if ((err = pred_decode_frame(d, s, NULL, slot_pos(d, 0), slot_rabs(d, 0))) != SAC_OK) {
-                return err;
-            }
-            d->seg_a = s;
-            while (d->seg_a < a) { /* the next anchor, into slot 1, then shift */
-                const sac_gop_entry *e = &d->plan[d->plan_pos[d->seg_a + 1]];
-                const size_t next = e->seg_b;
-                if ((err = pred_decode_entry(d, &d->plan[d->plan_pos[next]], 1)) != SAC_OK) return err;
-                hist_push(d);
-                memcpy(slot_pos(d, 0), slot_pos(d, 1), n3 * sizeof(double));
-                memcpy(slot_rabs(d, 0), slot_rabs(d, 1), n * sizeof(uint32_t));
-                d->seg_a = next;
-            }
-        }
-        memset(d->slot_done, 0, (size_t)d->gop + 1);
-        d->slot_done[0] = 1;
-        d->filt_valid = 0;
-    }
-    d->seg_a = a;
-    d->seg_b = b;
-    d->seg_valid = 1;
-    return SAC_OK;
-}
-
-/* Predictive mode: decodes frame f (f >= 1) and returns where it lies. */
-static sac_error pred_frame(sac_decoder *d, size_t f, const double **out)
-{
-    const sac_gop_entry *e = &d->plan[d->plan_pos[f]];
-    if (e->kind == SAC_GOP_INTRA) {
-        /* a random-access frame: start the segment after it at it, so that a seek there
-         * decodes that frame alone (the B-frames before it would need the anchor chain) */
-        const size_t next = f + 1 < d->h.nframes ? d->plan[d->plan_pos[f + 1]].seg_b : f;
-        sac_error err = pred_enter_segment(d, f, next);
-        if (err != SAC_OK) {
-            d->seg_valid = 0;
-            return err;
-        }
-        *out = slot_pos(d, 0);
-        return SAC_OK;
-    }
-    sac_error err = pred_enter_segment(d, e->seg_a, e->seg_b);
-    if (err != SAC_OK) {
-        d->seg_valid = 0;
-        return err;
-    }
-    /* the segment's entries are contiguous in coding order, its anchor first; format 1.8's
-     * filter needs them all */
-    const size_t last = d->pf ? d->plan_pos[e->seg_b] + (e->seg_b - e->seg_a) - 1 : d->plan_pos[f];
-    for (size_t i = d->plan_pos[e->seg_b]; i <= last && err == SAC_OK; i++) {
-        const size_t sl = d->plan[i].frame - d->seg_a;
-        if (!d->slot_done[sl] && (err = pred_decode_entry(d, &d->plan[i], sl)) == SAC_OK) d->slot_done[sl] = 1;
-    }
-    if (err != SAC_OK) return err;
-    *out = slot_pos(d, f - d->seg_a);
-    return SAC_OK;
-}
-
-/* Format 1.8: frame f's output into d->cur, src as decoded: the segment's output, made once
- * from its FILTER section (the segment is decoded: pred_frame). */
 static sac_error pred_filter(sac_decoder *d, size_t f, const double *src)
 {
     const size_t n3 = 3 * (size_t)d->h.nverts, a = d->seg_a, b = d->seg_b, len = b - a;
@@ -702,7 +489,7 @@ static sac_error pred_filter(sac_decoder *d, size_t f, const double *src)
         }
         const double *in[SAC_GOP_MAX + 1];
         double *out[SAC_GOP_MAX];
-        for (size_t i = 0; i <= len; i++) in[i] = slot_pos(d, i);
+        for (size_t i = 0; i <= len; i++) in[i] = sac__dec_slot_pos(d, i);
         for (size_t i = 0; i < len; i++) out[i] = d->filt + i * n3;
         sac__postfilter_segment(d->pf, a, b, b_intra, d->filter, in, NULL, kappa, out);
         d->filt_a = a, d->filt_b = b, d->filt_valid = 1;
@@ -729,7 +516,7 @@ static sac_error decode_one(sac_decoder *d)
         if (d->s) sac__paper_restart(d->s, d->pos0);
     } else if (!d->s) {
         const double *src = NULL;
-        err = pred_frame(d, f, &src);
+        err = sac__dec_pred_frame(d, f, &src);
         if (err == SAC_OK && d->pf) err = pred_filter(d, f, src);
         else if (err == SAC_OK) memcpy(d->cur, src, n3 * sizeof(double));
         if (err != SAC_OK) { /* keep the frame number in the message */
@@ -833,4 +620,43 @@ sac_error sac_decode(sac_context *ctx, const void *data, size_t size, float *fra
     if (err != SAC_OK) sac__ctx_take(ctx, err, &d->msg);
     sac_decoder_destroy(d);
     return err;
+}
+
+sac_error sac_decoder_decode_range(sac_decoder *d, size_t first, size_t count, float *positions, size_t capacity)
+{
+    if (!d || !positions) return SAC_ERROR_INVALID_ARGUMENT;
+    const size_t n3 = 3 * (size_t)d->h.nverts, t = d->h.nframes;
+    if (count == 0 || first >= t || count > t - first)
+        return sac__fail(&d->msg, SAC_ERROR_INVALID_ARGUMENT, "frames %zu .. %zu + %zu are not all among the %zu frames", first,
+                         first, count, t);
+    if (capacity / n3 < count)
+        return sac__fail(&d->msg, SAC_ERROR_BUFFER_TOO_SMALL, "positions needs %zu floats, got %zu", count * n3, capacity);
+    sac_error err = sac_decoder_seek(d, first);
+    for (size_t i = 0; i < count && err == SAC_OK; i++) err = sac_decoder_next_frame(d, positions + i * n3, n3);
+    return err;
+}
+
+/* What sac_decoder_create and decoding allocate (see sac.h), term by term: the stream's copy
+ * and framing, the decoded frames the decoder holds, the predictor's plan, the post-filter,
+ * the passes' arrays, and a bound on the temporaries of creation (the plan's construction,
+ * frame 0's decoding) and on the fixed-size structs. */
+size_t sac_decoder_estimate_memory(const sac_stream_info *info, unsigned threads)
+{
+    if (!info_ok(info) || info->struct_size < offsetof(sac_stream_info, temporal_filter) + sizeof info->temporal_filter ||
+        info->mode != SAC_MODE_PREDICTIVE || info->nverts == 0)
+        return 0;
+    if (threads == 0) threads = sac__threads_online();
+    if (threads > SAC_MAX_THREADS) threads = SAC_MAX_THREADS;
+    const double n = (double)info->nverts, m = (double)info->ntris, t = (double)info->nframes;
+    const double gop = info->gop ? info->gop : 1, slots = gop + (threads > 1 ? 2 : 1);
+    const double hist = info->mixed_refs > 1 ? info->mixed_refs : 1, filter = info->temporal_filter ? 1 : 0;
+    double bytes = (double)info->bytes_total + t * (2 * sizeof(size_t) + sizeof(sac_gop_entry) + sizeof(uint32_t));
+    bytes += 24 * m;                                   /* the faces: the decoder's and the plan's */
+    bytes += n * (3 * 24 + 4);                         /* frame 0, the output and its scratch, the ids */
+    bytes += n * (slots * (24 + 4) + hist * 24 + 4 * hist / n); /* the slots and the history */
+    bytes += (double)sac__pred_bytes(info->nverts, info->ntris);                     /* the plan */
+    bytes += filter * n * (4 + 4 * SAC_POSTFILTER_RING + (gop + 1) * 24 + gop * 24 + 24 + gop * 24); /* the filter */
+    bytes += (double)sac__dec_pred_alloc_bytes(info->nverts, (unsigned)gop, threads);
+    bytes += 96 * n + 16 * m + 32 * t + 160 * 1024;   /* temporaries and structs */
+    return bytes >= (double)SIZE_MAX ? SIZE_MAX : (size_t)bytes;
 }

@@ -160,8 +160,36 @@ typedef struct sac_pred_refs {
  * afford more). */
 sac_error sac__pred_inter_encode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, const double *target,
                                  double dz_scale, sac_writer *w, double *out, uint32_t *rabs_out);
-sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, sac_reader *r, double *out,
-                                 uint32_t *rabs_out);
+
+/* The decoder's side of an inter-coded frame, in two passes, so that several frames (and the
+ * next frame's residuals) can be reconstructed at once (predictive/batch.c). The residuals
+ * depend on the decoded neighbours' residual sizes and the reference's, never on positions:
+ * pass 1 (sac__pred_residuals_decode) range-decodes them all, in the order, with p's models,
+ * which carry from frame to frame (call it for the frames in coding order); pass 2
+ * (sac__pred_reconstruct) predicts each vertex from the decoded part of the frame and adds
+ * its residual. Both give exactly the positions of the single pass they replace. */
+typedef struct sac_pred_frame {
+    double *pos;      /* n x 3: the decoded frame (pass 2 writes it) */
+    uint32_t *rabs;   /* n: |residual| summed over the axes (pass 1) */
+    int8_t *qs;       /* n x 3: each residual clamped to -2..2 (pass 1) */
+    int64_t *q;       /* n x 3, by order position: the residuals (pass 1) */
+    size_t count;     /* pass 1: vertices (in the order) whose residuals decoded; n unless err */
+    sac_error err;    /* pass 1: SAC_ERROR_CORRUPT_STREAM if order[count]'s residual is out of range */
+    sac_error rc;     /* pass 1: the range decoder's status after the frame */
+} sac_pred_frame;
+/* Pass 1 of the frame predicted from refs, its residual block read from r; fr's arrays are
+ * the caller's (refs->rabs_a, when not NULL, must hold the reference's pass-1 rabs). Sets
+ * fr->count, err and rc; never fails otherwise. */
+void sac__pred_residuals_decode(sac_pred *p, const sac_pred_refs *refs, sac_reader *r, sac_pred_frame *fr);
+/* Pass 2: fr->pos for the first fr->count vertices of the order, from refs (every frame it
+ * points at decoded) and fr's pass-1 arrays; normal: n x 3 scratch of the caller's. p is only
+ * read, so calls for different frames may run at once. Returns how many vertices it built:
+ * fewer than fr->count where a position is not finite (the stream is damaged). */
+size_t sac__pred_reconstruct(const sac_pred *p, const sac_pred_refs *refs, const sac_pred_frame *fr, double *normal);
+/* The frame's status after both passes, in the order a single pass meets the errors: a
+ * non-finite position (built < fr->count), then a residual out of range, then the range
+ * decoder's; the message into msg. */
+sac_error sac__pred_frame_status(const sac_pred *p, sac_message *msg, const sac_pred_frame *fr, size_t built);
 
 /* Mean edge length of a mesh (the unit of the default step). */
 double sac__mean_edge_length(size_t ntris, const uint32_t *faces, const double *pos);

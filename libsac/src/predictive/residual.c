@@ -90,34 +90,70 @@ void sac__pred_frame_end(const sac_pred *p, double *out, uint32_t *rabs_out)
     if (rabs_out) memcpy(rabs_out, p->rabs, p->n * sizeof *rabs_out);
 }
 
-sac_error sac__pred_inter_decode(sac_pred *p, sac_message *msg, const sac_pred_refs *refs, sac_reader *r, double *out,
-                                 uint32_t *rabs_out)
+void sac__pred_residuals_decode(sac_pred *p, const sac_pred_refs *refs, sac_reader *r, sac_pred_frame *fr)
 {
     sac_rc_decoder dec;
     sac__rc_dec_init(&dec, r);
-    p->refs = refs;
-    const int set = sac__pred_frame_begin(p);
-    sac_error err = SAC_OK;
-    for (size_t k = 0; k < p->n && err == SAC_OK; k++) {
+    const int set = refs->b != NULL;
+    if (p->coder < 1 || refs->fresh) sac__pred_models_init(p, set);
+    /* the contexts read p's frame state: this frame's arrays for the pass */
+    uint32_t *rabs = p->rabs;
+    int8_t *qs = p->qs;
+    p->refs = refs, p->rabs = fr->rabs, p->qs = fr->qs;
+    fr->count = p->n;
+    fr->err = SAC_OK;
+    for (size_t k = 0; k < p->n && fr->err == SAC_OK; k++) {
         const uint32_t v = p->order[k];
-        double pred[3], B[9];
-        sac__pred_predict(p, k, pred);
-        sac__pred_local_frame(p, v, B);
         sac_eg_model *model;
         sac_rc_bit *sg[3];
         sac__pred_contexts(p, set, k, v, &model, sg);
-        int64_t q[3];
-        for (int c = 0; c < 3 && err == SAC_OK; c++) {
+        int64_t *q = fr->q + 3 * k;
+        uint32_t rsum = 0;
+        for (int c = 0; c < 3; c++) {
             q[c] = sac__eg_decode_signed_ctx(&dec, &model[c], sg[c]);
-            if (q[c] > Q_LIMIT || q[c] < -Q_LIMIT)
-                err = sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "vertex %u: residual out of range", (unsigned)v);
+            if (q[c] > Q_LIMIT || q[c] < -Q_LIMIT) {
+                fr->count = k;
+                fr->err = SAC_ERROR_CORRUPT_STREAM;
+                break;
+            }
+            const int64_t ad = q[c] < 0 ? -q[c] : q[c];
+            rsum += ad > 1000000 ? 1000000u : (uint32_t)ad;
+            fr->qs[3 * (size_t)v + (size_t)c] = (int8_t)(q[c] > 1 ? 2 : q[c] < -1 ? -2 : q[c]);
         }
-        if (err == SAC_OK) err = sac__pred_store(p, msg, v, pred, B, p->step * sac__pred_vertex_scale(p, v), q);
+        fr->rabs[v] = rsum;
     }
-    p->refs = NULL;
-    if (err != SAC_OK) return err;
-    sac__pred_frame_end(p, out, rabs_out);
-    err = sac__rc_dec_status(&dec);
-    if (err != SAC_OK) return sac__fail(msg, err, "the residual block is %s", err == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");
+    p->refs = NULL, p->rabs = rabs, p->qs = qs;
+    fr->rc = sac__rc_dec_status(&dec);
+}
+
+size_t sac__pred_reconstruct(const sac_pred *p, const sac_pred_refs *refs, const sac_pred_frame *fr, double *normal)
+{
+    /* a view of p: the plan shared (read only), the frame state this frame's */
+    sac_pred view = *p;
+    view.refs = refs, view.cur = fr->pos, view.rabs = fr->rabs, view.qs = fr->qs, view.normal = normal;
+    sac__vertex_normals(p->n, p->m, p->faces, refs->a, normal);
+    for (size_t k = 0; k < fr->count; k++) {
+        const uint32_t v = p->order[k];
+        double pred[3], B[9];
+        sac__pred_predict(&view, k, pred);
+        sac__pred_local_frame(&view, v, B);
+        const double vstep = p->step * sac__pred_vertex_scale(p, v);
+        const int64_t *q = fr->q + 3 * k;
+        double x[3];
+        for (int r = 0; r < 3; r++) {
+            x[r] = pred[r] + vstep * (B[3 * r] * (double)q[0] + B[3 * r + 1] * (double)q[1] + B[3 * r + 2] * (double)q[2]);
+            if (!isfinite(x[r])) return k;
+        }
+        memcpy(fr->pos + 3 * (size_t)v, x, sizeof x);
+    }
+    return fr->count;
+}
+
+sac_error sac__pred_frame_status(const sac_pred *p, sac_message *msg, const sac_pred_frame *fr, size_t built)
+{
+    if (built < fr->count) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "vertex %u: position not finite", (unsigned)p->order[built]);
+    if (fr->err != SAC_OK) return sac__fail(msg, fr->err, "vertex %u: residual out of range", (unsigned)p->order[fr->count]);
+    if (fr->rc != SAC_OK)
+        return sac__fail(msg, fr->rc, "the residual block is %s", fr->rc == SAC_ERROR_TRUNCATED_STREAM ? "truncated" : "corrupt");
     return SAC_OK;
 }

@@ -1,0 +1,220 @@
+/* test_decode_threads.c - the predictive decoder on the context's pool: every frame decodes
+ * to the same bits with 1, 2 and 7 threads, whole-stream (sac_decode), frame by frame and
+ * through sac_decoder_decode_range with random seeks and frame-at-a-time calls between the
+ * ranges, with the temporal filter on and off, mixed references, I-frames and P-frames only;
+ * the range call's argument errors; a decoder starts no thread (the process's thread count
+ * is the context's); sac_decoder_estimate_memory bounds what a decoder allocates (counted
+ * through the allocator hooks), within a factor of 2. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "sac.h"
+
+#ifndef SIDE
+#define SIDE 18
+#endif
+#define FRAMES 37
+
+/* A bumpy sheet under a travelling wave, twisting: SIDE x SIDE vertices. */
+static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
+{
+    const size_t n = SIDE * SIDE, m = 2 * (SIDE - 1) * (SIDE - 1);
+    uint32_t *F = malloc(3 * m * sizeof *F);
+    float *X = malloc(FRAMES * 3 * n * sizeof *X);
+    size_t j = 0;
+    for (uint32_t y = 0; y + 1 < SIDE; y++)
+        for (uint32_t x = 0; x + 1 < SIDE; x++) {
+            const uint32_t v = y * SIDE + x;
+            F[3 * j] = v, F[3 * j + 1] = v + 1, F[3 * j + 2] = v + SIDE, j++;
+            F[3 * j] = v + 1, F[3 * j + 1] = v + SIDE + 1, F[3 * j + 2] = v + SIDE, j++;
+        }
+    for (size_t f = 0; f < FRAMES; f++)
+        for (size_t v = 0; v < n; v++) {
+            const double u = (double)(v % SIDE) / SIDE, w = (double)(v / SIDE) / SIDE, t = 0.07 * (double)f;
+            const double c = cos(0.8 * t * u), s = sin(0.8 * t * u);
+            const double z = 0.15 * sin(6.0 * u - 2.0 * t) + 0.05 * cos(9.0 * w + t) + 0.02 * sin(31.0 * u * w);
+            float *p = X + 3 * (f * n + v);
+            p[0] = (float)u, p[1] = (float)(c * w - s * z), p[2] = (float)(s * w + c * z);
+        }
+    *faces_out = F, *ntris = m, *frames_out = X;
+}
+
+static sac_context *context(unsigned threads, const sac_allocator *a)
+{
+    sac_context_options o;
+    sac_context_options_init(&o);
+    o.backend = "cpu";
+    o.threads = threads;
+    o.allocator = a;
+    sac_context *ctx = NULL;
+    CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a cpu context of %u threads", threads);
+    return ctx;
+}
+
+/* The process's threads (Linux: /proc/self/status), 0 where unknown. */
+static unsigned process_threads(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    unsigned t = 0;
+    while (f && fgets(line, sizeof line, f))
+        if (sscanf(line, "Threads: %u", &t) == 1) break;
+    if (f) fclose(f);
+    return t;
+}
+
+static uint32_t rng_state = 12345;
+static uint32_t rnd(uint32_t below)
+{
+    rng_state = rng_state * 1664525u + 1013904223u;
+    return (rng_state >> 8) % below;
+}
+
+/* Decodes data on threads threads three ways and compares every frame with ref bit for bit. */
+static void check_threads(const char *what, const void *data, size_t size, const float *ref, size_t n, unsigned threads)
+{
+    const size_t n3 = 3 * n;
+    sac_context *ctx = context(threads, NULL);
+    if (!ctx) return;
+    const unsigned before = process_threads();
+    float *all = malloc(FRAMES * n3 * sizeof *all);
+    CHECK(sac_decode(ctx, data, size, all, FRAMES * n3, NULL, 0) == SAC_OK, "%s, %u threads: sac_decode", what, threads);
+    CHECK(memcmp(all, ref, FRAMES * n3 * sizeof *all) == 0, "%s, %u threads: sac_decode differs from 1 thread", what, threads);
+    sac_decoder *d = NULL;
+    CHECK(sac_decoder_create(ctx, data, size, &d) == SAC_OK, "%s: decoder", what);
+    if (d) {
+        for (int round = 0; round < 12; round++) {
+            const size_t first = rnd(FRAMES), count = 1 + rnd((uint32_t)(FRAMES - first));
+            memset(all, 0, count * n3 * sizeof *all);
+            sac_error e = sac_decoder_decode_range(d, first, count, all, count * n3);
+            CHECK(e == SAC_OK && memcmp(all, ref + first * n3, count * n3 * sizeof *all) == 0,
+                  "%s, %u threads: frames %zu + %zu (error %d)", what, threads, first, count, e);
+            CHECK(sac_decoder_position(d) == first + count, "%s: after a range, position %zu", what, sac_decoder_position(d));
+            if (first + count < FRAMES) { /* frame-at-a-time goes on from there */
+                e = sac_decoder_next_frame(d, all, n3);
+                CHECK(e == SAC_OK && memcmp(all, ref + (first + count) * n3, n3 * sizeof *all) == 0, "%s: next frame after a range", what);
+            }
+            const size_t g = rnd(FRAMES);
+            e = sac_decoder_seek(d, g);
+            if (e == SAC_OK) e = sac_decoder_next_frame(d, all, n3);
+            CHECK(e == SAC_OK && memcmp(all, ref + g * n3, n3 * sizeof *all) == 0, "%s, %u threads: seek to %zu", what, threads, g);
+        }
+        CHECK(sac_decoder_decode_range(d, 0, 0, all, n3) == SAC_ERROR_INVALID_ARGUMENT, "a range of 0 frames");
+        CHECK(sac_decoder_decode_range(d, FRAMES - 2, 3, all, 3 * n3) == SAC_ERROR_INVALID_ARGUMENT, "a range past the end");
+        CHECK(sac_decoder_decode_range(d, 0, 2, all, 2 * n3 - 1) == SAC_ERROR_BUFFER_TOO_SMALL, "a range's buffer too small");
+        CHECK(sac_decoder_decode_range(d, 0, 1, NULL, n3) == SAC_ERROR_INVALID_ARGUMENT, "a NULL range buffer");
+    }
+    const unsigned during = process_threads();
+    CHECK(before == during, "%s: the decoder started threads (%u before, %u after)", what, before, during);
+    CHECK(during == 0 || during >= threads, "%s: %u process threads for a context of %u", what, during, threads);
+    sac_decoder_destroy(d);
+    sac_context_destroy(ctx);
+    free(all);
+}
+
+/* Bytes allocated now and at most, through the hooks (a header before each block keeps its size). */
+typedef struct counter {
+    size_t now, peak;
+} counter;
+static void *count_alloc(void *user, size_t size)
+{
+    counter *c = user;
+    size_t *p = malloc(size + 16);
+    if (!p) return NULL;
+    p[0] = size;
+    c->now += size;
+    if (c->now > c->peak) c->peak = c->now;
+    return (char *)p + 16;
+}
+static void count_free(void *user, void *ptr)
+{
+    if (!ptr) return;
+    counter *c = user;
+    size_t *p = (size_t *)((char *)ptr - 16);
+    c->now -= p[0];
+    free(p);
+}
+
+static void check_memory(const char *what, const void *data, size_t size, size_t n, unsigned threads)
+{
+    counter c = {0, 0};
+    const sac_allocator a = {count_alloc, count_free, &c};
+    sac_context *ctx = context(threads, &a);
+    if (!ctx) return;
+    sac_stream_info info;
+    memset(&info, 0, sizeof info);
+    info.struct_size = sizeof info;
+    CHECK(sac_stream_info_get(data, size, &info, NULL, 0) == SAC_OK, "%s: info", what);
+    const size_t base = c.now;
+    c.peak = base;
+    sac_decoder *d = NULL;
+    float *frame = malloc(3 * n * sizeof *frame);
+    CHECK(sac_decoder_create(ctx, data, size, &d) == SAC_OK, "%s: decoder", what);
+    while (d && sac_decoder_next_frame(d, frame, 3 * n) == SAC_OK) {}
+    if (d) sac_decoder_seek(d, FRAMES / 2), sac_decoder_next_frame(d, frame, 3 * n);
+    sac_decoder_destroy(d);
+    const size_t peak = c.peak - base, est = sac_decoder_estimate_memory(&info, threads);
+    CHECK(c.now == base, "%s: the decoder left %zu bytes allocated", what, c.now - base);
+    CHECK(peak <= est && est <= 2 * peak, "%s, %u threads: peak %zu bytes, estimate %zu (want peak <= estimate <= 2 peak)",
+          what, threads, peak, est);
+    printf("%s, %u threads: peak %zu bytes, estimate %zu\n", what, threads, peak, est);
+    free(frame);
+    sac_context_destroy(ctx);
+}
+
+int main(void)
+{
+    uint32_t *F;
+    size_t m;
+    float *X;
+    make_sheet(&F, &m, &X);
+    const size_t n = SIDE * SIDE;
+    struct {
+        const char *what;
+        int filter, mixed, gop;
+        unsigned period;
+    } cases[] = {
+        {"filter on", 0, 0, 0, 0},
+        {"filter off", -1, 0, 0, 0},
+        {"mixed refs 4, I-frames every 16, groups of 4", 0, 4, 4, 16},
+        {"P-frames only", -1, 0, 1, 0},
+    };
+    sac_context *enc_ctx = context(1, NULL);
+    for (size_t c = 0; c < sizeof cases / sizeof *cases && enc_ctx; c++) {
+        sac_encode_options o;
+        sac_encode_options_init(&o);
+        o.step = 0.05;
+        o.temporal_filter = cases[c].filter;
+        o.mixed_refs = cases[c].mixed;
+        o.gop = (unsigned)cases[c].gop;
+        o.iframe_period = cases[c].period;
+        void *data = NULL;
+        size_t size = 0;
+        sac_error e = sac_encode(enc_ctx, &o, n, m, FRAMES, F, X, &data, &size, NULL, NULL);
+        CHECK(e == SAC_OK, "%s: encode (%d)", cases[c].what, e);
+        if (e != SAC_OK) continue;
+        float *ref = malloc(FRAMES * 3 * n * sizeof *ref);
+        sac_context *one = context(1, NULL);
+        sac_decoder *d = NULL;
+        CHECK(one && sac_decoder_create(one, data, size, &d) == SAC_OK, "%s: decoder on 1 thread", cases[c].what);
+        for (size_t f = 0; d && f < FRAMES; f++)
+            CHECK(sac_decoder_next_frame(d, ref + 3 * n * f, 3 * n) == SAC_OK, "%s: frame %zu on 1 thread", cases[c].what, f);
+        sac_decoder_destroy(d);
+        sac_context_destroy(one);
+        check_threads(cases[c].what, data, size, ref, n, 2);
+        check_threads(cases[c].what, data, size, ref, n, 7);
+        check_memory(cases[c].what, data, size, n, 1);
+        check_memory(cases[c].what, data, size, n, 7);
+        free(ref);
+        sac_free(enc_ctx, data);
+    }
+    sac_context_destroy(enc_ctx);
+    sac_stream_info none;
+    memset(&none, 0, sizeof none);
+    CHECK(sac_decoder_estimate_memory(&none, 1) == 0 && sac_decoder_estimate_memory(NULL, 1) == 0, "estimate of no stream");
+    free(F);
+    free(X);
+    return failures != 0;
+}
