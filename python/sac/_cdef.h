@@ -39,6 +39,7 @@ typedef struct sac_context_options {
     const char *backend;
     char *error_message;
     size_t error_message_size;
+    unsigned threads;
 } sac_context_options;
 
 void sac_context_options_init(sac_context_options *options);
@@ -175,6 +176,10 @@ size_t sac_decoder_position(const sac_decoder *dec);
 
 sac_error sac_decoder_seek(sac_decoder *dec, size_t frame);
 size_t sac_decoder_last_error(sac_decoder *dec, char *buf, size_t size);
+
+sac_error sac_decoder_decode_range(sac_decoder *dec, size_t first, size_t count, float *positions,
+                                   size_t capacity);
+size_t sac_decoder_estimate_memory(const sac_stream_info *info, unsigned threads);
 
 sac_error sac_decode(sac_context *ctx, const void *data, size_t size, float *frames,
                              size_t capacity, uint32_t *faces, size_t faces_capacity);

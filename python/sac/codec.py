@@ -211,10 +211,12 @@ def info(data):
 
 
 class Decoder:
-    """Frame-at-a-time decoding: iterate for (n, 3) float32 frames; seek(i) for random access."""
+    """Frame-at-a-time decoding: iterate for (n, 3) float32 frames; seek(i) for random access;
+    decode_range(first, count) for several frames at once. threads: as sac.Context's (a new
+    context's; None: one per core), not with context=."""
 
-    def __init__(self, data, *, context=None, backend="auto"):
-        self._ctx = as_context(context, backend)
+    def __init__(self, data, *, context=None, backend="auto", threads=None):
+        self._ctx = as_context(context, backend, threads)
         buf = _data_buffer(data)
         out = ffi.new("sac_decoder **")
         check(lib.sac_decoder_create(self._ctx.ptr, buf, len(buf), out), self._ctx.ptr)
@@ -257,6 +259,22 @@ class Decoder:
                                                out.size))
         return out
 
+    def decode_range(self, first, count, out=None):
+        """Decodes frames first .. first + count - 1 into `out` (a C-contiguous float32
+        (count, n, 3) array; a new one if None) on the context's threads and returns it; the
+        next next_frame() then returns frame first + count. ValueError for frames past the
+        last or a wrong `out`."""
+        first, count = int(first), int(count)
+        if count < 1 or first < 0 or first + count > self.nframes:
+            raise ValueError("frames %d .. %d are not all among the %d frames" % (first, first + count - 1, self.nframes))
+        if out is None:
+            out = np.empty((count, self.nverts, 3), dtype=np.float32)
+        elif out.dtype != np.float32 or out.shape != (count, self.nverts, 3) or not out.flags.c_contiguous:
+            raise ValueError("out must be a C-contiguous float32 array of shape (%d, %d, 3)" % (count, self.nverts))
+        self._check(lib.sac_decoder_decode_range(self._ptr, first, count,
+                                                 ffi.from_buffer("float[]", out, require_writable=True), out.size))
+        return out
+
     def __iter__(self):
         while self.position < self.nframes:
             yield self.next_frame()
@@ -268,11 +286,12 @@ class Decoder:
             self._ptr = None
 
 
-def decode(data, *, context=None, backend="auto", progress=None):
+def decode(data, *, context=None, backend="auto", progress=None, threads=None):
     """Decompresses a stream: bytes -> (faces (m, 3) int32, frames (t, n, 3) float32).
 
-    progress: callable(done, total) called after each frame, or True for a tqdm bar."""
-    dec = Decoder(data, context=context, backend=backend)
+    progress: callable(done, total) called after each frame, or True for a tqdm bar.
+    threads: as sac.Context's (None: one per core); not with context=."""
+    dec = Decoder(data, context=context, backend=backend, threads=threads)
     frames = np.empty((dec.nframes, dec.nverts, 3), dtype=np.float32)
     progress = _progress.make(progress, "decode")   # callable(done, total), or True for a bar
     for i in range(dec.nframes):

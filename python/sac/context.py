@@ -19,15 +19,21 @@ def backends():
 class Context:
     """A libsac context on one backend: "cpu", "opencl", "auto" (default) or "opencl:<name>".
 
+    threads: the threads its decoders run on, the caller's included (0, the default: one per
+    online core; 1: no thread started; at most 256). They start with the context and stop
+    with it; every thread count decodes the same bits.
+
     A context may be shared between threads. It is released when garbage-collected, or at
     once with close() / a with-block.
     """
 
-    def __init__(self, backend="auto"):
+    def __init__(self, backend="auto", *, threads=0):
         if not isinstance(backend, str):
             raise TypeError("backend must be a str, got %r" % type(backend).__name__)
+        threads = _threads(threads)
         opts = ffi.new("sac_context_options *")
         lib.sac_context_options_init(opts)
+        opts.threads = threads
         name = ffi.new("char[]", backend.encode())
         message = ffi.new("char[]", 4096)
         opts.backend = name
@@ -68,13 +74,25 @@ class Context:
         return "sac.Context(%r)" % (self.backend if self._ptr is not None else "closed")
 
 
-def as_context(context=None, backend="auto"):
-    """`context` if given (it must be a Context), else a new Context(backend)."""
+def _threads(threads):
+    """threads as an int in 0..2**32-1 (TypeError, ValueError)."""
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+        raise TypeError("threads must be an int, got %r" % type(threads).__name__)
+    if not 0 <= int(threads) < 2 ** 32:
+        raise ValueError("threads must be 0 (one per core) or a positive count, got %d" % threads)
+    return int(threads)
+
+
+def as_context(context=None, backend="auto", threads=None):
+    """`context` if given (it must be a Context; threads must then be None: a context's threads
+    are fixed when it is made), else a new Context(backend, threads=threads or 0)."""
     if context is not None:
         if not isinstance(context, Context):
             raise TypeError("context must be a sac.Context")
+        if threads is not None:
+            raise ValueError("threads belong to the context: pass threads= to sac.Context, not with context=")
         return context
-    return Context(backend)
+    return Context(backend, threads=0 if threads is None else threads)
 
 
 def _precision(precision):
