@@ -8,14 +8,22 @@ fields_program = custom_target('fields_program',
   command: [python3, '-c',
     'import sys; open(sys.argv[1], "wb").write(bytes([10]).join(open(p, "rb").read() for p in sys.argv[2:]))',
     '@OUTPUT@', '@INPUT@'])
+# postfilter.cl calls local_fit.cl's lf_inverse3 (the one copy of sac__inverse3 on the
+# device): the embedded program "postfilter" is the two files in a row, the same way.
+postfilter_program = custom_target('postfilter_program',
+  input: files('local_fit.cl', 'postfilter.cl'),
+  output: 'postfilter.cl',
+  command: [python3, '-c',
+    'import sys; open(sys.argv[1], "wb").write(bytes([10]).join(open(p, "rb").read() for p in sys.argv[2:]))',
+    '@OUTPUT@', '@INPUT@'])
 kernel_files = files(
   'gradient.cl',
   'polar.cl',
   'rotation.cl',
   'projection.cl',
-  'postfilter.cl',
+  'local_fit.cl',
 )
 kernels_embedded = custom_target('kernels_embedded',
-  input: [kernel_files, fields_program],
+  input: [kernel_files, fields_program, postfilter_program],
   output: ['kernels_embedded.c', 'kernels_embedded.h'],
   command: [python3, files('../tools/embed_cl.py'), '@OUTPUT0@', '@OUTPUT1@', '@INPUT@'])

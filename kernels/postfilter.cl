@@ -6,7 +6,9 @@
  * comparisons (correctly rounded in double in OpenCL C), FP_CONTRACT OFF so that no
  * multiply-add is fused. On a device that honours that (PoCL does), the result is the C
  * path's bit for bit. Double only: the host builds it only for a device with cl_khr_fp64
- * (-DSAC_FP64) and runs the C reference otherwise. OpenCL C 1.2; no printf.
+ * (-DSAC_FP64) and runs the C reference otherwise. The embedded program "postfilter" is
+ * local_fit.cl followed by this file (kernels/meson.build): lf_inverse3 is local_fit.cl's.
+ * OpenCL C 1.2; no printf.
  *
  * Layout: positions and normals n x 3 doubles (x y z per vertex); refs and nrefs hold the
  * k reference frames one after the other (k x n x 3); the 1-ring as CSR (start: n + 1,
@@ -18,19 +20,6 @@
 #define SAC_PF_RING 16          /* SAC_POSTFILTER_RING */
 #define SAC_PF_RIDGE 0.3        /* SAC_POSTFILTER_RIDGE */
 #define SAC_PF_MAX_STRETCH 4.0  /* SAC_LOCAL_FIT_MAX_STRETCH */
-
-/* sac__inverse3: M = A^-1 by cofactors, det by the first row; 0 where det is not positive
- * and finite. */
-static int pf_inverse3(const double A[9], double M[9])
-{
-    double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
-                   A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
-                   A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
-    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
-    if (!(det > 0) || !isfinite(det)) return 0;
-    for (int i = 0; i < 9; i++) M[i] = c[i] / det;
-    return 1;
-}
 
 /* ring_fit of postfilter.c: v's fit from frame p (normal np) to the gathered ring (centroid
  * qc, offsets d) of the current frame (normal nq); writes the image of p_v into out. */
@@ -60,7 +49,7 @@ static int pf_ring_fit(uint v, uint r0, uint count, __global const uint *ring, _
             H[3 * r + c] += lambda * nq[r] * np[c];
         }
     double M[9], J[9], norm2 = 0;
-    if (!pf_inverse3(P, M)) return 0;
+    if (!lf_inverse3(P, M)) return 0;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++) {
             J[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];

@@ -5,6 +5,7 @@ c_tests = {
   'codec': 'c/test_codec.c',
   'face_order': 'c/test_face_order.c',
   'opencl_stages': 'c/test_opencl_stages.c',
+  'opencl_local_fit': 'c/test_opencl_local_fit.c',
   'geometry': 'c/test_geometry.c',
   'golden': 'c/test_golden.c',
   'gop': 'c/test_gop.c',

@@ -250,7 +250,7 @@ static void test_postfilter(int *failures, sac_context *cl_ctx)
             size_t differ = 0;
             for (size_t i = 0; i < 3 * n; i++) differ += memcmp(&est0[i], &est1[i], sizeof *est0) != 0;
             char what[120];
-            snprintf(what, sizeof what, "post-filter estimate, %zu refs, %s: values not bit-identical", k, names[c]);
+            snprintf(what, sizeof what, "post-filter estimate, %zu refs, %s: values differing from the C reference", k, names[c]);
             check(failures, err == SAC_OK && differ == 0, what, (double)differ, 0);
             if (c == 0 && k == 6) { /* the data exercises the fits: most vertices move */
                 size_t moved = 0;
