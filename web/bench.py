@@ -3,7 +3,7 @@ draco3d's and meshoptimizer's WebAssembly decoders on the same frames, in the sa
 headless chromium (web/test/run_browser.mjs --bench), and the decoders' sizes (raw, gzip -9).
 Prints a Markdown table for bench/README.md ("WebAssembly decoder"). After bash web/setup.sh:
 
-    python3 web/bench.py [--repeats 15] [--input python/sac/data/cloth_vellum_drape.npz]
+    python3 web/bench.py [--repeats 31] [--input python/sac/data/cloth_vellum_drape.npz]
 """
 import argparse
 import gzip
@@ -54,23 +54,28 @@ def meshopt_wasm(path):
 
 
 def native_frame_ms(data, repeats):
-    """The C decoder through the Python binding on this machine (open once, every frame in order)."""
+    """The C decoder through the Python binding on this machine (open once, every frame in order):
+    (median, fastest) ms per frame."""
+    try:  # one thread, as the WebAssembly module runs (libsac >= 0.10 has a thread pool)
+        ctx = sac.Context("cpu", threads=1)
+    except TypeError:
+        ctx = sac.Context("cpu")
     best = []
     for _ in range(repeats):
-        dec = sac.Decoder(data, backend="cpu")
+        dec = sac.Decoder(data, context=ctx)
         out = np.empty((dec.nverts, 3), dtype=np.float32)
         t = time.perf_counter()
         for _ in range(dec.nframes):
             dec.next_frame(out)
         best.append((time.perf_counter() - t) / dec.nframes * 1e3)
         dec.close()
-    return float(np.median(best))
+    return float(np.median(best)), float(np.min(best))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--input", default=str(ROOT / "python" / "sac" / "data" / "cloth_vellum_drape.npz"))
-    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--repeats", type=int, default=31)
     ap.add_argument("--draco-bits", type=int, default=12)
     args = ap.parse_args()
     subprocess.run(["bash", str(WEB / "build.sh"), "--simd"], check=True, stdout=subprocess.DEVNULL)
@@ -97,18 +102,18 @@ def main():
           "taking turns; load average %.1f at the end" % (pathlib.Path(args.input).name, t, n, len(faces),
                                                           res["browser"], args.repeats, os.getloadavg()[0]))
     print()
-    print("| decoder (WebAssembly, same page) | ms per frame | frames per second | stream bytes (all frames) |")
-    print("|---|---:|---:|---:|")
+    print("| decoder (WebAssembly, same page) | ms per frame, median | fastest run | frames per second (median) | stream bytes (all frames) |")
+    print("|---|---:|---:|---:|---:|")
     for key, label in (("sac_plain", "libsac, plain build (the package's)"), ("sac_simd", "libsac, SIMD128 build (build.sh --simd)"),
                        ("draco", "draco3d %s (a mesh per frame, %d-bit positions, positions + triangles out)"
                         % (json.loads((nm / "draco3d" / "package.json").read_text())["version"], args.draco_bits)),
                        ("meshopt", "meshoptimizer %s (vertex codec, 16-bit positions, dequantized to float32)"
                         % json.loads((nm / "meshoptimizer" / "package.json").read_text())["version"])):
         r = b[key]
-        print("| %s | %.3f | %.0f | %d |" % (label, r["frameMs"], 1e3 / r["frameMs"], r["bytes"]))
-    native = native_frame_ms(data, 5)
-    print("| libsac, native C (Python binding, this machine, for reference) | %.3f | %.0f | %d |"
-          % (native, 1e3 / native, len(data)))
+        print("| %s | %.3f | %.3f | %.0f | %d |" % (label, r["frameMs"], r["frameMsMin"], 1e3 / r["frameMs"], r["bytes"]))
+    native = native_frame_ms(data, args.repeats)
+    print("| libsac, native C, one thread (Python binding, for reference) | %.3f | %.3f | %.0f | %d |"
+          % (native[0], native[1], 1e3 / native[0], len(data)))
     print()
     print("libsac open (frame 0's mesh, connectivity): %.2f ms (plain), %.2f ms (SIMD)"
           % (b["sac_plain"]["openMs"], b["sac_simd"]["openMs"]))

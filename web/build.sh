@@ -3,8 +3,8 @@
 # (web/emscripten.ini, in build-wasm-plain/), then emcc links it with src/sac_web.c into an
 # ES module, web/dist/sac_decoder_plain.{js,wasm}. With --simd also a -msimd128 build
 # (build-wasm-simd/, dist/sac_decoder_simd.*; createSacDecoder({ simd: true })), which
-# web/bench.py measures: it decodes slower than the plain one (bench/README.md), so the
-# package's default is the plain build. Needs emcc (apt: emscripten); incremental.
+# web/bench.py measures: it decodes no faster than the plain one beyond the noise
+# (bench/README.md), so the package ships the plain build. Needs emcc (apt: emscripten).
 # Usage: bash web/build.sh [--simd]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -204,7 +204,7 @@ class Library {
 /**
  * A decoder object with its own WebAssembly instance.
  * options.simd: true loads the -msimd128 build (dist/sac_decoder_simd.*, made by
- * `build.sh --simd`; measured slower than the default plain build, see bench/README.md);
+ * `build.sh --simd`; no faster than the default plain build beyond the noise, bench/README.md);
  * options.baseUrl: the folder holding sac_decoder_*.{js,wasm} (default: ./dist/ beside this file).
  * Returns { ready, open, simd, version }: await ready before open().
  */

@@ -96,8 +96,8 @@ async function checkLoader(dec, bytes, frames) {
 
 const median = (a) => { const b = [...a].sort((x, y) => x - y); return b[b.length >> 1]; };
 
-// Decode speed per frame, same frames, same page, the decoders taking turns in each repeat
-// (a busy machine then slows them alike): libsac (open, then every frame in order), draco3d
+// Decode speed per frame, same frames, same page, the decoders taking turns in each repeat,
+// in alternating order (a busy machine then slows them alike): libsac (open, then every frame in order), draco3d
 // (each frame a complete mesh: positions and triangles out, as three.js's DRACOLoader takes
 // them), meshoptimizer (each frame's vertex buffer, then dequantized to float32).
 async function bench(decs, sacBytes, peers, repeats) {
@@ -167,11 +167,13 @@ async function bench(decs, sacBytes, peers, repeats) {
     };
     runs.meshopt = r;
   }
-  for (let k = 0; k < repeats; k++) for (const r of Object.values(runs)) r.run();
+  const order = Object.values(runs);
+  for (let k = 0; k < repeats; k++) for (const r of (k % 2 ? [...order].reverse() : order)) r.run();
   const res = { repeats };
   for (const [name, r] of Object.entries(runs)) {
     const { run, open, frame, ...rest } = r;
-    res[name] = Object.assign(rest, { frameMs: median(frame), frameMsAll: frame }, open ? { openMs: median(open) } : {});
+    res[name] = Object.assign(rest, { frameMs: median(frame), frameMsMin: Math.min(...frame), frameMsAll: frame },
+      open ? { openMs: median(open) } : {});
   }
   return res;
 }
