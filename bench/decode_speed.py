@@ -1,15 +1,18 @@
 """Decode speed of libsac's default mode at the target quality against Draco and meshoptimizer.
 
     python3 bench/decode_speed.py [--clips a,b,...] [--frames 48] [--repeat 3] [--json OUT]
-                                  [--backend cpu] [--cache DIR] [--fresh] [--large-size 464]
-                                  [--large-frames 16] [--large-step 0.02] [--large-target]
+                                  [--backend cpu] [--cache DIR] [--fresh] [--clock wall|cpu]
+                                  [--large-size 464] [--large-frames 16] [--large-step 0.02]
+                                  [--large-target] [--data DIR]
+    python3 bench/decode_speed.py --tables OUT.json [--clock cpu]
 
 For every clip it decodes the same frames with each method, in one process, and prints the
 time per frame (ms) and per vertex and frame (ns), the best of --repeat whole-clip decodes,
 then the speed ratios peer time / libsac time (>= 1: libsac at least as fast), and the
 streams' rate and error (bpvf, KG %, STED: libsac's own metrics on each method's output).
-The tables are wall clock; --json also keeps each method's smallest CPU time (this process,
-all threads), steadier on a busy machine.
+The tables show wall clock (--clock cpu: the smallest CPU time of this process, all its
+threads, steadier on a busy machine); --json keeps both, and --tables FILE prints a saved
+run's tables again.
 
 Methods, each decoding from bytes in memory (no file I/O is timed):
 - libsac, the default (predictive) mode, order-free (reorder=True), rate-controlled to the
@@ -289,24 +292,26 @@ def measure_clip(name, a, ctx, all_threads):
 
 # ---- report ------------------------------------------------------------------------------------
 
-def per_frame(row, times):
-    """'ms/frame (ns/vertex)' of a whole clip's best_of() times (wall clock)."""
+def per_frame(row, times, clock):
+    """'ms/frame (ns/vertex)' of a whole clip's best_of() times ("wall" or "cpu")."""
     if times is None:
         return NO_THREADS
-    s = times["wall"]
+    s = times[clock]
     return "%.3f (%.0f)" % (1e3 * s / row["t"], 1e9 * s / (row["t"] * row["n"]))
 
 
-def tables(rows):
-    lines = ["Decode time, ms per frame (ns per vertex and frame), best of the repetitions; libsac's "
-             "player loop (Decoder + next_frame) and sac.decode, 1 thread and all threads:", "",
+def tables(rows, clock):
+    """The report as markdown: speed and ratios on `clock` ("wall" or "cpu"), rate and error."""
+    what = "wall clock" if clock == "wall" else "CPU time of this process, all its threads"
+    lines = ["Decode time (%s), ms per frame (ns per vertex and frame), best of the repetitions; libsac's "
+             "player loop (Decoder + next_frame) and sac.decode, 1 thread and all threads:" % what, "",
              "| clip | vertices | frames | libsac 1 thread | libsac all threads | sac.decode 1 thread | "
              "Draco | meshopt | meshopt + zstd |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         s = r["sac"]
-        cells = [per_frame(r, s["1"]["player"]), per_frame(r, s["all"]["player"]), per_frame(r, s["1"]["decode"])]
-        cells += [per_frame(r, r[k]["time"]) if k in r else "-" for k in ("draco", "meshopt", "meshopt_zstd")]
+        cells = [per_frame(r, s[th][mode], clock) for th, mode in (("1", "player"), ("all", "player"), ("1", "decode"))]
+        cells += [per_frame(r, r[k]["time"], clock) if k in r else "-" for k in ("draco", "meshopt", "meshopt_zstd")]
         lines.append("| %s | %d | %d | %s |" % (r["clip"], r["n"], r["t"], " | ".join(cells)))
     lines += ["", "Speed ratio, peer time / libsac time (player loop; >= 1: libsac at least as fast), "
               "1 thread / all threads:", "",
@@ -318,9 +323,9 @@ def tables(rows):
                 cells.append("-")
                 continue
             one, allt = r["sac"]["1"]["player"], r["sac"]["all"]["player"]
-            peer = r[k]["time"]["wall"]
-            cells.append("%.2f / %s" % (peer / one["wall"], NO_THREADS if allt is None
-                                          else "%.2f" % (peer / allt["wall"])))
+            peer = r[k]["time"][clock]
+            cells.append("%.3g / %s" % (peer / one[clock], NO_THREADS if allt is None
+                                          else "%.3g" % (peer / allt[clock])))
         lines.append("| %s | %s |" % (r["clip"], " | ".join(cells)))
     lines += ["", "Rate and error of the streams timed: bpvf (KG %, STED):", "",
               "| clip | libsac coding | libsac | Draco | meshopt | meshopt + zstd |", "|---|---|---|---|---|---|"]
@@ -345,7 +350,12 @@ def main(argv=None):
     ap.add_argument("--large-target", action="store_true", help="grid: rate control to the target instead")
     ap.add_argument("--cache", default="", help="libsac's stream cache (default ~/.cache/libsac-bench/decode_speed)")
     ap.add_argument("--fresh", action="store_true", help="encode libsac's streams again (replacing the cache)")
+    ap.add_argument("--clock", default="wall", choices=("wall", "cpu"), help="the tables' time (default wall)")
+    ap.add_argument("--tables", default="", metavar="JSON", help="only print the tables of a --json file")
     a = ap.parse_args(argv)
+    if a.tables:
+        print(tables(json.loads(pathlib.Path(a.tables).read_text())["rows"], a.clock))
+        return
     if a.repeat < 1 or a.frames < 0 or a.large_size < 2 or a.large_frames < 1 or a.large_step <= 0:
         ap.error("--repeat, --large-size, --large-frames and --large-step must be positive, --frames >= 0")
     all_threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -359,8 +369,7 @@ def main(argv=None):
         if r is not None:
             rows.append(r)
             print("decode_speed: %s done (load %.1f-%.1f)" % (name, min(r["load"]), max(r["load"])), flush=True)
-    text = tables(rows)
-    print(text)
+    print(tables(rows, a.clock))
     if a.json:
         meta = {"command": " ".join(["python3", "bench/decode_speed.py"] + (argv or sys.argv[1:])),
                 "started": started, "ended": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
