@@ -16,12 +16,13 @@ run's tables again.
 
 Methods, each decoding from bytes in memory (no file I/O is timed):
 - libsac, the default (predictive) mode, order-free (reorder=True), rate-controlled to the
-  target (target_sted=0.02, target_kg=0.5), backend --backend. Timed two ways: sac.decode
-  (the whole call: decoder, every frame into a new (t, n, 3) array, the faces) and a player's
-  loop (sac.Decoder created, then next_frame into one reused (n, 3) buffer; the table's libsac
-  column and the ratios' base, the decoder's creation included). With 1 thread, and with every
-  CPU of this process (threads=N) where the binding takes a `threads` argument, else the
-  all-threads column says "n/a (no thread option)".
+  target (target_sted=0.02, target_kg=0.5), backend --backend. Timed as a player's loop
+  (sac.Decoder created, then next_frame into one reused (n, 3) buffer), as decode_range(0, t)
+  into one (t, n, 3) buffer where sac.Decoder has it, and as sac.decode (a new array and the
+  faces too); the decoder's creation is in every one. The ratios' base is the faster of the
+  loop and decode_range. With 1 thread, and with every CPU of this process: through
+  sac.Context(threads=) where it takes them, else a `threads` argument of sac.decode and
+  sac.Decoder, else the all-threads columns say "n/a (no thread option)".
 - Draco (bench/peers/draco_frames: one mesh per frame, 12 bits, compression level 10): timed,
   DracoPy.decode of every frame's buffer and its positions array.
 - meshoptimizer (bench/peers/meshopt_delta and meshopt_zstd: 12-bit positions as 4 x uint16,
@@ -159,44 +160,53 @@ def best_of(repeat, fn):
     return {"wall": min(walls), "cpu": min(cpus)}
 
 
-def thread_kwargs(fn, threads):
-    """{"threads": threads} if fn takes a `threads` keyword, {} if it does not, None where it
-    cannot tell (a **kwargs catch-all: the caller tries and catches TypeError)."""
-    params = inspect.signature(fn).parameters
-    if "threads" in params:
-        return {"threads": threads}
-    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
-        return None
-    return {}
+def takes(fn, name):
+    """Whether fn (a function or a class) has a keyword parameter `name`."""
+    return name in inspect.signature(fn).parameters
 
 
-def libsac_times(data, n, t, ctx, repeat, threads):
-    """{"decode": s, "player": s} per clip: the best of `repeat`; None for a thread count the
-    binding cannot be given (threads=None: the binding's own default, no argument)."""
-    out = {}
-    for label, fn, run in (("decode", sac.decode, lambda kw: sac.decode(data, context=ctx, **kw)),
-                           ("player", sac.Decoder.__init__, lambda kw: player(data, n, t, ctx, kw))):
-        kw = {} if threads is None else thread_kwargs(fn, threads)
-        if kw is None:  # takes **kwargs: ask it
-            try:
-                run({"threads": threads})
-                kw = {"threads": threads}
-            except TypeError:
-                kw = {}
-        if threads is not None and not kw:
-            out[label] = None
-            continue
-        out[label] = best_of(repeat, lambda: run(kw))
-    return out
+def thread_setups(backend, all_threads):
+    """How the decode calls are given 1 thread and all threads: {"1": kwargs, "all": kwargs or
+    None (no way to ask), "how": what was found}. Through sac.Context(threads=) where it takes
+    them (one context per count, made here, outside the timing), else through a `threads`
+    argument of sac.decode and sac.Decoder (each call then makes its own context), else the
+    binding's own default for "1"."""
+    if takes(sac.Context, "threads"):
+        return {"1": {"context": sac.Context(backend, threads=1)},
+                "all": {"context": sac.Context(backend, threads=all_threads)}, "how": "sac.Context(threads=)"}
+    if takes(sac.decode, "threads") and takes(sac.Decoder, "threads"):
+        return {"1": {"backend": backend, "threads": 1}, "all": {"backend": backend, "threads": all_threads},
+                "how": "threads= of sac.decode and sac.Decoder"}
+    return {"1": {"context": sac.Context(backend)}, "all": None, "how": NO_THREADS}
 
 
-def player(data, n, t, ctx, kw):
-    """A player's decode: a Decoder, then every frame into one reused buffer."""
-    buf = np.empty((n, 3), dtype=np.float32)
-    dec = sac.Decoder(data, context=ctx, **kw)
-    for _ in range(t):
-        dec.next_frame(buf)
-    dec.close()
+def libsac_times(data, n, t, kw, repeat):
+    """{"decode", "player", "range": best_of() times or None} of one thread setting (kw: the
+    decode calls' keywords; None: no such setting). player: a Decoder, then next_frame into one
+    reused buffer; range: a Decoder, then decode_range(0, t) into one (t, n, 3) buffer, where
+    the binding has it; decode: sac.decode."""
+    if kw is None:
+        return {"decode": None, "player": None, "range": None}
+    frame, frames = np.empty((n, 3), dtype=np.float32), np.empty((t, n, 3), dtype=np.float32)
+
+    def player():
+        dec = sac.Decoder(data, **kw)
+        for _ in range(t):
+            dec.next_frame(frame)
+        dec.close()
+
+    def ranged():
+        dec = sac.Decoder(data, **kw)
+        dec.decode_range(0, t, frames)
+        dec.close()
+    return {"decode": best_of(repeat, lambda: sac.decode(data, **kw)), "player": best_of(repeat, player),
+            "range": best_of(repeat, ranged) if hasattr(sac.Decoder, "decode_range") else None}
+
+
+def fastest(times):
+    """The faster of a thread setting's player loop and decode_range: (times, which) or (None, None)."""
+    ways = [(times[k], k) for k in ("player", "range") if times.get(k) is not None]
+    return min(ways, key=lambda w: w[0]["wall"]) if ways else (None, None)
 
 
 def draco_time(data, repeat):
@@ -253,7 +263,7 @@ def quality(faces, frames, dec, perm):
 
 # ---- one clip ----------------------------------------------------------------------------------
 
-def measure_clip(name, a, ctx, all_threads):
+def measure_clip(name, a, setups):
     clip = load_clip(name, a)
     if clip is None:
         return None
@@ -263,13 +273,13 @@ def measure_clip(name, a, ctx, all_threads):
            else "step %g" % options["step"], "options": rd.params_str(options)}
     data, vmap, enc_s = libsac_stream(name, faces, frames, options, a)
     info = sac.info(data)
-    _, dec = sac.decode(data, context=ctx)
+    _, dec = sac.decode(data, **setups["1"])
     kg, st = quality(faces, frames, dec, vmap)
     row["sac"] = {"bytes": len(data), "bpvf": 8.0 * len(data) / (n * t), "kg": kg, "sted": st,
                   "grid_step": info["grid_step"], "vertex_steps": info["vertex_steps"], "encode_s": enc_s}
     load = [os.getloadavg()[0]]
-    row["sac"]["1"] = libsac_times(data, n, t, ctx, a.repeat, 1 if a.threads_arg else None)
-    row["sac"]["all"] = libsac_times(data, n, t, ctx, a.repeat, all_threads)
+    for th in ("1", "all"):
+        row["sac"][th] = libsac_times(data, n, t, setups[th], a.repeat)
     peers = {"draco": (draco_frames, lambda d: draco_time(d, a.repeat)),
              "meshopt": (meshopt_delta, lambda d: meshopt_time(d, None, a.repeat)),
              "meshopt_zstd": (meshopt_delta, lambda d: meshopt_time(d, "zstd", a.repeat))}
@@ -300,38 +310,38 @@ def per_frame(row, times, clock):
     return "%.3f (%.0f)" % (1e3 * s / row["t"], 1e9 * s / (row["t"] * row["n"]))
 
 
+PEERS = (("draco", "Draco"), ("meshopt", "meshopt"), ("meshopt_zstd", "meshopt + zstd"))
+
+
 def tables(rows, clock):
-    """The report as markdown: speed and ratios on `clock` ("wall" or "cpu"), rate and error."""
+    """The report as markdown: speed and ratios on `clock` ("wall" or "cpu"), rate and error.
+    The decode_range columns appear where a row has them (libsac builds with the method)."""
     what = "wall clock" if clock == "wall" else "CPU time of this process, all its threads"
+    ways = [("1", "player", "libsac 1 thread"), ("all", "player", "libsac all threads")]
+    if any(r["sac"][th].get("range") for r in rows for th in ("1", "all")):
+        ways += [("1", "range", "decode_range 1 thread"), ("all", "range", "decode_range all threads")]
+    ways.append(("1", "decode", "sac.decode 1 thread"))
+    head = ["clip", "vertices", "frames"] + [w[2] for w in ways] + [p[1] for p in PEERS]
     lines = ["Decode time (%s), ms per frame (ns per vertex and frame), best of the repetitions; libsac's "
-             "player loop (Decoder + next_frame) and sac.decode, 1 thread and all threads:" % what, "",
-             "| clip | vertices | frames | libsac 1 thread | libsac all threads | sac.decode 1 thread | "
-             "Draco | meshopt | meshopt + zstd |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "player loop (Decoder + next_frame), decode_range where it exists, and sac.decode:" % what, "",
+             "| %s |" % " | ".join(head), "|%s" % ("---|" * len(head))]
     for r in rows:
-        s = r["sac"]
-        cells = [per_frame(r, s[th][mode], clock) for th, mode in (("1", "player"), ("all", "player"), ("1", "decode"))]
-        cells += [per_frame(r, r[k]["time"], clock) if k in r else "-" for k in ("draco", "meshopt", "meshopt_zstd")]
+        cells = [per_frame(r, r["sac"][th].get(mode), clock) for th, mode, _ in ways]
+        cells += [per_frame(r, r[k]["time"], clock) if k in r else "-" for k, _ in PEERS]
         lines.append("| %s | %d | %d | %s |" % (r["clip"], r["n"], r["t"], " | ".join(cells)))
-    lines += ["", "Speed ratio, peer time / libsac time (player loop; >= 1: libsac at least as fast), "
-              "1 thread / all threads:", "",
-              "| clip | libsac/Draco | libsac/meshopt | libsac/meshopt + zstd |", "|---|---|---|---|"]
+    lines += ["", "Speed ratio, peer time / libsac time (libsac's faster of the player loop and "
+              "decode_range; >= 1: libsac at least as fast), 1 thread / all threads:", "",
+              "| clip | %s |" % " | ".join("libsac/" + p[1] for p in PEERS), "|---|---|---|---|"]
     for r in rows:
-        cells = []
-        for k in ("draco", "meshopt", "meshopt_zstd"):
-            if k not in r:
-                cells.append("-")
-                continue
-            one, allt = r["sac"]["1"]["player"], r["sac"]["all"]["player"]
-            peer = r[k]["time"][clock]
-            cells.append("%.3g / %s" % (peer / one[clock], NO_THREADS if allt is None
-                                          else "%.3g" % (peer / allt[clock])))
+        best = [fastest(r["sac"][th])[0] for th in ("1", "all")]
+        cells = ["-" if k not in r else " / ".join(NO_THREADS if b is None else "%.3g" % (r[k]["time"][clock] / b[clock])
+                                                   for b in best) for k, _ in PEERS]
         lines.append("| %s | %s |" % (r["clip"], " | ".join(cells)))
     lines += ["", "Rate and error of the streams timed: bpvf (KG %, STED):", "",
-              "| clip | libsac coding | libsac | Draco | meshopt | meshopt + zstd |", "|---|---|---|---|---|---|"]
+              "| clip | libsac coding | libsac | %s |" % " | ".join(p[1] for p in PEERS), "|---|---|---|---|---|---|"]
     for r in rows:
         cells = ["%.3f (%.3f, %.4f)" % (r[k]["bpvf"], r[k]["kg"], r[k]["sted"]) if k in r else "-"
-                 for k in ("sac", "draco", "meshopt", "meshopt_zstd")]
+                 for k in ("sac",) + tuple(k for k, _ in PEERS)]
         lines.append("| %s | %s | %s |" % (r["clip"], r["coding"], " | ".join(cells)))
     return "\n".join(lines)
 
@@ -359,13 +369,12 @@ def main(argv=None):
     if a.repeat < 1 or a.frames < 0 or a.large_size < 2 or a.large_frames < 1 or a.large_step <= 0:
         ap.error("--repeat, --large-size, --large-frames and --large-step must be positive, --frames >= 0")
     all_threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    # threads=1 is passed only where some decode entry point takes a thread count
-    a.threads_arg = any(thread_kwargs(f, 1) != {} for f in (sac.decode, sac.Decoder.__init__))
-    ctx = sac.Context(a.backend)
+    setups = thread_setups(a.backend, all_threads)
+    print("decode_speed: threads through %s; all threads = %d" % (setups["how"], all_threads), flush=True)
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     rows = []
     for name in filter(None, a.clips.split(",")):
-        r = measure_clip(name, a, ctx, all_threads)
+        r = measure_clip(name, a, setups)
         if r is not None:
             rows.append(r)
             print("decode_speed: %s done (load %.1f-%.1f)" % (name, min(r["load"]), max(r["load"])), flush=True)
@@ -374,7 +383,7 @@ def main(argv=None):
         meta = {"command": " ".join(["python3", "bench/decode_speed.py"] + (argv or sys.argv[1:])),
                 "started": started, "ended": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
                 "sac_version": sac.__version__, "backend": a.backend, "repeat": a.repeat, "cpus": all_threads,
-                "threads_option": a.threads_arg,
+                "threads_option": setups["how"],
                 "units": "times: {wall, cpu} seconds per whole clip (t frames), the best of repeat"}
         pathlib.Path(a.json).write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
         print("decode_speed: wrote %s" % a.json)
