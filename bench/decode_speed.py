@@ -56,6 +56,7 @@ import os
 import pathlib
 import sys
 import time
+import zipfile
 
 import numpy as np
 
@@ -121,13 +122,13 @@ def libsac_stream(name, faces, frames, options, a):
     h.update(rd.params_str(options).encode())
     path = cache_dir(a) / ("%s-%df-sac%s-%s.npz" % (name, len(frames), sac.__version__, h.hexdigest()[:12]))
     if path.exists() and not a.fresh:
-        with np.load(path) as z:
-            data = z["data"].tobytes()
-            try:
-                sac.info(data)
-                return data, z["vertex_map"], None
-            except sac.SacError as e:  # an unreadable cache file is replaced, not trusted
-                print("decode_speed: %s unreadable (%s): encoding again" % (path, e), flush=True)
+        try:
+            with np.load(path) as z:
+                data, vmap = z["data"].tobytes(), z["vertex_map"]
+            sac.info(data)
+            return data, vmap, None
+        except (sac.SacError, OSError, ValueError, KeyError, zipfile.BadZipFile) as e:  # unreadable: replaced
+            print("decode_speed: %s unreadable (%s): encoding again" % (path, e), flush=True)
     print("decode_speed: %s: encoding %d frames x %d vertices (%s)..."
           % (name, len(frames), frames.shape[1], rd.params_str(options)), flush=True)
     t0 = time.perf_counter()
