@@ -14,7 +14,7 @@ thread_dep = dependency('threads')
 # ARPACK, BLAS or OpenCL (a paper-mode stream is refused with SAC_ERROR_UNSUPPORTED).
 decoder_only = get_option('decoder_only')
 sac_inc = include_directories('libsac/include', 'libsac/src')
-sac_c_args = ['-D_POSIX_C_SOURCE=200809L']
+sac_c_args = ['-D_POSIX_C_SOURCE=200809L', '-DSAC_EXPERIMENTAL']
 if decoder_only
   sac_c_args += ['-DSAC_DECODER_ONLY=1']
   opencl_dep = disabler()

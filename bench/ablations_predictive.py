@@ -11,10 +11,9 @@ each variant's runs at those steps (in mean edge lengths) instead: bpvf, KG and 
 interpolation; for entropy-coder variants, which decode to the same frames at the same step,
 the bpvf ratio at one step is the whole comparison.
 
-The encoder-only techniques are compile-time constants (libsac/src/predictive/predict.c,
-encode_predictive.c), so each variant is a real build of the library, with -D overrides, in
-/tmp/sac_ablate/NAME; the frame structure (gop) and the local fits tried (fits) are run-time
-options. Every variant's streams are decoded by that variant and checked against its
+The encoder's constants are the experimental sac_tuning (sac.h, SAC_EXPERIMENTAL; Python:
+encode(..., tuning={...})) and the techniques with an option are options, so every variant
+runs on the one library, and every variant's stream is decoded by it and checked against its
 encoder's reconstruction.
 """
 import argparse
@@ -29,72 +28,54 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
 STEPS = (0.008, 0.011, 0.015, 0.02, 0.028, 0.035, 0.045, 0.06)
 
-#: name, -D overrides, gop, fits, what it shows[, reorder]
+#: name, encode options (tuning: sac_tuning's constants), what it shows[, reorder]
 VARIANTS = [
-    ("default", {}, 8, 0, "the default encoder (format 1.9, gop 8, the order kept; at a fixed step the vertex steps are off)"),
-    ("no temporal filter", {"SAC_POSTFILTER_DEFAULT": 0}, 8, 0,
-     "temporal_filter -1: the output is the frames as decoded (format 1.7; libsac 0.9.0 filters it)"),
-    ("breadth-first order", {"SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0}, 8, 0,
-     "the vertices coded breadth-first, as in formats 1.0 to 1.6 (libsac 0.8.0: most decoded first)"),
-    ("equal ring weights", {"SAC_PRED_NEAR_DEFAULT": 0}, 8, 0,
-     "a ring's decoded neighbours weigh as much as the rest of the 2-ring, as in formats 1.0 to 1.6"),
-    ("no distance weights", {"SAC_PRED_DIST_DEFAULT": 0}, 8, 0,
-     "a ring vertex's weight does not fall with its distance from the vertex (format 1.7 has it)"),
-    ("no component links", {"SAC_PRED_LINKS_DEFAULT": 0}, 8, 0,
-     "component_links -1: a component's first vertices predicted from its own surface alone (format 1.6)"),
-    ("no mixed references", {"SAC_PRED_MORE": 0}, 8, 0,
-     "mixed_refs -1: every frame predicted from its references alone (libsac 0.6.1's predictor)"),
-    ("order-free", {}, 8, 0, "reorder: the traversal connectivity coder (format 1.3)", 1),
-    ("1.3 residual coder", {"SAC_PRED_CODER": 0}, 8, 0,
-     "format 1.3's residual coder: the models start afresh in every frame, no sign contexts"),
-    ("triangle list", {"SAC_PRED_FACE_ORDER": 0}, 8, 0,
-     "libsac 0.5.0's connectivity for the order kept: always the triangle list, never connectivity 3"),
-    ("frame 0 on the inter grid", {"SAC_PRED_INTRA_SHIFT": 0}, 8, 0, "intra shift 0: frame 0 as in format 1.2"),
-    ("frame 0 twice as fine", {"SAC_PRED_INTRA_SHIFT": 1}, 8, 0,
-     "intra shift 1, as libsac 0.4.0 and 0.5.0 wrote (0.6.0: 2, four times as fine)"),
-    ("gop 16", {}, 16, 0, "the group the encoder takes from a step of 0.2 on"),
-    ("rigid fit only", {}, 8, 1, "fits 1: the rigid local fit alone, the predictor (and encoder) of libsac 0.2.0"),
-    ("no B-frames", {}, 1, 0, "gop 1: P-frames only"),
-    ("B dead zone x1", {"SAC_PRED_B_DEADZONE_SCALE": 1.0, "SAC_PRED_B_LEAF_DEADZONE_SCALE": 1.0}, 8, 0,
+    ("default", {}, "the default encoder (gop 8, the order kept; at a fixed step the vertex steps are off)"),
+    ("no temporal filter", {"temporal_filter": False}, "the output is the frames as decoded"),
+    ("breadth-first order", {"tuning": {"most_decoded_order": 0}}, "the vertices coded breadth-first"),
+    ("equal ring weights", {"tuning": {"near_weight": 0}},
+     "a ring's decoded neighbours weigh as much as the rest of the 2-ring"),
+    ("no distance weights", {"tuning": {"distance_weight": 0}},
+     "a ring vertex's weight does not fall with its distance from the vertex"),
+    ("no component links", {"component_links": False}, "a component's first vertices predicted from its own surface"),
+    ("no mixed references", {"mixed_refs": 0}, "every frame predicted from its references alone"),
+    ("order-free", {}, "reorder: the traversal connectivity coder", 1),
+    ("1.3 residual coder", {"tuning": {"residual_coder": 0}},
+     "the models start afresh in every frame, no sign contexts"),
+    ("triangle list", {"tuning": {"keep_orders_traversal": 0}}, "the order kept as the triangle list, never connectivity 3"),
+    ("frame 0 on the inter grid", {"tuning": {"intra_shift": 0}}, "intra shift 0"),
+    ("frame 0 twice as fine", {"tuning": {"intra_shift": 1}}, "intra shift 1 (the default: 2, four times as fine)"),
+    ("gop 16", {"gop": 16}, "the group the encoder takes from a step of 0.2 on"),
+    ("rigid fit only", {"fits": 1}, "fits 1: the rigid local fit alone"),
+    ("no B-frames", {"gop": 1}, "gop 1: P-frames only"),
+    ("B dead zone x1", {"tuning": {"b_dead_zone_scale": 1.0, "leaf_dead_zone_scale": 1.0}},
      "B-frames with the P-frames' dead zone"),
-    ("leaf dead zone x2.5", {"SAC_PRED_B_LEAF_DEADZONE_SCALE": 2.5}, 8, 0,
-     "the B-frames no frame refers to with the others' dead zone (libsac 0.6.0)"),
-    ("no drift following", {"SAC_PRED_DRIFT_FOLLOW": 0.0}, 8, 0, "the encoder aims at the input itself"),
-    ("no drift cap", {"SAC_PRED_DRIFT_MAX": 1e9}, 8, 0, "drift following without its 3-step cap"),
-    ("0.1.0 encoder", {"SAC_PRED_DRIFT_FOLLOW": 0.0, "SAC_PRED_DEADZONE": 0.75, "SAC_PRED_INTRA_SHIFT": 0,
-                       "SAC_PRED_FACE_ORDER": 0, "SAC_PRED_MORE": 0, "SAC_PRED_ORDER_MOST_DECODED_DEFAULT": 0,
-                       "SAC_PRED_LINKS_DEFAULT": 0, "SAC_PRED_NEAR_DEFAULT": 0,
-                       "SAC_PRED_DIST_DEFAULT": 0, "SAC_POSTFILTER_DEFAULT": 0}, 1, 1,
+    ("leaf dead zone x2.5", {"tuning": {"leaf_dead_zone_scale": 2.5}},
+     "the B-frames no frame refers to with the others' dead zone"),
+    ("no drift following", {"tuning": {"drift_follow": 0.0}}, "the encoder aims at the input itself"),
+    ("no drift cap", {"drift_max": 1e9}, "drift following without its 3-step cap"),
+    ("0.1.0 encoder", {"gop": 1, "fits": 1, "mixed_refs": 0, "component_links": False, "temporal_filter": False,
+                       "tuning": {"drift_follow": 0.0, "dead_zone": 0.75, "intra_shift": 0, "keep_orders_traversal": 0,
+                                  "most_decoded_order": 0, "near_weight": 0, "distance_weight": 0}},
      "none of the above: the encoder of libsac 0.1.0"),
 ]
 
 CHILD = r'''
 import json, sys, numpy as np, sac
-name, gop, steps = sys.argv[1], int(sys.argv[2]), [float(s) for s in sys.argv[3].split(",")]
-fits, reorder = int(sys.argv[5]), bool(int(sys.argv[6]))
+name, opts, steps = sys.argv[1], json.loads(sys.argv[2]), [float(s) for s in sys.argv[3].split(",")]
+reorder = bool(int(sys.argv[5]))
+opts.setdefault("gop", 8)
 d = np.load(sys.argv[4]); F, X = d["faces"], d["frames"]
 t, n, _ = X.shape
 out = []
 for s in steps:
-    r = sac.encode_with_details(F, X, step=s, gop=gop, fits=fits, reorder=reorder, backend="cpu")
+    r = sac.encode_with_details(F, X, step=s, reorder=reorder, backend="cpu", **opts)
     _, dec = sac.decode(r.data, backend="cpu")
     assert np.array_equal(dec, r.reconstruction)
     rec = r.reconstruction[:, r.stats["vertex_map"]] if reorder else r.reconstruction  # the input's order
     out.append((s, len(r.data) * 8 / (t * n), sac.kg_error(X, rec), sac.sted(F, X, rec)))
 print(json.dumps(out))
 '''
-
-
-def build(name, defines):
-    if not defines:
-        return ROOT / "build" / "libsac" / "libsac.so"
-    d = pathlib.Path("/tmp/sac_ablate") / name.replace(" ", "_").replace(".", "")
-    args = " ".join("-D%s=%r" % (k, v) for k, v in defines.items())
-    if not (d / "build.ninja").exists():
-        subprocess.run(["meson", "setup", str(d), str(ROOT), "-Dc_args=" + args, "-Dopencl=disabled"],
-                       check=True, stdout=subprocess.DEVNULL)
-    subprocess.run(["meson", "compile", "-C", str(d), "sac"], check=True, stdout=subprocess.DEVNULL)
-    return d / "libsac" / "libsac.so"
 
 
 def at_sted(points, target=0.02):
@@ -122,14 +103,13 @@ def main():
     global VARIANTS
     if a.variants:
         VARIANTS = [v for v in VARIANTS if v[0] in a.variants.split(";")]
-    libs = {v[0]: build(v[0], v[1]) for v in VARIANTS}
     res = {}
 
     def sweep(job):
-        anim, vname, gop, fits, reorder = job
-        env = dict(os.environ, SAC_LIBRARY=str(libs[vname]), PYTHONPATH=str(ROOT / "python"))
-        p = subprocess.run([sys.executable, "-c", CHILD, anim, str(gop), ",".join(map(str, steps)),
-                            str(DATA / (anim + ".npz")), str(fits), str(reorder)], env=env, capture_output=True,
+        anim, vname, opts, reorder = job
+        env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
+        p = subprocess.run([sys.executable, "-c", CHILD, anim, json.dumps(opts), ",".join(map(str, steps)),
+                            str(DATA / (anim + ".npz")), str(reorder)], env=env, capture_output=True,
                            text=True, check=True)
         if a.steps:
             res[(anim, vname)] = json.loads(p.stdout)
@@ -138,7 +118,7 @@ def main():
         print("%-16s %-24s %s" % (anim, vname, "%.3f bpvf, KG %.3f %%" % (b, kg) if b else "STED %g outside the sweep"
                                   % a.sted), flush=True)
 
-    jobs = [(anim, v[0], v[2], v[3], v[5] if len(v) > 5 else 0) for anim in names for v in VARIANTS]
+    jobs = [(anim, v[0], v[1], v[3] if len(v) > 3 else 0) for anim in names for v in VARIANTS]
     with concurrent.futures.ThreadPoolExecutor(max(1, a.jobs)) as pool:
         list(pool.map(sweep, jobs))
     if a.steps:
@@ -154,7 +134,7 @@ def main():
         return
     lines = ["bpvf at STED %g (KG %% there), each technique removed on its own from the default encoder:" % a.sted, "",
              "| variant | what | " + " | ".join(names) + " |", "|---|---" + "|---" * len(names) + "|"]
-    for vname, _, _, _, what, *_ in VARIANTS:
+    for vname, _, what, *_ in VARIANTS:
         cells = []
         for anim in names:
             b, kg = res[(anim, vname)]

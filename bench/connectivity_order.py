@@ -12,8 +12,8 @@ own order, the gates implicit); the stream of `reorder="faces"` (format 1.4: tha
 vertex numbering); and which connectivity the encoder picks for the input's order (format 1.5:
 0, the triangle list, or 3, the traversal, the numbering and the face order, whichever is
 smaller). Every stream is decoded and checked. Bits per vertex; the peers' Draco connectivity
-(bench/peers/_common.encode_connectivity) is beside them when DracoPy is there. An encoder
-built with -DSAC_PRED_FACE_ORDER=0 gives libsac 0.5.0's input-order column (the list always).
+(bench/peers/_common.encode_connectivity) is beside them when DracoPy is there. The encoder
+with tuning={"keep_orders_traversal": 0} gives libsac 0.5.0's input-order column (the list always).
 """
 import pathlib
 import sys

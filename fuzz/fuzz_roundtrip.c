@@ -135,23 +135,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     sac_encode_options_init(&o);
     const size_t t = 1 + next_byte(&b) % MAXF;
     size_t maxb = n - 1 < 10 ? n - 1 : 10;
-    o.bases = 1 + next_byte(&b) % (unsigned)maxb;
-    o.bits = 1 + next_byte(&b) % 24;
-    o.frame0_bits = 1 + next_byte(&b) % 30;
+    /* the choice bytes are read in one order for both modes; each mode takes its own options */
+    const unsigned bases = 1 + next_byte(&b) % (unsigned)maxb, bits = 1 + next_byte(&b) % 24,
+                   frame0_bits = 1 + next_byte(&b) % 30;
     o.iframe_period = next_byte(&b) % 4;
     unsigned fl = next_byte(&b);
-    o.polar = fl & 1;
-    o.entropy_coding = (fl >> 1) & 1;
     o.mode = fl & 8 ? SAC_MODE_PREDICTIVE : SAC_MODE_PAPER;
     if (o.mode == SAC_MODE_PREDICTIVE) {
         o.step = 0.001 + 0.2 * (fl >> 4) / 15.0;
-        o.gop = o.bases; /* 1..10: P-only, and B-frames of every depth up to MAXF frames */
-        o.fits = o.bits % 5; /* 0 (all local fits) .. 4; 1: the rigid fit alone */
-        o.vertex_steps = o.frame0_bits & 4 ? 1 : 0; /* format 1.9: each vertex's own step, half the time */
+        o.gop = bases; /* 1..10: P-only, and B-frames of every depth up to MAXF frames */
+        o.fits = bits % 5 ? bits % 5 : 4; /* 1 (the rigid fit alone) .. 4 (all local fits) */
+        o.vertex_steps = frame0_bits & 4 ? 1 : 0; /* each vertex's own step, half the time */
+    } else {
+        o.bases = bases;
+        o.bits = bits;
+        o.frame0_bits = frame0_bits;
+        o.polar = fl & 1;
+        o.entropy_coding = (fl >> 1) & 1;
     }
     uint32_t vmap[MAXV];
-    o.reorder = (o.frame0_bits & 1) != 0; /* both modes: an order-free stream, half the time */
-    if (o.reorder && o.mode == SAC_MODE_PREDICTIVE && (o.frame0_bits & 2)) o.reorder = 2; /* the vertex order kept */
+    o.reorder = (frame0_bits & 1) != 0; /* both modes: an order-free stream, half the time */
+    if (o.reorder && o.mode == SAC_MODE_PREDICTIVE && (frame0_bits & 2)) o.reorder = 2; /* the vertex order kept */
     o.vertex_map = vmap;
     const double amp = 0.3 * next_byte(&b) / 255.0 * (fl & 4 ? 3 : 1);
     /* with bit 6, the whole animation scaled by 10^(-32..31): the size limits of the

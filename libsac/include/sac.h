@@ -68,7 +68,8 @@ typedef enum sac_error {
     SAC_ERROR_KERNEL_BUILD = 13,      /* an OpenCL program failed to build (log in the message) */
     SAC_ERROR_UNSUPPORTED = 14,       /* a feature this build does not have */
     SAC_ERROR_END_OF_STREAM = 15,     /* frame-at-a-time decoding has no more frames */
-    SAC_ERROR_INTERNAL = 16           /* a bug in libsac: please report it */
+    SAC_ERROR_INTERNAL = 16,          /* a bug in libsac: please report it */
+    SAC_ERROR_CANCELLED = 17          /* the caller's progress callback asked to stop */
 } sac_error;
 
 /* The enumerator's name, e.g. "SAC_ERROR_BAD_MESH"; "SAC_ERROR_UNKNOWN" for other values. */
@@ -186,120 +187,85 @@ typedef enum sac_mode {
                               * deformation gradient of its decoded neighbourhood (mode 1) */
 } sac_mode;
 
-/* Called after each frame: done frames of total. A non-zero return is ignored for now. */
+/* Called after each coded frame (for a rate search, after each pass's frames): done of total.
+ * A non-zero return cancels the encode: sac_encode returns SAC_ERROR_CANCELLED and writes
+ * nothing to *out_data, *out_size, reconstruction or stats. */
 typedef int (*sac_progress_fn)(void *user, size_t done, size_t total);
 
+/* For the options that the encoder can choose itself. */
+#define SAC_AUTO (-1)
+
+/* sac_encode_options_init() sets every field to its default; change only what you need.
+ * An option of the other mode left changed is an error naming it (SAC_ERROR_INVALID_ARGUMENT),
+ * so that no setting is silently ignored. */
 typedef struct sac_encode_options {
     size_t struct_size;       /* set by sac_encode_options_init() */
     sac_mode mode;            /* SAC_MODE_PREDICTIVE (default) or SAC_MODE_PAPER */
-    unsigned bases;           /* paper mode: l, manifold harmonic bases, 1..min(nverts-1, 4096); default 100 */
-    unsigned bits;            /* paper mode: descriptor quantization bits, 1..24; default 18 */
-    unsigned frame0_bits;     /* paper mode: position bits of I-frames, 1..30; default 16 */
-    unsigned iframe_period;   /* a random-access frame every K frames; 0 = frame 0 only. Predictive
-                                 mode: coded on its own or from frame 0, whichever is smaller */
-    int polar;                /* 1: polar decomposition (default); 0: code J's 9 entries (Fig 5) */
-    int entropy_coding;       /* 1: adaptive arithmetic coding (default); 0: fixed-width (Fig 9) */
+
+    /* ---- both modes */
+    /* A random-access frame every K frames (seeking restarts there); 0 (default): frame 0 only. */
+    unsigned iframe_period;
+    /* 0 (default): the stream keeps the input's vertex and face order exactly. 1: the encoder
+     * renumbers the vertices and reorders the faces (orientation kept) into the order its
+     * connectivity coder is cheapest in; the decoder, and reconstruction, give that order, and
+     * vertex_map (nverts entries, caller-owned, may be NULL) receives each input vertex's new
+     * index. 2 (predictive mode): only the faces are reordered; the vertex order is kept. */
+    int reorder;
+    uint32_t *vertex_map;
     sac_progress_fn progress; /* optional */
     void *progress_user;
-    /* Predictive mode. The grid step, in units of frame 0's mean edge length (default 0.02).
-     * Every decoded vertex lies within 4.2 steps of its input in P-frames, 5.9 in B-frames
-     * and 7.0 in the B-frames no frame refers to (3 steps the encoder may follow its
-     * neighbours' shared error, which STED does not see (drift_max), plus the dead zone: 0.6
-     * step per tangent axis of the vertex's local frame and 0.75 along its normal, 2.5 times
-     * that in B-frames and 3.5 times in those no frame refers to: 1.14, 2.84 and 3.97 steps),
-     * and within a quarter step per coordinate in frame 0 and in random-access frames coded
-     * on their own (on a grid twice as fine); errors never accumulate;
-     * or a target: target_kg (percent) and/or target_sted (both set: the largest step that
-     * meets both), or target_bpvf alone; the encoder then searches the step that meets it from
-     * below (a search stops at a pass within 1.5 %; of its passes within 10 % the smallest
-     * stream is kept, which may lie further below the target: the error is not quite
-     * monotonic in the step; with both error targets, the binding one); for error targets it
-     * then searches once more from the step found, with the local fits chosen afresh there. */
+
+    /* ---- predictive mode (SAC_MODE_PREDICTIVE) */
+    /* The grid step, in mean edge lengths of frame 0 (default 0.02), or a target instead:
+     * target_kg (percent) and/or target_sted (both: the largest step meeting both), or
+     * target_bpvf alone; the encoder then searches the step that meets it from below.
+     * Error bound (any frame, any vertex, in steps): drift_max plus the dead zone, 1.14 steps
+     * in P-frames, 2.84 in B-frames, 3.97 in B-frames no frame refers to; a quarter step per
+     * coordinate in frame 0 and random-access frames coded on their own. */
     double step;
     double target_kg;
     double target_sted;
     double target_bpvf;
-    /* Predictive mode: frames per group (1..64; 0 = the default: the encoder chooses, 8 below
-     * a step of 0.2 mean edge lengths and 16 from there, where the longer group costs up to 13 %
-     * fewer bits at the same STED). Every gop-th frame is a P-frame (or an I-frame); the frames
-     * between are B-frames, predicted from both sides. 1 gives the P-only structure of format
-     * 1.0. sac_stream_info.gop says which the stream has. */
+    /* Frames per group, 1..64 (1: P-frames only); 0 (default): the encoder chooses by the step. */
     unsigned gop;
-    /* Predictive mode: how many local fits the encoder tries per inter-coded frame, keeping
-     * the one that codes it smallest (1..4; 0 = the default, all 4). 1 is the rigid fit alone
-     * (format 1.1's predictor) and encodes about 4 times faster; all 4 cost 34 to 48 % fewer
-     * bits at the same STED on skinned characters (pjump, pdance, samba), 6 to 9 % on
-     * horse_collapse and chickencrossing. */
+    /* Local fits tried per inter-coded frame, the smallest kept: 1 (the rigid fit alone, about
+     * 4 times faster) .. 4 (default). */
     unsigned fits;
-    /* Both modes. 0 (default): the stream keeps the input's vertex and face order exactly
-     * (and each face's first corner). The predictive mode codes them as the triangle list in
-     * its order, or (format 1.5) as the faces of 2 below followed by the input's face order,
-     * whichever is smaller: the latter needs 4 to 11 fewer bits per vertex on the shared
-     * animations whose vertex numbering does not follow the face order.
-     * 1: the encoder renumbers the vertices and reorders (and rotates) the faces into a
-     * traversal order whose connectivity costs far less, once per stream; the decoder, and
-     * reconstruction, then give that order, and vertex_map (nverts entries, caller-owned, may
-     * be NULL) receives the new index of each input vertex. The orientation of every face is
-     * kept. The predictive mode then codes the faces with its traversal coder (format 1.3:
-     * 0.65 to 3.0 bits per vertex on the shared animations, against 15 to 33 in the input's
-     * order); the paper mode, whose format is unchanged, as a triangle list in a depth-first
-     * order (6 to 10).
-     * 2 (predictive mode, format 1.4): the vertex order is kept and only the faces are
-     * reordered and rotated (orientation kept): the stream codes the faces as with 1 and then
-     * each vertex's input index (4 to 9 bits per vertex on the shared animations); the decoder
-     * and reconstruction give the input's vertex order, vertex_map receives the identity. */
-    int reorder;
-    uint32_t *vertex_map;
-    /* Predictive mode: how far, in steps, the encoder may follow the error its decoded
-     * neighbours share (STED hardly sees a shared error, and following it saves bits; KG sees
-     * it). 0 = the default, 3 steps; with both error targets (target_kg and target_sted) the
-     * encoder also searches with no cap and then, where KG binds in the smaller stream, with
-     * 1.5 steps, and keeps the smallest (two or three searches; the stream does not record
-     * which, and with no cap the bounds do not hold: set 3 to keep them);
-     * INFINITY = no cap. The error bounds above grow with it:
-     * drift_max + 1.14 steps in P-frames, drift_max + 3.97 in B-frames. At loose targets a
-     * larger cap is cheaper: with no cap, STED 0.1 costs 2 to 15 % fewer bits on the shared
-     * animations, KG growing by 0.1 to 1.2 points (to at most 3.3 %). */
+    /* How far, in steps, the encoder may follow the error its decoded neighbours share (STED
+     * hardly sees it; following it saves bits). >= 0, INFINITY: no cap. SAC_AUTO (default): 3,
+     * and with both error targets the encoder also tries no cap and 1.5 and keeps the smallest
+     * stream (the error bound above then does not hold: set 3 to keep it). */
     double drift_max;
-    /* Predictive mode, format 1.6: up to how many past anchors (P-frames and the frame that
-     * starts their chain) an inter-coded frame may mix into its prediction, each vertex's mix
-     * fitted by the decoder to its decoded neighbourhood (no bits; the encoder keeps, per
-     * frame, mixing or not, whichever codes smaller). 0 = the default, 8; 1..16; -1: none (the
-     * predictor of format 1.5). A decoder holds that many past anchors (8 x 24 bytes per vertex
-     * by default) and spends about 2.5 times as long on the frames that mix; on the shared
-     * animations the default needs 3 to 36 % fewer bits at STED 0.02 and KG 0.5 % than none. */
-    int mixed_refs;
-    /* Predictive mode, format 1.7: 0 = the default, each connected component after the first
-     * is predicted, where its own decoded surface is still too small (its first vertices),
-     * from the surface of the earlier components nearest its first vertex in frame 0 (no
-     * bits; the decoder finds the link itself); -1: not (the predictor of format 1.6). On
-     * chickencrossing (41 components) the default needs 32 % fewer bits at step 0.035, and
-     * the error is lower; with one component the stream is the same. */
+    /* Past anchors an inter-coded frame may mix into its prediction, 0 (none) .. 16; default 8.
+     * The decoder holds that many past frames. */
+    unsigned mixed_refs;
+    /* 1 (default): a connected component's first vertices are predicted from the nearest
+     * surface decoded before it; 0: from their own component alone. */
     int component_links;
-    /* Predictive mode, format 1.8: 0 = the default, the decoder filters each frame once its
-     * group is decoded, in two passes, pulling it toward the group's nearby frames (up to 4
-     * away) carried onto it by each vertex's 1-ring fit, as far as the encoder (which knows
-     * the input) says per frame and pass (a byte each): the residual coder's noise changes
-     * from frame to frame, a smoothly moving shape does not. Only the output is filtered:
-     * predictions use the frames as decoded, so the frame sections are those of -1.
-     * -1: not (the output of format 1.7). Measured under rate control at STED 0.02 and KG
-     * 0.5 % (order-free): 1.2 to 12 % fewer bits on horse_collapse, pdance, pjump and samba,
-     * 1.2 % more on chickencrossing (KG binds there, which the filter lowers little, and its
-     * 3030 vertices make the filter's 4 bytes per frame weigh); decoding takes 1.1 to 1.7
-     * times as long. */
+    /* 1 (default): the decoder filters each group's output toward its nearby frames, as far as
+     * the encoder says per frame (a byte each); predictions use the frames as decoded. 0: off. */
     int temporal_filter;
-    /* Predictive mode, format 1.9: 1 = each vertex's step in inter-coded frames is the step
-     * times the square root of the harmonic mean of its edge lengths in decoded frame 0 over
-     * that mean's mean over the vertices, clamped to [1/2, 2] (no bits: the decoder computes
-     * it). STED measures each edge's length change relative to its length, so small
-     * triangles get a finer step and large ones a coarser; KG, which sees absolute error,
-     * grows. The error bounds above hold in each vertex's own steps. -1 = a uniform step.
-     * 0 = the default, the encoder's choice: with target_sted, the rate control also
-     * searches with 1 where STED binds and keeps the smaller stream (one more search);
-     * otherwise uniform. Measured order-free at STED 0.02 and KG 0.5 %: horse_collapse
-     * (edge lengths spread widely) 3.9 % fewer bits with 1; pdance and chickencrossing, where
-     * KG binds, 3 to 4 % more (the default keeps them uniform). */
+    /* 1: each vertex's step follows its edge lengths in frame 0 (finer where triangles are
+     * small); 0: a uniform step; SAC_AUTO (default): with target_sted, the encoder tries both
+     * and keeps the smaller stream, else uniform. */
     int vertex_steps;
+
+    /* ---- paper mode (SAC_MODE_PAPER) */
+    unsigned bases;           /* l, manifold harmonic bases, 1..min(nverts-1, 4096); default 100 */
+    unsigned bits;            /* descriptor quantization bits, 1..24; default 18 */
+    unsigned frame0_bits;     /* position bits of frame 0 and I-frames, 1..30; default 16 */
+    int polar;                /* 1 (default): polar decomposition; 0: code J's 9 entries (Fig 5) */
+    int entropy_coding;       /* 1 (default): adaptive arithmetic coding; 0: fixed-width (Fig 9) */
+    /* The closed loop can diverge on some animations. The encoder measures each frame's error
+     * (KG error of the frame, percent) against its reconstruction; sac_encode_stats reports the
+     * worst. error_bound (> 0; default 10) is the bound past which sac_encode_stats counts a
+     * frame (Python warns). error_iframes 1: a frame whose error passes the bound is coded
+     * again as an I-frame (which resets the loop); 0 (default, the paper's method): never. */
+    double error_bound;
+    int error_iframes;
+
+    /* ---- experimental (SAC_EXPERIMENTAL below): NULL (default) or the encoder's constants */
+    const struct sac_tuning *tuning;
 } sac_encode_options;
 
 SAC_API void sac_encode_options_init(sac_encode_options *options);
@@ -318,8 +284,8 @@ typedef struct sac_encode_stats {
     double t_solve;        /* 3f: least-squares reconstruction */
     size_t bytes_header;   /* preamble + header */
     size_t bytes_mesh;     /* frame 0 (MESH section) */
-    size_t bytes_basis;    /* BASIS section */
-    size_t bytes_pframes;  /* all PFRAME (and predictive mode's BFRAME and, format 1.8, FILTER) sections */
+    size_t bytes_basis;    /* paper mode: the BASIS section */
+    size_t bytes_pframes;  /* the inter-coded frames' sections (predictive mode: with FILTER's) */
     size_t bytes_iframes;  /* IFRAME sections after frame 0 */
     size_t bases;          /* l actually used */
     size_t flipped;        /* triangles with det J < 0, over all frames */
@@ -327,6 +293,11 @@ typedef struct sac_encode_stats {
     double step;           /* predictive mode: the grid step used, in units of the mean edge length */
     unsigned rate_iterations; /* predictive mode with a target: encodes the search needed */
     double kg, sted;       /* predictive mode with a target: the error reached */
+    size_t bytes_grid;     /* predictive mode: the GRID section */
+    /* paper mode: the largest frame error (KG error of one frame, percent) and its frame, the
+     * frames past options.error_bound, and those coded again as I-frames (error_iframes) */
+    double worst_frame_error;
+    size_t worst_frame, frames_over_bound, iframes_added;
 } sac_encode_stats;
 
 /* Encodes nframes frames (frames: nframes x nverts x 3 floats) of a mesh with fixed
@@ -346,7 +317,8 @@ typedef struct sac_stream_info {
     sac_mode mode;
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;
     int polar, entropy_coding;
-    size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total; /* bytes_pframes: as in sac_encode_stats */
+    /* as in sac_encode_stats; bytes_basis is the paper mode's BASIS, bytes_grid the predictive GRID */
+    size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
     double grid_step;         /* predictive mode: the grid step (absolute units) */
     unsigned gop;             /* predictive mode: frames per group (1: P-frames only) */
     /* predictive mode, format 1.3: 1 if the faces are coded by the traversal coder, so the
@@ -384,6 +356,7 @@ typedef struct sac_stream_info {
     /* predictive mode, format 1.9: 1 if each vertex's step follows its edge lengths in frame
      * 0 (sac_encode_options.vertex_steps); else 0 */
     unsigned vertex_steps;
+    size_t bytes_grid;
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */
@@ -438,6 +411,29 @@ SAC_API size_t sac_decoder_estimate_memory(const sac_stream_info *info, unsigned
  * threads. */
 SAC_API sac_error sac_decode(sac_context *ctx, const void *data, size_t size, float *frames,
                              size_t capacity, uint32_t *faces, size_t faces_capacity);
+
+/* ------------------------------------------------------------ experimental
+ * Not part of the stable API: these may change or go in any release. Define SAC_EXPERIMENTAL
+ * before including sac.h to see them. They tune the predictive encoder only: every stream
+ * they produce is an ordinary stream that any decoder reads. */
+#ifdef SAC_EXPERIMENTAL
+typedef struct sac_tuning {
+    size_t struct_size;            /* set by sac_tuning_init() */
+    double dead_zone;              /* P-frames: |residual| below this (steps) codes as 0, tangent axes */
+    double dead_zone_normal;       /* the same along the vertex normal */
+    double b_dead_zone_scale;      /* B-frames' dead zone over the P-frames' */
+    double leaf_dead_zone_scale;   /* the same for B-frames no frame refers to */
+    double drift_follow;           /* the part of the decoded neighbours' shared error the encoder follows */
+    double drift_max;              /* the cap (steps) that drift_max SAC_AUTO starts from */
+    unsigned intra_shift;          /* frame 0 and I-frames on a grid 2^intra_shift times finer (0..8) */
+    unsigned residual_coder;       /* 1: models carried between frames and sign contexts; 0: afresh per frame */
+    int most_decoded_order;        /* 1: vertices coded most-decoded-neighbours first; 0: breadth-first */
+    int near_weight;               /* 1: a ring's decoded neighbours weigh more in the local fits */
+    int distance_weight;           /* 1: ring weights fall with distance */
+    int keep_orders_traversal;     /* 1: reorder 0 may code both orders through the traversal coder */
+} sac_tuning;
+SAC_API void sac_tuning_init(sac_tuning *tuning);
+#endif
 
 #ifdef __cplusplus
 }

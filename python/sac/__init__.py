@@ -2,7 +2,7 @@
 
     faces, frames = sac.load("clip.npz")          # (m,3) int32, (t,n,3) float32
     sac.kg_error(frames, decoded), sac.sted(faces, frames, decoded)
-    data = sac.encode(faces, frames, bases=100, bits=18)   # bytes
+    data = sac.encode(faces, frames)               # bytes (mode="paper": the paper's method)
     faces, decoded = sac.decode(data)
     sac.backends()                                 # ['cpu', 'opencl:...']
     sac.load("anim.pc2", rest="rest.obj"); sac.save("anim.glb", faces, frames)   # sac.formats

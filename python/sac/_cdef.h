@@ -18,7 +18,8 @@ typedef enum sac_error {
     SAC_ERROR_KERNEL_BUILD = 13,
     SAC_ERROR_UNSUPPORTED = 14,
     SAC_ERROR_END_OF_STREAM = 15,
-    SAC_ERROR_INTERNAL = 16
+    SAC_ERROR_INTERNAL = 16,
+    SAC_ERROR_CANCELLED = 17
 } sac_error;
 
 unsigned sac_version_number(void);
@@ -81,31 +82,50 @@ typedef int (*sac_progress_fn)(void *user, size_t done, size_t total);
 typedef struct sac_encode_options {
     size_t struct_size;
     sac_mode mode;
-    unsigned bases;
-    unsigned bits;
-    unsigned frame0_bits;
     unsigned iframe_period;
-    int polar;
-    int entropy_coding;
+    int reorder;
+    uint32_t *vertex_map;
     sac_progress_fn progress;
     void *progress_user;
-
     double step;
     double target_kg;
     double target_sted;
     double target_bpvf;
     unsigned gop;
     unsigned fits;
-    int reorder;
-    uint32_t *vertex_map;
     double drift_max;
-    int mixed_refs;
+    unsigned mixed_refs;
     int component_links;
     int temporal_filter;
     int vertex_steps;
+    unsigned bases;
+    unsigned bits;
+    unsigned frame0_bits;
+    int polar;
+    int entropy_coding;
+    double error_bound;
+    int error_iframes;
+    const struct sac_tuning *tuning;
 } sac_encode_options;
 
 void sac_encode_options_init(sac_encode_options *options);
+
+typedef struct sac_tuning {
+    size_t struct_size;
+    double dead_zone;
+    double dead_zone_normal;
+    double b_dead_zone_scale;
+    double leaf_dead_zone_scale;
+    double drift_follow;
+    double drift_max;
+    unsigned intra_shift;
+    unsigned residual_coder;
+    int most_decoded_order;
+    int near_weight;
+    int distance_weight;
+    int keep_orders_traversal;
+} sac_tuning;
+void sac_tuning_init(sac_tuning *tuning);
 
 typedef struct sac_encode_stats {
     size_t struct_size;
@@ -128,6 +148,9 @@ typedef struct sac_encode_stats {
     double step;
     unsigned rate_iterations;
     double kg, sted;
+    size_t bytes_grid;
+    double worst_frame_error;
+    size_t worst_frame, frames_over_bound, iframes_added;
 } sac_encode_stats;
 
 sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t nverts,
@@ -156,6 +179,7 @@ typedef struct sac_stream_info {
     unsigned distance_weight;
     unsigned temporal_filter;
     unsigned vertex_steps;
+    size_t bytes_grid;
 } sac_stream_info;
 
 sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *info,

@@ -36,59 +36,59 @@ def _write_bytes(path, data, force):
 
 
 def _encode_args(p):
-    p.add_argument("--bases", type=int, default=100, help="manifold harmonic bases l (default 100)")
-    p.add_argument("--bits", type=int, default=18, help="descriptor quantization bits (default 18)")
-    p.add_argument("--frame0-bits", type=int, default=16, help="I-frame position bits (default 16)")
-    p.add_argument("--iframe-period", type=int, default=0, help="an I-frame every K frames (default 0: none)")
-    p.add_argument("--gop", type=int, default=0,
-                   help="predictive mode: frames per group; those between are B-frames (default 0: the encoder "
-                        "chooses, 8 at fine steps, 16 at coarse ones; 1: P-frames only)")
-    p.add_argument("--fits", type=int, default=0,
-                   help="predictive mode: local fits tried per frame, 1..4 (default 0: all; 1: rigid only, fastest)")
-    p.add_argument("--drift-max", type=float, default=0.0,
-                   help="predictive mode: how far (steps) the encoder may follow its neighbours' shared error "
-                        "(default 0: 3; with both --target-kg and --target-sted also no cap, then 1.5 where "
-                        "KG binds, the smallest kept; inf: no cap; larger is cheaper at loose STED "
-                        "targets, KG grows)")
-    p.add_argument("--mixed-refs", type=int, default=8,
-                   help="predictive mode: past anchors a frame may mix into its prediction, 0..16 (default 8; 0: "
-                        "none; the decoder holds that many past frames)")
-    p.add_argument("--no-component-links", action="store_true",
-                   help="predictive mode: do not predict each later component's first vertices from the "
-                        "surface of the earlier ones nearest it (the predictor of format 1.6)")
-    p.add_argument("--vertex-steps", choices=["auto", "on", "off"], default="auto",
-                   help="predictive mode: scale each vertex's step by its edge lengths in frame 0 (on), "
-                        "uniform (off), or the encoder's choice (auto: tried under a STED target where STED binds)")
-    p.add_argument("--no-temporal-filter", action="store_true",
-                   help="predictive mode: do not post-filter the output toward each group's other frames "
-                        "(the output of format 1.7)")
+    # every option defaults to None: unset, the library's own default (sac_encode_options_init)
+    p.add_argument("--mode", default="predictive", choices=["predictive", "paper"],
+                   help="predictive (default: every frame on one grid, predicted from its decoded neighbourhood) "
+                        "or paper (the method of the paper, faithfully)")
+    p.add_argument("--iframe-period", type=int, default=None, help="a random-access frame every K frames (default: frame 0 only)")
     p.add_argument("--reorder", action="store_true",
                    help="renumber vertices and reorder faces into a traversal order: cheaper connectivity; the "
                         "decoded mesh then has that order")
     p.add_argument("--reorder-faces", action="store_true",
-                   help="predictive: keep the vertex order, reorder only the faces into the traversal coder's order "
-                        "(4-9 bits per vertex more than --reorder)")
-    p.add_argument("--no-polar", action="store_true", help="code J directly (the paper's Fig 5 ablation)")
-    p.add_argument("--no-entropy", action="store_true", help="fixed-width descriptors (Fig 9 ablation)")
-    p.add_argument("--mode", default="predictive", choices=["predictive", "paper"],
-                   help="predictive (default: every frame on one grid, predicted from its decoded neighbourhood) "
-                        "or paper (the method of the paper, faithfully)")
-    p.add_argument("--step", type=float, default=0.0,
-                   help="predictive: grid step in mean edge lengths (default 0.02; every vertex stays within 4.2 steps, 7.0 in B-frames)")
-    p.add_argument("--target-kg", type=float, default=None, help="predictive: search the step that meets this KG error (%%; with --target-sted: both)")
-    p.add_argument("--target-sted", type=float, default=None, help="predictive: search the step that meets this STED")
-    p.add_argument("--target-bpvf", type=float, default=None, help="predictive: search the step that meets this rate")
+                   help="predictive: keep the vertex order, reorder only the faces into the traversal coder's order")
+    g = p.add_argument_group("predictive mode")
+    g.add_argument("--step", type=float, default=None, help="grid step in mean edge lengths (default 0.02)")
+    g.add_argument("--target-kg", type=float, default=None, help="search the step that meets this KG error (%%; with --target-sted: both)")
+    g.add_argument("--target-sted", type=float, default=None, help="search the step that meets this STED")
+    g.add_argument("--target-bpvf", type=float, default=None, help="search the step that meets this rate")
+    g.add_argument("--gop", type=int, default=None,
+                   help="frames per group; those between are B-frames (default: the encoder chooses; 1: P-frames only)")
+    g.add_argument("--fits", type=int, default=None, help="local fits tried per frame, 1..4 (default 4; 1: rigid only, fastest)")
+    g.add_argument("--drift-max", type=float, default=None,
+                   help="how far (steps) the encoder may follow its neighbours' shared error (default: the encoder's "
+                        "choice, 3, and with both error targets also none and 1.5; inf: no cap)")
+    g.add_argument("--mixed-refs", type=int, default=None,
+                   help="past anchors a frame may mix into its prediction, 0..16 (default 8; 0: none)")
+    g.add_argument("--no-component-links", dest="component_links", action="store_false", default=None,
+                   help="predict each component's first vertices from its own surface alone")
+    g.add_argument("--vertex-steps", choices=["auto", "on", "off"], default="auto",
+                   help="scale each vertex's step by its edge lengths in frame 0 (on), uniform (off), or the "
+                        "encoder's choice (auto)")
+    g.add_argument("--no-temporal-filter", dest="temporal_filter", action="store_false", default=None,
+                   help="do not post-filter the output toward each group's other frames")
+    g = p.add_argument_group("paper mode")
+    g.add_argument("--bases", type=int, default=None, help="manifold harmonic bases l (default 100)")
+    g.add_argument("--bits", type=int, default=None, help="descriptor quantization bits (default 18)")
+    g.add_argument("--frame0-bits", type=int, default=None, help="I-frame position bits (default 16)")
+    g.add_argument("--no-polar", dest="polar", action="store_false", default=None,
+                   help="code J directly (the paper's Fig 5 ablation)")
+    g.add_argument("--no-entropy", dest="entropy_coding", action="store_false", default=None,
+                   help="fixed-width descriptors (Fig 9 ablation)")
+    g.add_argument("--error-bound", type=float, default=None,
+                   help="a frame's KG error (%%) past which the encoder warns that the closed loop diverged (default 10)")
+    g.add_argument("--error-iframes", action="store_true", default=None,
+                   help="code a frame whose error passes --error-bound again as an I-frame")
     p.add_argument("--backend", default="auto", help="cpu, opencl, auto or opencl:<device> (default auto)")
 
 
 def _encode_kwargs(a):
-    return dict(bases=a.bases, bits=a.bits, frame0_bits=a.frame0_bits, iframe_period=a.iframe_period, gop=a.gop, fits=a.fits,
-                reorder="faces" if a.reorder_faces else a.reorder, drift_max=a.drift_max,
-                mixed_refs=a.mixed_refs, component_links=not a.no_component_links,
-                temporal_filter=not a.no_temporal_filter,
-                vertex_steps={"auto": None, "on": True, "off": False}[a.vertex_steps],
-                polar=not a.no_polar, entropy_coding=not a.no_entropy, mode=a.mode, backend=a.backend, step=a.step,
-                target_kg=a.target_kg, target_sted=a.target_sted, target_bpvf=a.target_bpvf)
+    names = ("iframe_period", "step", "target_kg", "target_sted", "target_bpvf", "gop", "fits", "drift_max",
+             "mixed_refs", "component_links", "temporal_filter", "bases", "bits", "frame0_bits", "polar",
+             "entropy_coding", "error_bound", "error_iframes")
+    kw = {k: getattr(a, k) for k in names if getattr(a, k) is not None}
+    if a.vertex_steps != "auto":
+        kw["vertex_steps"] = a.vertex_steps == "on"
+    return dict(kw, mode=a.mode, backend=a.backend, reorder="faces" if a.reorder_faces else a.reorder)
 
 
 def cmd_encode(a):
@@ -97,6 +97,8 @@ def cmd_encode(a):
     options = {"rest": a.rest} if a.rest else {}
     if a.object is not None:
         options["object"] = a.object   # Alembic: the mesh object to read
+    if os.path.lexists(a.output) and not a.force:   # before the encode's time is spent
+        raise FileExistsError("%s exists (use --force to overwrite)" % a.output)
     faces, frames = sac.load(a.input, **options)
     t = time.perf_counter()
     data = sac.encode(faces, frames, progress=_Progress("encode", a.quiet), **_encode_kwargs(a))

@@ -14,12 +14,13 @@ EncodeResult = collections.namedtuple("EncodeResult", "data reconstruction stats
 
 _STAT_FIELDS = ("t_frame0", "t_basis", "t_gradient", "t_polar", "t_project", "t_code", "t_restore", "t_solve",
                 "bytes_header", "bytes_mesh", "bytes_basis", "bytes_pframes", "bytes_iframes", "bases",
-                "flipped", "degenerate", "step", "rate_iterations", "kg", "sted")
+                "flipped", "degenerate", "step", "rate_iterations", "kg", "sted", "bytes_grid",
+                "worst_frame_error", "worst_frame", "frames_over_bound", "iframes_added")
 _INFO_FIELDS = ("version_major", "version_minor", "nverts", "ntris", "nframes", "ncomponents", "bases",
                 "bases_requested", "bits", "frame0_bits", "iframe_period", "bytes_header", "bytes_mesh",
                 "bytes_basis", "bytes_pframes", "bytes_iframes", "bytes_total", "grid_step", "gop", "intra_shift",
                 "residual_coder", "connectivity", "mixed_refs", "component_links", "coding_order", "near_weight", "distance_weight",
-                "temporal_filter", "vertex_steps")
+                "temporal_filter", "vertex_steps", "bytes_grid")
 
 
 def _frames_array(frames):
@@ -45,66 +46,79 @@ def _frames_array(frames):
     return out
 
 
-def _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step=0.0, target_kg=0.0,
-             target_sted=0.0, target_bpvf=0.0, gop=0, fits=0, drift_max=0.0, mixed_refs=8,
-             component_links=True, temporal_filter=True, vertex_steps=None):
+#: Python option -> (mode it belongs to or None for both, kind). Unset (None) options keep the C
+#: library's defaults (sac_encode_options_init): the Python and C encoders are one encoder.
+_OPTIONS = {
+    "iframe_period": (None, "count"),
+    "step": ("predictive", "number"), "target_kg": ("predictive", "number"), "target_sted": ("predictive", "number"),
+    "target_bpvf": ("predictive", "number"), "gop": ("predictive", "count"), "fits": ("predictive", "count"),
+    "drift_max": ("predictive", "number"), "mixed_refs": ("predictive", "count"),
+    "component_links": ("predictive", "bool"), "temporal_filter": ("predictive", "bool"),
+    "vertex_steps": ("predictive", "auto_bool"),
+    "bases": ("paper", "count"), "bits": ("paper", "count"), "frame0_bits": ("paper", "count"),
+    "polar": ("paper", "bool"), "entropy_coding": ("paper", "bool"),
+    "error_bound": ("paper", "number"), "error_iframes": ("paper", "bool"),
+}
+
+
+def _options(mode, values, tuning=None, keep=None):
+    """sac_encode_options from the library's defaults and the options the caller set (values:
+    name -> value, None meaning unset). The C library refuses an option of the other mode."""
     opts = ffi.new("sac_encode_options *")
     lib.sac_encode_options_init(opts)
     if mode not in _MODES:
         raise ValueError("mode must be one of %s, got %r" % (sorted(_MODES), mode))
-    for name, value in (("bases", bases), ("bits", bits), ("frame0_bits", frame0_bits),
-                        ("iframe_period", iframe_period), ("gop", gop), ("fits", fits)):
-        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
-            raise ValueError("%s must be a non-negative int, got %r" % (name, value))
     opts.mode = _MODES[mode]
-    opts.bases = int(bases)
-    opts.bits = int(bits)
-    opts.frame0_bits = int(frame0_bits)
-    opts.iframe_period = int(iframe_period)
-    opts.gop = int(gop)
-    opts.fits = int(fits)
-    if not isinstance(mixed_refs, (int, np.integer)) or isinstance(mixed_refs, bool) or not 0 <= mixed_refs <= 16:
-        raise ValueError("mixed_refs must be an int in 0..16, got %r" % (mixed_refs,))
-    opts.mixed_refs = int(mixed_refs) if mixed_refs else -1  # C: 0 is the default, -1 none
-    if not isinstance(component_links, (bool, np.bool_)):
-        raise ValueError("component_links must be True or False, got %r" % (component_links,))
-    opts.component_links = 0 if component_links else -1  # C: 0 is the default (linked), -1 not
-    if not isinstance(temporal_filter, (bool, np.bool_)):
-        raise ValueError("temporal_filter must be True or False, got %r" % (temporal_filter,))
-    opts.temporal_filter = 0 if temporal_filter else -1  # C: 0 is the default (on), -1 off
-    if vertex_steps is not None and not isinstance(vertex_steps, (bool, np.bool_)):
-        raise ValueError("vertex_steps must be None (the encoder's choice), True or False, got %r" % (vertex_steps,))
-    opts.vertex_steps = 0 if vertex_steps is None else 1 if vertex_steps else -1  # C: 0 the encoder's choice
-    opts.polar = 1 if polar else 0
-    opts.entropy_coding = 1 if entropy_coding else 0
-    for name, value in (("step", step), ("target_kg", target_kg), ("target_sted", target_sted),
-                        ("target_bpvf", target_bpvf), ("drift_max", drift_max)):
+    for name, value in values.items():
         if value is None:
-            value = 0.0
-        if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool) or value < 0:
-            raise ValueError("%s must be a non-negative number, got %r" % (name, value))
-        setattr(opts, name, float(value))
+            continue
+        _mode, kind = _OPTIONS[name]
+        if kind == "count":
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
+                raise ValueError("%s must be a non-negative int, got %r" % (name, value))
+            value = int(value)
+        elif kind in ("bool", "auto_bool"):
+            if not isinstance(value, (bool, np.bool_)):
+                raise ValueError("%s must be True or False%s, got %r" % (
+                    name, " (or None: the encoder's choice)" if kind == "auto_bool" else "", value))
+            value = 1 if value else 0
+        else:
+            if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool) or not value >= 0:
+                raise ValueError("%s must be a non-negative number, got %r" % (name, value))
+            value = float(value)
+        if name == "mixed_refs" and value > 16:
+            raise ValueError("mixed_refs must be an int in 0..16, got %r" % (value,))
+        setattr(opts, name, value)
+    if tuning:
+        t = ffi.new("sac_tuning *")
+        lib.sac_tuning_init(t)
+        for name, value in tuning.items():
+            if not hasattr(t, name) or name == "struct_size":
+                raise ValueError("tuning: no constant %r" % (name,))
+            setattr(t, name, value)
+        opts.tuning = t
+        if keep is not None:
+            keep.append(t)
     return opts
 
 
-def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18, frame0_bits=16, iframe_period=0,
-                        polar=True, entropy_coding=True, step=0.0, target_kg=None, target_sted=None,
-                        target_bpvf=None, gop=0, fits=0, reorder=False, drift_max=None, mixed_refs=8, component_links=True,
-                        temporal_filter=True, vertex_steps=None, progress=None,
-                        context=None, backend="auto"):
+def encode_with_details(faces, frames, *, mode="predictive", reorder=False, progress=None, context=None,
+                        backend="auto", tuning=None, **options):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
     Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict). With
     reorder=True, reconstruction is in the decoder's vertex order and stats["vertex_map"]
     ((n,) uint32) gives the new index of each input vertex; with reorder="faces" the vertex
-    order is the input's (no map).
+    order is the input's (no map). In the paper mode a stats["worst_frame_error"] above
+    error_bound (default 10, KG % of one frame) also raises a sac.DivergenceWarning.
     """
+    unknown = sorted(set(options) - set(_OPTIONS))
+    if unknown:
+        raise TypeError("unknown encode option%s: %s" % ("s" if len(unknown) > 1 else "", ", ".join(unknown)))
     frames = _frames_array(frames)
     f = faces_array(faces, frames.shape[1])
-    opts = _options(bases, bits, frame0_bits, iframe_period, polar, entropy_coding, mode, step, target_kg,
-                    target_sted, target_bpvf, gop, fits, drift_max, mixed_refs, component_links,
-                    temporal_filter, vertex_steps)
     keep = []
+    opts = _options(mode, options, tuning, keep)
     vertex_map = None
     if reorder not in (False, True, "faces"):
         raise ValueError("reorder must be False, True or \"faces\", not %r" % (reorder,))
@@ -121,8 +135,8 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
 
         @ffi.callback("int(void *, size_t, size_t)")
         def _cb(user, done, total):
-            progress(int(done), int(total))
-            return 0
+            # a callable that returns True cancels the encode (sac.CancelledError)
+            return 1 if progress(int(done), int(total)) is True else 0
         opts.progress = _cb
         keep.append(_cb)
     ctx = as_context(context, backend)
@@ -141,10 +155,21 @@ def encode_with_details(faces, frames, *, mode="predictive", bases=100, bits=18,
     info = {k: getattr(stats, k) for k in _STAT_FIELDS}
     if vertex_map is not None:
         info["vertex_map"] = vertex_map
+    if mode == "paper":
+        bound = options.get("error_bound") or 10.0
+        if info["worst_frame_error"] > bound:
+            import warnings
+            warnings.warn(errors.DivergenceWarning(
+                "the paper mode's closed loop diverged: frame %d has a KG error of %.3g %% (error_bound %g); "
+                "%d frames past the bound%s" % (info["worst_frame"], info["worst_frame_error"], bound,
+                                                info["frames_over_bound"],
+                                                "" if options.get("error_iframes") else
+                                                " (error_iframes=True codes such frames as I-frames)")),
+                stacklevel=3)
     return EncodeResult(data, recon, info)
 
 
-def encode(faces, frames, *, bases=100, bits=18, **options):
+def encode(faces, frames, **options):
     """Compresses an animation: faces (m, 3) ints, frames (t, n, 3) -> bytes.
 
     mode="predictive" (the default): every frame on one grid, each vertex predicted from its
@@ -179,7 +204,7 @@ def encode(faces, frames, *, bases=100, bits=18, **options):
     Both: iframe_period (0: frame 0 only), progress (callable(done, total), or True for a
     tqdm bar on a terminal), context / backend.
     """
-    return encode_with_details(faces, frames, bases=bases, bits=bits, **options).data
+    return encode_with_details(faces, frames, **options).data
 
 
 def _data_buffer(data):

@@ -31,6 +31,11 @@ class KernelBuildError(OpenCLError): pass
 class UnsupportedError(SacError, NotImplementedError): pass
 class EndOfStreamError(SacError, EOFError): pass
 class InternalError(SacError, RuntimeError): pass
+class CancelledError(SacError): pass
+
+
+class DivergenceWarning(UserWarning):
+    """The paper mode's closed loop diverged: a frame's error passed the encode's error_bound."""
 
 
 _BY_CODE = {
@@ -38,7 +43,7 @@ _BY_CODE = {
     5: CorruptStreamError, 6: TruncatedStreamError, 7: ChecksumMismatchError,
     8: UnsupportedVersionError, 9: BasisMismatchError, 10: NumericalError, 11: NoDeviceError,
     12: OpenCLError, 13: KernelBuildError, 14: UnsupportedError, 15: EndOfStreamError,
-    16: InternalError,
+    16: InternalError, 17: CancelledError,
 }
 
 

@@ -48,7 +48,7 @@ static void test_round_trip_and_seek(sac_context *ctx, const uint32_t *faces, co
     sac_encode_options o;
     sac_encode_options_init(&o);
     o.mode = mode;
-    o.bases = 12;
+    if (mode == SAC_MODE_PAPER) o.bases = 12;
     o.iframe_period = 3;
     float *recon = malloc(sizeof(float) * NF * NV * 3), *got = malloc(sizeof(float) * NV * 3);
     void *data = NULL, *data2 = NULL;
@@ -157,8 +157,21 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     o.bits = 25;
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT, "bits");
     CHECK(data == NULL && size == 0, "outputs on failure");
-    o.mode = SAC_MODE_PREDICTIVE;
-    o.bits = 18;
+    sac_encode_options_init(&o);
+    o.bases = 10; /* a paper-mode option in the predictive mode is an error naming it */
+    CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+          "bases accepted in the predictive mode");
+    sac_context_last_error(ctx, msg, sizeof msg);
+    CHECK(strstr(msg, "bases") != NULL, "message names bases: %s", msg);
+    sac_encode_options_init(&o);
+    o.mode = SAC_MODE_PAPER;
+    o.bases = 5;
+    o.step = 0.05; /* and a predictive-mode option in the paper mode */
+    CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+          "step accepted in the paper mode");
+    sac_context_last_error(ctx, msg, sizeof msg);
+    CHECK(strstr(msg, "step") != NULL, "message names step: %s", msg);
+    sac_encode_options_init(&o);
     o.target_kg = 0.5;
     o.target_bpvf = 2.0;
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
@@ -173,9 +186,10 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     o.target_sted = 0;
     const struct {
         const char *name;
-        int *field, bad[2];
-    } ints[] = {{"mixed_refs", &o.mixed_refs, {-2, 17}},          /* format 1.6: -1 (none) .. 16 */
-                {"component_links", &o.component_links, {-2, 1}}}; /* format 1.7: 0 (linked) or -1 (not) */
+        int *field, bad[2], good;
+    } ints[] = {{"component_links", &o.component_links, {-1, 2}, 1},
+                {"temporal_filter", &o.temporal_filter, {-1, 2}, 1},
+                {"vertex_steps", &o.vertex_steps, {-2, 2}, SAC_AUTO}};
     for (size_t f = 0; f < sizeof ints / sizeof ints[0]; f++)
         for (int bad = 0; bad < 2; bad++) {
             *ints[f].field = ints[f].bad[bad];
@@ -183,12 +197,56 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
                   "%s %d accepted", ints[f].name, *ints[f].field);
             sac_context_last_error(ctx, msg, sizeof msg);
             CHECK(strstr(msg, ints[f].name) != NULL, "message names %s: %s", ints[f].name, msg);
-            *ints[f].field = 0;
+            *ints[f].field = ints[f].good;
         }
+    o.mixed_refs = 17;
+    CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+          "mixed_refs 17 accepted");
+    o.mixed_refs = 8;
+    o.fits = 0;
+    CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+          "fits 0 accepted");
+    o.fits = 4;
     const char junk[] = "\x89SAC\r\n\x1a\n\x02\x00\x00\x00 a newer major version";
     sac_decoder *d = (sac_decoder *)1;
     CHECK(sac_decoder_create(ctx, junk, sizeof junk, &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version");
     CHECK(sac_decoder_create(ctx, "hello", 5, &d) == SAC_ERROR_TRUNCATED_STREAM, "short garbage");
+}
+
+static int stop_at_two(void *user, size_t done, size_t total)
+{
+    (void)total;
+    ++*(int *)user;
+    return done >= 2;
+}
+
+/* A progress callback that returns non-zero cancels: SAC_ERROR_CANCELLED, and nothing of
+ * the caller's is written. */
+static void test_cancel(sac_context *ctx, const uint32_t *faces, const float *frames, sac_mode mode)
+{
+    sac_encode_options o;
+    sac_encode_options_init(&o);
+    o.mode = mode;
+    if (mode == SAC_MODE_PAPER) o.bases = 5;
+    int calls = 0;
+    o.progress = stop_at_two;
+    o.progress_user = &calls;
+    void *data = (void *)&calls;
+    size_t size = 7;
+    float *recon = malloc(sizeof(float) * NF * NV * 3);
+    for (size_t i = 0; i < (size_t)NF * NV * 3; i++) recon[i] = -12345.0f;
+    sac_encode_stats st;
+    memset(&st, 0, sizeof st);
+    st.struct_size = sizeof st;
+    st.step = -1;
+    CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, recon, &st) == SAC_ERROR_CANCELLED,
+          "mode %d: cancel", (int)mode);
+    CHECK(data == NULL && size == 0, "mode %d: no stream after a cancel", (int)mode);
+    CHECK(calls == 2, "mode %d: the callback ran %d times, expected 2", (int)mode, calls);
+    int untouched = st.step == -1;
+    for (size_t i = 0; i < (size_t)NF * NV * 3; i++) untouched &= recon[i] == -12345.0f;
+    CHECK(untouched, "mode %d: the reconstruction or stats were written by a cancelled encode", (int)mode);
+    free(recon);
 }
 
 int main(void)
@@ -202,6 +260,8 @@ int main(void)
         test_round_trip_and_seek(ctx, faces, frames, SAC_MODE_PAPER);
         test_round_trip_and_seek(ctx, faces, frames, SAC_MODE_PREDICTIVE);
         test_bad_input(ctx, faces, frames);
+        test_cancel(ctx, faces, frames, SAC_MODE_PAPER);
+        test_cancel(ctx, faces, frames, SAC_MODE_PREDICTIVE);
     }
     sac_context_destroy(ctx);
     free(faces);

@@ -53,7 +53,7 @@ static sac_error encode(sac_context *ctx, int mode, size_t n, size_t m, char *ms
     sac_encode_options o;
     sac_encode_options_init(&o);
     o.mode = (sac_mode)mode;
-    o.bases = 10;
+    if (mode == SAC_MODE_PAPER) o.bases = 10;
     void *data = NULL;
     size_t size = 0;
     memset(st, 0, sizeof *st);

@@ -79,7 +79,7 @@ def test_unusual_meshes_are_handled(anim, mode):
     flap = np.concatenate([frames, frames[:, :1] + np.float32([0.0, 0.0, 0.3])], axis=1)  # vertex 20
     faces2 = np.concatenate([faces, [[faces[0, 0], faces[0, 1], 20]], faces[:1]])
     frames2 = np.concatenate([flap, flap[:, :1] - np.float32(0.5)], axis=1)  # vertex 21: isolated
-    res = sac.encode_with_details(faces2, frames2, mode=mode, bases=8, backend="cpu")
+    res = sac.encode_with_details(faces2, frames2, mode=mode, backend="cpu", **({"bases": 8} if mode == "paper" else {}))
     _, dec = sac.decode(res.data, backend="cpu")
     assert np.array_equal(dec.view(np.uint32), res.reconstruction.view(np.uint32))
     assert np.abs(dec - frames2).max() < (0.2 if mode == "paper" else 0.05)

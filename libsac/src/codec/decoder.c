@@ -15,6 +15,7 @@
 #include "paper/decode.h"
 #include "predictive/predictive.h"
 #include "predictive/gop.h"
+#include "predictive/grid.h"
 #include "predictive/postfilter.h"
 #include "mesh/topology.h"
 #include "common/alloc.h"
@@ -27,18 +28,10 @@ typedef struct scan_result {
     size_t available;
     sac_error damage;
     sac_message damage_msg;
-    size_t bytes[6];    /* header, mesh, basis, pframes, iframes, total */
-    double grid_step;   /* predictive mode */
-    unsigned gop;       /* predictive mode: frames per group (1: format 1.0) */
+    size_t bytes[6];    /* header, mesh, basis (GRID in the predictive mode), pframes, iframes, total */
+    sac_pred_grid grid; /* predictive mode: the GRID section */
+    int v11;            /* predictive mode: a format 1.1 stream or later */
     size_t intact;      /* sections (in coding order, frame 0's included) that read correctly */
-    int v11;            /* predictive mode: a format 1.1 stream or later (GRID holds gop) */
-    int fits;           /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
-    int intra_shift;    /* predictive mode, format 1.3: frame 0 and I-frames on step / 2^intra_shift */
-    int conn;           /* predictive mode, format 1.3: sac_pred_conn of the MESH section */
-    int coder;          /* predictive mode, format 1.4: the residual coder (0: that of 1.0 to 1.3) */
-    unsigned more;      /* predictive mode, format 1.6: further references a frame may mix in */
-    int plan;           /* predictive mode, format 1.7: SAC_PRED_PLAN_* (the order, the weights, the links) */
-    int filter;         /* predictive mode, format 1.8: the post-filter's passes (0: no FILTER sections) */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
@@ -70,58 +63,10 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_at = (size_t)(payload.data - data);
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
-        /* 32 bytes: format 1.0; 33: 1.1 (+ gop); 34: 1.2 (+ fits); 36: 1.3 (+ intra shift,
-         * connectivity); 37: 1.4 (+ coder); 38: 1.6 (+ further references); 39: 1.7 (+ plan);
-         * 40: 1.8 (+ filter) */
-        const size_t gs = payload.size;
-        const int known = gs >= 32 && gs <= 40 && gs != 35;
-        if (known) res->grid_step = sac__get_f64(&(sac_reader){payload.data + 24, 8, 0, 0});
-        res->gop = known && gs >= 33 ? payload.data[32] : 1; /* format 1.0: P-frames only */
-        res->v11 = known && gs >= 33;
-        res->fits = known && gs >= 34 ? payload.data[33] : 0;
-        res->intra_shift = known && gs >= 36 ? payload.data[34] : 0;
-        res->conn = known && gs >= 36 ? payload.data[35] : SAC_PRED_CONN_LIST;
-        res->coder = known && gs >= 37 ? payload.data[36] : 0;
-        res->more = known && gs >= 38 ? payload.data[37] : 0;
-        res->plan = known && gs >= 39 ? payload.data[38] : 0;
-        res->filter = known && gs >= 40 ? payload.data[39] : 0;
-        if (gs >= 38 && res->h.version_minor < 6)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (38 bytes from 1.6 on)",
-                             gs, (unsigned)res->h.version_minor);
-        if (gs >= 39 && res->h.version_minor < 7)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (39 bytes from 1.7 on)",
-                             gs, (unsigned)res->h.version_minor);
-        if (gs >= 40 && res->h.version_minor < 8)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "a %zu-byte GRID section in a format 1.%u stream (40 bytes from 1.8 on)",
-                             gs, (unsigned)res->h.version_minor);
-        if (res->filter > SAC_POSTFILTER_PASSES_MAX)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's filter byte is %d (0..%d)", res->filter,
-                             SAC_POSTFILTER_PASSES_MAX);
-        if ((res->plan & SAC_PRED_PLAN_VSTEP) && res->h.version_minor < 9)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM,
-                             "the GRID section's plan byte 0x%02x asks for vertex steps (0x10) in a format 1.%u stream (from 1.9 on)",
-                             res->plan, (unsigned)res->h.version_minor);
-        if (res->plan & ~SAC_PRED_PLAN_ALL)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's plan byte 0x%02x sets reserved bits (0x%02x)",
-                             res->plan, res->plan & ~SAC_PRED_PLAN_ALL);
-        if (res->more > SAC_PRED_MORE_MAX)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's further references are %u (0..%d)", res->more,
-                             SAC_PRED_MORE_MAX);
-        if (res->fits > 1)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's fits byte is %d (0 or 1)", res->fits);
-        if (res->intra_shift > SAC_PRED_INTRA_SHIFT_MAX)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's intra shift is %d (0..%d)", res->intra_shift,
-                             SAC_PRED_INTRA_SHIFT_MAX);
-        if (res->conn != SAC_PRED_CONN_LIST && res->conn != SAC_PRED_CONN_TRAVERSAL &&
-            !(res->conn == SAC_PRED_CONN_TRAVERSAL_IDS && gs >= 37) &&
-            !(res->conn == SAC_PRED_CONN_TRAVERSAL_ORDER && gs >= 37 && res->h.version_minor >= 5))
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM,
-                             "the GRID section's connectivity byte is %d (0 or 1; 2 from format 1.4, 3 from 1.5)", res->conn);
-        if (res->coder > SAC_PRED_CODER_MAX)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section's residual coder is %d (0..%d)", res->coder,
-                             SAC_PRED_CODER_MAX);
-        if (res->gop < 1 || res->gop > SAC_GOP_MAX)
-            return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section declares %u frames per group (1..%d)", res->gop, SAC_GOP_MAX);
+        sac_pred_grid g;
+        if ((err = sac__pred_grid_read(&payload, res->h.version_minor, msg, &g)) != SAC_OK) return err;
+        res->grid = g;
+        res->v11 = res->basis_len >= 33; /* format 1.1 on: random-access frames may be RFRAMEs */
         at = r.pos;
     }
     if ((err = sac__section_read(&r, msg, &type, &payload)) != SAC_OK) return err;
@@ -159,7 +104,7 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
             sac__free(a, pos);
             return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the plan of %u frames", (unsigned)h->nframes);
         }
-        sac__gop_plan(h->nframes, res->gop, h->iframe_period, plan, pos);
+        sac__gop_plan(h->nframes, res->grid.gop, h->iframe_period, plan, pos);
     }
     size_t intact = 1; /* sections in coding order that read correctly */
     for (size_t i = 1; i <= h->nframes; i++) {
@@ -173,6 +118,8 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
                            : plan && plan[i].kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME;
             /* format 1.1: a random-access frame may be predicted from frame 0 instead */
             if (iframe && !want_end && predictive && res->v11 && type == SAC_SECTION_RFRAME) want = SAC_SECTION_RFRAME;
+            /* the paper mode's encoder may code any frame as an I-frame (error_iframes) */
+            if (!predictive && !want_end && want == SAC_SECTION_PFRAME && type == SAC_SECTION_IFRAME) want = SAC_SECTION_IFRAME;
             if (type != want)
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: expected section type %u, found %u", f,
                                 want, type);
@@ -188,13 +135,13 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->bytes[type == SAC_SECTION_IFRAME || type == SAC_SECTION_RFRAME ? 4 : 3] += r.pos - at;
         /* format 1.8: the segment's last section is followed by its FILTER section; where that
          * is damaged, so is the whole segment (every frame's output needs it) */
-        if (res->filter && plan && (i + 1 == h->nframes || plan[i + 1].seg_b != plan[i].seg_b)) {
+        if (res->grid.filter && plan && (i + 1 == h->nframes || plan[i + 1].seg_b != plan[i].seg_b)) {
             const size_t sa = plan[i].seg_a, sb = plan[i].seg_b, fat = r.pos;
             err = sac__section_read(&r, &res->damage_msg, &type, &payload);
             if (err == SAC_OK && type != SAC_SECTION_FILTER)
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frames %zu..%zu: expected their FILTER section (type %u), found type %u",
                                 sa + 1, sb, SAC_SECTION_FILTER, type);
-            if (err == SAC_OK && (payload.size != 4 + (size_t)res->filter * (sb - sa) || sac__get_u32(&payload) != sb))
+            if (err == SAC_OK && (payload.size != 4 + (size_t)res->grid.filter * (sb - sa) || sac__get_u32(&payload) != sb))
                 err = sac__fail(&res->damage_msg, SAC_ERROR_CORRUPT_STREAM, "frames %zu..%zu: the FILTER section is not theirs", sa + 1, sb);
             if (err != SAC_OK) {
                 res->damage = err;
@@ -244,23 +191,24 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     i.entropy_coding = (res->h.flags & SAC_FLAG_ENTROPY) != 0;
     i.bytes_header = res->bytes[0];
     i.bytes_mesh = res->bytes[1];
-    i.bytes_basis = res->bytes[2];
+    i.bytes_basis = res->h.mode == SAC_MODE_PREDICTIVE ? 0 : res->bytes[2];
+    i.bytes_grid = res->h.mode == SAC_MODE_PREDICTIVE ? res->bytes[2] : 0;
     i.bytes_pframes = res->bytes[3];
     i.bytes_iframes = res->bytes[4];
     i.bytes_total = res->bytes[5];
-    i.grid_step = res->grid_step;
-    i.gop = res->h.mode == SAC_MODE_PREDICTIVE ? res->gop : 0;
-    i.order_free = res->h.mode != SAC_MODE_PREDICTIVE ? 0 : res->conn == SAC_PRED_CONN_TRAVERSAL ? 1 : res->conn == SAC_PRED_CONN_TRAVERSAL_IDS ? 2 : 0;
-    i.intra_shift = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->intra_shift : 0;
-    i.residual_coder = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->coder : 0;
-    i.connectivity = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->conn : 0;
-    i.mixed_refs = res->h.mode == SAC_MODE_PREDICTIVE ? res->more : 0;
-    i.component_links = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_LINKS) ? 1 : 0;
-    i.coding_order = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_ORDER) ? 1 : 0;
-    i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
-    i.distance_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_DIST) ? 1 : 0;
-    i.temporal_filter = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->filter : 0;
-    i.vertex_steps = res->h.mode == SAC_MODE_PREDICTIVE && (res->plan & SAC_PRED_PLAN_VSTEP) ? 1u : 0u;
+    i.grid_step = res->grid.step;
+    i.gop = res->h.mode == SAC_MODE_PREDICTIVE ? res->grid.gop : 0;
+    i.order_free = res->h.mode != SAC_MODE_PREDICTIVE ? 0 : res->grid.conn == SAC_PRED_CONN_TRAVERSAL ? 1 : res->grid.conn == SAC_PRED_CONN_TRAVERSAL_IDS ? 2 : 0;
+    i.intra_shift = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->grid.intra_shift : 0;
+    i.residual_coder = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->grid.coder : 0;
+    i.connectivity = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->grid.conn : 0;
+    i.mixed_refs = res->h.mode == SAC_MODE_PREDICTIVE ? res->grid.more : 0;
+    i.component_links = res->h.mode == SAC_MODE_PREDICTIVE && (res->grid.plan & SAC_PRED_PLAN_LINKS) ? 1 : 0;
+    i.coding_order = res->h.mode == SAC_MODE_PREDICTIVE && (res->grid.plan & SAC_PRED_PLAN_ORDER) ? 1 : 0;
+    i.near_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->grid.plan & SAC_PRED_PLAN_NEAR) ? 1 : 0;
+    i.distance_weight = res->h.mode == SAC_MODE_PREDICTIVE && (res->grid.plan & SAC_PRED_PLAN_DIST) ? 1 : 0;
+    i.temporal_filter = res->h.mode == SAC_MODE_PREDICTIVE ? (unsigned)res->grid.filter : 0;
+    i.vertex_steps = res->h.mode == SAC_MODE_PREDICTIVE && (res->grid.plan & SAC_PRED_PLAN_VSTEP) ? 1u : 0u;
     memcpy(info, &i, keep);
 }
 
@@ -325,35 +273,20 @@ static sac_error open_paper(sac_decoder *d, const scan_result *res, sac_message 
 /* Predictive mode: the grid from GRID, frame 0 (and the faces) from MESH, the plan. */
 static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_message *msg)
 {
-    sac_reader gr;
-    sac__reader_init(&gr, d->data + res->basis_at, res->basis_len);
-    for (int k = 0; k < 3; k++) d->grid_origin[k] = sac__get_f64(&gr);
-    d->grid_step = sac__get_f64(&gr);
-    d->gop = res->gop;
-    d->fits = res->fits;
-    if (res->basis_len >= 33) (void)sac__get_u8(&gr); /* gop, read by scan */
-    if (res->basis_len >= 34) (void)sac__get_u8(&gr); /* fits, read by scan */
-    if (res->basis_len >= 36) (void)sac__get_u16(&gr); /* intra shift and connectivity, read by scan */
-    if (res->basis_len >= 37) (void)sac__get_u8(&gr); /* coder, read by scan */
-    if (res->basis_len >= 38) (void)sac__get_u8(&gr); /* further references, read by scan */
-    if (res->basis_len >= 39) (void)sac__get_u8(&gr); /* plan, read by scan */
-    if (res->basis_len >= 40) (void)sac__get_u8(&gr); /* filter, read by scan */
-    if (sac__reader_failed(&gr) || sac__reader_left(&gr) != 0)
-        return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length");
-    for (int k = 0; k < 3; k++)
-        if (!isfinite(d->grid_origin[k])) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the grid origin is not finite");
-    if (!(d->grid_step > 0) || !isfinite(d->grid_step))
-        return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the grid step %g is not positive", d->grid_step);
+    for (int k = 0; k < 3; k++) d->grid_origin[k] = res->grid.origin[k];
+    d->grid_step = res->grid.step;
+    d->gop = res->grid.gop;
+    d->fits = (int)res->grid.fits;
     d->info.grid_step = d->grid_step;
-    d->intra_step = ldexp(d->grid_step, -res->intra_shift);
+    d->intra_step = ldexp(d->grid_step, -res->grid.intra_shift);
     if (!(d->intra_step > 0)) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the intra grid step underflows");
     sac_reader mr;
     sac__reader_init(&mr, d->data + res->mesh_at, res->mesh_len);
-    if (res->conn == SAC_PRED_CONN_TRAVERSAL_IDS && !(d->ids = sac__alloc(d->a, (size_t)d->h.nverts + 1, sizeof *d->ids)))
+    if (res->grid.conn == SAC_PRED_CONN_TRAVERSAL_IDS && !(d->ids = sac__alloc(d->a, (size_t)d->h.nverts + 1, sizeof *d->ids)))
         return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     /* connectivity 3 decodes to the input's faces: from here on a stream like connectivity 0 */
     sac_error err = sac__pred_intra_decode(d->a, msg, &mr, d->h.nverts, d->h.ntris, d->faces, d->grid_origin,
-                                           d->intra_step, (sac_pred_conn)res->conn, d->ids, d->pos0);
+                                           d->intra_step, (sac_pred_conn)res->grid.conn, d->ids, d->pos0);
     if (err != SAC_OK) return err;
     if (sac__reader_left(&mr) != 0)
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "%zu unexpected bytes at the end of the MESH section", sac__reader_left(&mr));
@@ -364,8 +297,8 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     d->plan = sac__alloc(d->a, t, sizeof *d->plan);
     d->plan_pos = sac__alloc(d->a, t, sizeof *d->plan_pos);
     d->slot = sac__calloc(d->a, slots * 3 * n, sizeof(double)); /* defined even where a damaged frame stops early */
-    d->more = res->more;
-    d->hist_cap = res->more > 1 ? res->more : 1;
+    d->more = res->grid.more;
+    d->hist_cap = res->grid.more > 1 ? res->grid.more : 1;
     d->hist = sac__alloc(d->a, d->hist_cap * 3 * n, sizeof(double));
     d->hist_frame = sac__alloc(d->a, d->hist_cap, sizeof *d->hist_frame);
     d->slot_rabs = sac__alloc(d->a, slots * n, sizeof *d->slot_rabs);
@@ -375,12 +308,12 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
                          slots + d->hist_cap, n);
     sac__gop_plan(t, d->gop, d->h.iframe_period, d->plan, d->plan_pos);
     err = sac__pred_create(d->a, msg, d->h.nverts, d->h.ntris, d->faces, d->grid_origin, d->grid_step,
-                           (unsigned)res->plan, &d->pred);
-    if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
-    if (err == SAC_OK && (res->plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(d->pred, msg, d->pos0);
-    if (err == SAC_OK) sac__pred_set_coder(d->pred, res->coder);
-    if (err == SAC_OK && res->filter) {
-        d->filter = (unsigned)res->filter;
+                           (unsigned)res->grid.plan, &d->pred);
+    if (err == SAC_OK && (res->grid.plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
+    if (err == SAC_OK && (res->grid.plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(d->pred, msg, d->pos0);
+    if (err == SAC_OK) sac__pred_set_coder(d->pred, res->grid.coder);
+    if (err == SAC_OK && res->grid.filter) {
+        d->filter = (unsigned)res->grid.filter;
         err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, d->gop, &d->pf);
         if (err == SAC_OK) err = sac__postfilter_bind(d->pf, d->ctx, msg); /* the context's backend and threads */
         if (err == SAC_OK && !(d->filt = sac__alloc(d->a, (size_t)d->gop * 3 * n, sizeof(double))))

@@ -22,13 +22,49 @@ void sac_encode_options_init(sac_encode_options *o)
     memset(o, 0, sizeof *o);
     o->struct_size = sizeof *o;
     o->mode = SAC_MODE_PREDICTIVE;
+    o->fits = SAC_PRED_FITS;
+    o->drift_max = SAC_AUTO;
+    o->mixed_refs = 8;
+    o->component_links = 1;
+    o->temporal_filter = 1;
+    o->vertex_steps = SAC_AUTO;
     o->bases = 100;
     o->bits = 18;
     o->frame0_bits = 16;
-    o->iframe_period = 0;
     o->polar = 1;
     o->entropy_coding = 1;
-    o->gop = 8;
+    o->error_bound = 10.0;
+}
+
+/* An option of the other mode that differs from its default: the mode would ignore it, so it
+ * is an error naming it. Returns the option's name, or NULL. */
+static const char *foreign_option(const sac_encode_options *o)
+{
+    sac_encode_options d;
+    sac_encode_options_init(&d);
+    if (o->mode == SAC_MODE_PREDICTIVE) {
+        if (o->bases != d.bases) return "bases";
+        if (o->bits != d.bits) return "bits";
+        if (o->frame0_bits != d.frame0_bits) return "frame0_bits";
+        if (o->polar != d.polar) return "polar";
+        if (o->entropy_coding != d.entropy_coding) return "entropy_coding";
+        if (o->error_bound != d.error_bound) return "error_bound";
+        if (o->error_iframes != d.error_iframes) return "error_iframes";
+        return NULL;
+    }
+    if (o->step != d.step) return "step";
+    if (o->target_kg != d.target_kg) return "target_kg";
+    if (o->target_sted != d.target_sted) return "target_sted";
+    if (o->target_bpvf != d.target_bpvf) return "target_bpvf";
+    if (o->gop != d.gop) return "gop";
+    if (o->fits != d.fits) return "fits";
+    if (!(o->drift_max == d.drift_max)) return "drift_max";
+    if (o->mixed_refs != d.mixed_refs) return "mixed_refs";
+    if (o->component_links != d.component_links) return "component_links";
+    if (o->temporal_filter != d.temporal_filter) return "temporal_filter";
+    if (o->vertex_steps != d.vertex_steps) return "vertex_steps";
+    if (o->tuning) return "tuning";
+    return NULL;
 }
 
 static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size_t nverts, size_t ntris,
@@ -43,13 +79,22 @@ static sac_error check_input(sac_context *ctx, const sac_encode_options *o, size
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: counts too large for bitstream v1");
     if (o->mode != SAC_MODE_PAPER && o->mode != SAC_MODE_PREDICTIVE)
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "unknown mode %d", (int)o->mode);
-    const int paper = o->mode == SAC_MODE_PAPER; /* bases and bits mean nothing in the predictive mode */
+    const char *foreign = foreign_option(o);
+    if (foreign)
+        return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: %s is a %s-mode option, and this encode is in the %s mode",
+                             foreign, o->mode == SAC_MODE_PAPER ? "predictive" : "paper",
+                             o->mode == SAC_MODE_PAPER ? "paper" : "predictive");
+    const int paper = o->mode == SAC_MODE_PAPER;
     if (paper && (o->bases < 1 || o->bases > 4096 || o->bases >= nverts))
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "bases = %u: must be in 1..min(4096, nverts - 1 = %zu)",
                              o->bases, nverts - 1);
     if (paper && (o->bits < 1 || o->bits > 24)) return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "bits = %u: must be in 1..24", o->bits);
     if (paper && (o->frame0_bits < 1 || o->frame0_bits > 30))
         return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "frame0_bits = %u: must be in 1..30", o->frame0_bits);
+    if (paper && (!(o->error_bound > 0) || !isfinite(o->error_bound)))
+        return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "error_bound = %g: must be finite and > 0", o->error_bound);
+    if (paper && o->error_iframes != 0 && o->error_iframes != 1)
+        return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "error_iframes = %d: must be 0 or 1", o->error_iframes);
     sac_message msg;
     sac_error err = sac__mesh_check_faces(&msg, nverts, ntris, faces);
     if (err != SAC_OK) return sac__ctx_take(ctx, err, &msg);
@@ -86,11 +131,11 @@ static sac_error traversal_coder_order(const sac_allocator *a, sac_message *msg,
  * way, so the smaller connectivity is the smaller stream. The list coder wins where the
  * numbering follows the face order (vertices numbered by first use, horse_collapse);
  * elsewhere connectivity 3 needs 4 to 11 fewer bits per vertex on the shared animations. */
-static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
-                                    const uint32_t *faces, const uint32_t *faces2, const uint32_t *newid, int *keep)
+static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t nverts,
+                                    size_t ntris, const uint32_t *faces, const uint32_t *faces2, const uint32_t *newid, int *keep)
 {
     *keep = 1;
-#if SAC_PRED_FACE_ORDER
+    if (o->tuning && !o->tuning->keep_orders_traversal) return SAC_OK;
     uint32_t *ids = sac__alloc(a, nverts, sizeof *ids);
     if (!ids) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "sac_encode: out of memory");
     for (size_t j = 0; j < nverts; j++) ids[newid[j]] = (uint32_t)j;
@@ -101,10 +146,6 @@ static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, si
     sac__free(a, ids);
     if (err == SAC_OK) *keep = list <= order;
     return err;
-#else
-    (void)a, (void)msg, (void)nverts, (void)ntris, (void)faces, (void)faces2, (void)newid;
-    return SAC_OK;
-#endif
 }
 
 sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t nverts, size_t ntris, size_t nframes,
@@ -148,7 +189,7 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
          * traversal's faces, the numbering and the face order, whichever is smaller; the
          * stream is otherwise the same */
         int keep_list = 1;
-        err = keep_triangle_list(a, &msg, nverts, ntris, faces, faces2, newid, &keep_list);
+        err = keep_triangle_list(a, &msg, &o, nverts, ntris, faces, faces2, newid, &keep_list);
         if (err == SAC_OK)
             err = encode_checked(ctx, &o, nverts, ntris, nframes, faces, frames, keep_list ? NULL : newid,
                                  keep_list ? NULL : faces2, out_data, out_size, reconstruction, stats);
@@ -209,6 +250,7 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
         return sac__ctx_take(ctx, err, &msg);
     }
     sac_session *s = NULL;
+    float *recon = NULL;
     sac_writer w, mesh;
     sac__writer_init(&w, a);
     sac__writer_init(&mesh, a);
@@ -261,27 +303,52 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
     sac__codec_basis_write(&s->basis, &w);
     sac__section_end(&w, sec);
     st.bytes_basis = w.size - sec;
-    if (reconstruction)
-        for (size_t i = 0; i < 3 * nverts; i++) reconstruction[i] = (float)prev[i];
-    if (o.progress) o.progress(o.progress_user, 1, nframes);
+    /* the reconstruction goes to the caller only when the encode succeeds */
+    if (reconstruction && !(recon = sac__alloc(a, nframes * 3 * nverts, sizeof(float)))) {
+        err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the reconstruction");
+        goto done;
+    }
+    if (recon)
+        for (size_t i = 0; i < 3 * nverts; i++) recon[i] = (float)prev[i];
+    if (o.progress && o.progress(o.progress_user, 1, nframes) != 0) {
+        err = sac__fail(&msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame 0");
+        goto done;
+    }
 
     for (size_t f = 1; f < nframes; f++) {
         const float *src = frames + f * 3 * nverts;
         for (size_t i = 0; i < 3 * nverts; i++) target[i] = src[i];
         int iframe = o.iframe_period && f % o.iframe_period == 0;
-        sec = sac__section_begin(&w, iframe ? SAC_SECTION_IFRAME : SAC_SECTION_PFRAME);
-        err = iframe ? sac__iframe_encode(s, &msg, (uint32_t)f, target, &w, cur)
-                     : sac__pframe_encode(s, &msg, (uint32_t)f, prev, target, &w, cur);
-        if (err != SAC_OK) goto done;
-        sac__section_end(&w, sec);
+        double kg = 0;
+        for (int again = 0; again < 2; again++) {
+            sec = sac__section_begin(&w, iframe ? SAC_SECTION_IFRAME : SAC_SECTION_PFRAME);
+            err = iframe ? sac__iframe_encode(s, &msg, (uint32_t)f, target, &w, cur)
+                         : sac__pframe_encode(s, &msg, (uint32_t)f, prev, target, &w, cur);
+            if (err != SAC_OK) goto done;
+            sac__section_end(&w, sec);
+            /* the closed loop can diverge: each frame's error against its input is measured */
+            if ((err = sac_kg_error(1, nverts, target, cur, &kg)) != SAC_OK) {
+                sac__fail(&msg, err, "frame %zu: its error could not be measured", f);
+                goto done;
+            }
+            if (iframe || !o.error_iframes || !(kg > o.error_bound)) break;
+            w.size = sec; /* coded again as an I-frame, which resets the loop */
+            iframe = 1;
+            st.iframes_added++;
+        }
+        if (!(kg <= st.worst_frame_error)) st.worst_frame_error = kg, st.worst_frame = f;
+        if (kg > o.error_bound) st.frames_over_bound++;
         if (iframe) st.bytes_iframes += w.size - sec;
         else st.bytes_pframes += w.size - sec;
-        if (reconstruction)
-            for (size_t i = 0; i < 3 * nverts; i++) reconstruction[f * 3 * nverts + i] = (float)cur[i];
+        if (recon)
+            for (size_t i = 0; i < 3 * nverts; i++) recon[f * 3 * nverts + i] = (float)cur[i];
         double *tmp = prev;
         prev = cur;
         cur = tmp;
-        if (o.progress) o.progress(o.progress_user, f + 1, nframes);
+        if (o.progress && o.progress(o.progress_user, f + 1, nframes) != 0) {
+            err = sac__fail(&msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame %zu", f);
+            goto done;
+        }
     }
     sec = sac__section_begin(&w, SAC_SECTION_END);
     sac__put_u32(&w, (uint32_t)nframes);
@@ -300,12 +367,14 @@ static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt,
     st.flipped = s->stats.flipped;
     st.degenerate = s->stats.degenerate;
     *out_data = sac__writer_release(&w, out_size);
+    if (recon) memcpy(reconstruction, recon, nframes * 3 * nverts * sizeof(float));
     if (stats) {
         size_t keep = stats->struct_size;
         memcpy(stats, &st, keep);
         stats->struct_size = keep;
     }
 done:
+    sac__free(a, recon);
     sac__session_destroy(s);
     sac__writer_free(&w);
     sac__writer_free(&mesh);

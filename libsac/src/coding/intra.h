@@ -22,13 +22,6 @@ typedef enum sac_pred_conn {
                                          (coding/face_order.c): both orders kept */
 } sac_pred_conn;
 
-/* Format 1.5: reorder 0 may keep the input's orders as connectivity 3 when that is smaller
- * than the triangle list (encoder.c); 0 builds an encoder that always keeps the list (the
- * ablation of bench/ablations_predictive.py). */
-#ifndef SAC_PRED_FACE_ORDER
-#define SAC_PRED_FACE_ORDER 1
-#endif
-
 /* Frame 0 and I-frames: positions on the grid (origin, step: the intra step, format 1.3's
  * GRID step / 2^intra_shift), coded spatially with the mesh coder's predictor; with conn
  * other than SAC_PRED_CONN_NONE frame 0's payload also holds the faces (decoded into faces,

@@ -23,6 +23,7 @@ const char *sac_error_name(sac_error err)
     case SAC_ERROR_UNSUPPORTED: return "SAC_ERROR_UNSUPPORTED";
     case SAC_ERROR_END_OF_STREAM: return "SAC_ERROR_END_OF_STREAM";
     case SAC_ERROR_INTERNAL: return "SAC_ERROR_INTERNAL";
+    case SAC_ERROR_CANCELLED: return "SAC_ERROR_CANCELLED";
     }
     return "SAC_ERROR_UNKNOWN";
 }

@@ -6,7 +6,7 @@
 #include <math.h>
 
 /* The encoder's aim for vertex v: its input position moved by part of the error its decoded
- * neighbours already carry (DRIFT_FOLLOW of their mean offset). STED measures the shape of
+ * neighbours already carry (p->follow of their mean offset). STED measures the shape of
  * each neighbourhood, not where it lies, so an error the neighbours share costs little, and
  * following it leaves far fewer residuals to code (measured on pdance, at STED 0.02: 2.6
  * against 3.1 bpvf); the part not followed keeps the drift bounded (KG). Encoder only. */
@@ -17,7 +17,7 @@ static void aim(const sac_pred *p, size_t k, const double *target, double out[3]
     double off[3] = {0, 0, 0};
     for (uint32_t i = n0; i < n1; i++)
         for (int r = 0; r < 3; r++) off[r] += p->cur[3 * (size_t)p->nb[i] + (size_t)r] - target[3 * (size_t)p->nb[i] + (size_t)r];
-    double f = n1 > n0 ? SAC_PRED_DRIFT_FOLLOW / (double)(n1 - n0) : 0.0;
+    double f = n1 > n0 ? p->follow / (double)(n1 - n0) : 0.0;
     /* never aim further than drift_max steps from the input: a hard error bound */
     const double len = f * sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]),
                  cap = p->drift_max * p->step * sac__pred_vertex_scale(p, v);
@@ -29,7 +29,7 @@ static sac_error encode_frame(sac_pred *p, sac_message *msg, sac_rc_encoder *enc
 {
     const int set = sac__pred_frame_begin(p);
     /* the dead zone per local axis (tangent, tangent, normal) */
-    const double dz[3] = {SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE * dz_scale, SAC_PRED_DEADZONE_NORMAL * dz_scale};
+    const double dz[3] = {p->dead_zone * dz_scale, p->dead_zone * dz_scale, p->dead_zone_normal * dz_scale};
     for (size_t k = 0; k < p->n; k++) {
         const uint32_t v = p->order[k];
         double pred[3], B[9], goal[3], d[3];

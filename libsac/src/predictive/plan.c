@@ -252,7 +252,6 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     p->m = ntris;
     memcpy(p->origin, origin, sizeof p->origin);
     p->step = step;
-    p->drift_max = SAC_PRED_DRIFT_MAX_DEFAULT;
     p->near_weight = plan & SAC_PRED_PLAN_NEAR ? SAC_PRED_NEAR_WEIGHT : 1.0;
     p->dist_weight = (plan & SAC_PRED_PLAN_DIST) != 0;
     p->faces = sac__alloc(a, 3 * ntris, sizeof *p->faces);
@@ -278,7 +277,13 @@ sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nver
     return SAC_OK;
 }
 
-void sac__pred_set_drift_max(sac_pred *p, double steps) { p->drift_max = steps; }
+void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double dead_zone, double dead_zone_normal)
+{
+    p->drift_max = drift_max;
+    p->follow = follow;
+    p->dead_zone = dead_zone;
+    p->dead_zone_normal = dead_zone_normal;
+}
 
 /* Format 1.9 (GRID's plan, SAC_PRED_PLAN_VSTEP): vertex v's step is the grid step times
  * sqrt(h_v / mean h), clamped to [1/2, 2], where h_v is the harmonic mean of the lengths of

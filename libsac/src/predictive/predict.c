@@ -101,13 +101,8 @@ static void predict_from(const sac_pred *p, size_t k, const double *ref, const d
 #error "a mix of references takes more than SAC_MIX_MAX"
 #endif
 /* The pull toward the frame's own weights, relative to the references' mean squared ring
- * residual. Measured under rate control at STED 0.02 and KG 0.5 % (order-free; bpvf with 0.01
- * / 0.03 / 0.1 / 0.3 / 1): horse_collapse - / 1.875 / 1.852 / 1.838 / 1.826, the first 100
- * frames of pdance - / 0.707 / 0.693 / 0.713 / -, all of pdance 0.738 (mixing in every frame
- * that can) / - / 0.669 / - / 0.731. */
-#ifndef SAC_PRED_MIX_PRIOR /* bench/ablations_predictive.py builds with -DSAC_PRED_MIX_PRIOR=... */
+ * residual (part of the format: the decoder fits the same weights). */
 #define SAC_PRED_MIX_PRIOR 0.1
-#endif
 /* a mix whose weights add up in absolute value beyond this extrapolates too far to trust */
 #define MIX_MAX_ABS 8.0
 

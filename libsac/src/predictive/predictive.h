@@ -72,31 +72,15 @@ sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
 #define SAC_PRED_VSTEP_MIN 0.5
 #define SAC_PRED_VSTEP_MAX 2.0
 
-/* Format 1.3: frame 0 and I-frames lie on a grid 2^SAC_PRED_INTRA_SHIFT times finer than the
- * inter-coded frames'. Their error reaches every frame predicted from them, and it is white
- * (each vertex snapped on its own), which is what STED sees most; each halving of the intra
- * grid costs about one bit per coordinate once. libsac 0.4.0 and 0.5.0 wrote 1; 0.6.0 writes 2.
- * Measured under rate control, the input's orders kept (bpvf, shift 1 -> 2; libsac 0.6.0's
- * connectivity 3 before its final layout): at STED 0.1 (no drift cap) pjump 0.402 -> 0.386,
- * samba 0.429 -> 0.415, pdance 0.313 -> 0.267, chickencrossing 0.666 -> 0.578,
- * horse_collapse 0.907 -> 0.864; at STED 0.02 pjump 1.642 -> 1.654, samba 1.380 -> 1.396,
- * pdance 1.129 -> 1.074, chickencrossing 1.404 -> 1.297; at STED 0.01 pjump 3.203 -> 3.217,
- * samba 2.378 -> 2.362, pdance 1.846 -> 1.805, chickencrossing 1.875 -> 1.744. Shift 3 at STED
- * 0.1: pjump 0.399, samba 0.421 (commands: bench/README.md). The decoder reads it from the
- * stream (0..SAC_PRED_INTRA_SHIFT_MAX). */
-#ifndef SAC_PRED_INTRA_SHIFT /* bench/ablations_predictive.py builds with -DSAC_PRED_INTRA_SHIFT=... */
-#define SAC_PRED_INTRA_SHIFT 2
-#endif
+/* Frame 0 and I-frames lie on a grid 2^intra_shift times finer than the inter-coded
+ * frames' (GRID, format 1.3): their error is white and reaches every frame predicted from
+ * them. The encoder's shift is sac_tuning.intra_shift; a stream may say 0..this. */
 #define SAC_PRED_INTRA_SHIFT_MAX 8
 
-/* The encoder's drift cap: how far, in steps, it may follow its decoded neighbours' shared
- * error (aim() in predictive.c; the default 3, sac_encode_options.drift_max). Encoder only. */
-void sac__pred_set_drift_max(sac_pred *p, double steps);
-#ifdef SAC_PRED_DRIFT_MAX /* bench/ablations_predictive.py builds with -DSAC_PRED_DRIFT_MAX=... */
-#define SAC_PRED_DRIFT_MAX_DEFAULT SAC_PRED_DRIFT_MAX
-#else
-#define SAC_PRED_DRIFT_MAX_DEFAULT 3.0
-#endif
+/* The encoder's constants (encoder only; the decoder never sees them): how far, in steps,
+ * it may follow its decoded neighbours' shared error (drift_max), how much of it (follow),
+ * and the P-frames' dead zone in steps on the tangent axes and along the normal. */
+void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double dead_zone, double dead_zone_normal);
 
 /* The residual coder (format 1.4: GRID's coder byte). 0: formats 1.0 to 1.3, every
  * inter-coded frame's adaptive models start afresh. 1: the models carry on from one
@@ -106,9 +90,6 @@ void sac__pred_set_drift_max(sac_pred *p, double steps);
  * neighbours' residuals on its axis (predictive.c). */
 void sac__pred_set_coder(sac_pred *p, int coder);
 #define SAC_PRED_CODER_MAX 1
-#ifndef SAC_PRED_CODER /* bench/ablations_predictive.py builds with -DSAC_PRED_CODER=0 */
-#define SAC_PRED_CODER SAC_PRED_CODER_MAX
-#endif
 /* The encoder tries several fits per frame from one state: coder 1's model set of P-frames
  * (bframe 0) or B-frames (1) saved and loaded through a buffer of sac__pred_models_bytes(). */
 size_t sac__pred_models_bytes(void);
@@ -118,16 +99,6 @@ void sac__pred_models_load(sac_pred *p, int bframe, const void *buf);
 /* Format 1.6: the most further references a frame's prediction mixes in (predictive/gop.h,
  * sac__gop_more_refs; the GRID section's byte says how many a stream's frames take). */
 #define SAC_PRED_MORE_MAX 16
-/* How many the encoder offers (0: none, the predictor of format 1.5). Measured under rate
- * control at STED 0.02 and KG 0.5 % (order-free): 16 against 8 saves 1.3 % on pdance's first
- * 100 frames (0.684 against 0.693 bpvf) and 1.8 % on chickencrossing (1.065 against 1.085),
- * for twice the decoder's memory of past anchors. */
-#ifndef SAC_PRED_MORE /* bench/ablations_predictive.py builds with -DSAC_PRED_MORE=... */
-#define SAC_PRED_MORE 8
-#endif
-#if SAC_PRED_MORE > SAC_PRED_MORE_MAX
-#error "SAC_PRED_MORE exceeds SAC_PRED_MORE_MAX"
-#endif
 /* The fit byte's flag (format 1.6): the frame mixes its further references in. */
 #define SAC_PRED_FIT_MIX 0x10
 

@@ -1,0 +1,305 @@
+/* encode_pass.c - one pass of the predictive encoder at a fixed step (encode_pass.h): the
+ * header and GRID, frame 0, then every frame in coding order (predictive/gop.h), each
+ * inter-coded frame with the local fit (and mix) that codes it smallest, each segment's
+ * post-filter strengths after it. */
+#include "predictive/encode_pass.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "codec/format.h"
+#include "common/alloc.h"
+#include "paper/session.h"
+#include "predictive/gop.h"
+#include "predictive/grid.h"
+#include "predictive/postfilter.h"
+#include "predictive/predictive.h"
+
+/* gop 0: the encoder chooses the group size by the step (mean edge lengths): longer groups
+ * spend fewer bits on anchors and more error between them, which pays at loose targets. */
+#define SAC_AUTO_GOP_STEP 0.2
+#define SAC_AUTO_GOP_FINE 8
+#define SAC_AUTO_GOP_COARSE 16
+
+unsigned sac__pass_gop(const sac_encode_options *o, double s)
+{
+    return o->gop ? o->gop : s >= SAC_AUTO_GOP_STEP ? SAC_AUTO_GOP_COARSE : SAC_AUTO_GOP_FINE;
+}
+
+/* Scratch for choosing a frame's fit: the best candidate so far, and the models' state
+ * (format 1.4) before the frame and after the best candidate. */
+typedef struct fit_trial {
+    sac_writer w;
+    double *out;
+    uint32_t *rabs;
+    void *models_before, *models_best;
+} fit_trial;
+
+
+/* Codes one inter-coded frame's fit byte and residuals into w: with choose, with each fit in
+ * turn, with and (format 1.6, where r has further references) without mixing them in, keeping
+ * the smallest (fit records the byte: the fit, and SAC_PRED_FIT_MIX), else with *fit. out and
+ * rabs receive the decoded frame and its residual sizes. */
+static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, const double *target, double dz_scale,
+                            unsigned choices, int choose, uint8_t *fit, fit_trial *best, size_t n, sac_writer *w,
+                            double *out, uint32_t *rabs)
+{
+    sac_error err = SAC_OK;
+    const unsigned nmore = r->nmore, mixes = nmore ? 2 : 1;
+    if (choose && choices * mixes > 1) {
+        size_t best_size = SIZE_MAX;
+        const int bframe = r->b != NULL;
+        sac__pred_models_save(p, bframe, best->models_before);
+        for (unsigned c = 0; c < choices * mixes && err == SAC_OK; c++) {
+            sac_writer *tw = best_size == SIZE_MAX ? &best->w : w; /* w is scratch until the end */
+            size_t start = tw->size;
+            r->fit = c % choices;
+            r->nmore = c < choices ? nmore : 0; /* mixing first */
+            sac__pred_models_load(p, bframe, best->models_before);
+            err = sac__pred_inter_encode(p, msg, r, target, dz_scale, tw, out, rabs);
+            if (err == SAC_ERROR_NUMERICAL && c > 0) { /* a fit that cannot code this frame is no candidate */
+                err = SAC_OK;
+                if (tw == w) w->size = start;
+                continue;
+            }
+            if (err != SAC_OK) break;
+            size_t size = tw->size - start;
+            if (size < best_size) {
+                if (tw == w) { /* the new best moves into best's buffers */
+                    best->w.size = 0;
+                    sac__put_bytes(&best->w, w->data + start, size);
+                }
+                best_size = size;
+                *fit = (uint8_t)(r->fit | (r->nmore ? SAC_PRED_FIT_MIX : 0));
+                memcpy(best->out, out, 3 * n * sizeof(double));
+                memcpy(best->rabs, rabs, n * sizeof(uint32_t));
+                sac__pred_models_save(p, bframe, best->models_best);
+            }
+            if (tw == w) w->size = start;
+        }
+        r->nmore = nmore;
+        if (err == SAC_OK) {
+            sac__put_u8(w, *fit);
+            sac__put_bytes(w, best->w.data, best->w.size);
+            memcpy(out, best->out, 3 * n * sizeof(double));
+            memcpy(rabs, best->rabs, n * sizeof(uint32_t));
+            sac__pred_models_load(p, bframe, best->models_best);
+        }
+        best->w.size = 0;
+        if (err == SAC_OK && sac__writer_error(&best->w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+        return err;
+    }
+    if (choose || (*fit & 0x0F) >= choices) *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
+    if (!nmore) *fit &= 0x0F;
+    r->fit = *fit & 0x0F;
+    r->nmore = *fit & SAC_PRED_FIT_MIX ? nmore : 0;
+    sac__put_u8(w, *fit);
+    err = sac__pred_inter_encode(p, msg, r, target, dz_scale, w, out, rabs);
+    r->nmore = nmore;
+    return err;
+}
+
+
+/* Format 1.8: segment (a, b]'s FILTER section (postfilter.h). recon holds the segment's
+ * unfiltered frames; their outputs (the strengths chosen against the input) go to seg (b - a
+ * frames): then the B-frames, which no later frame refers to, are filtered in recon, and
+ * anchor b, which later frames refer to unfiltered, into anchor_out. */
+static void filter_segment(sac_postfilter *pf, sac_writer *w, size_t a, size_t b, int b_intra, size_t n,
+                           const double *frames, double *recon, double *seg, double *anchor_out)
+{
+    const size_t n3 = 3 * n, len = b - a;
+    const double *in[SAC_GOP_MAX + 1], *target[SAC_GOP_MAX];
+    double *out[SAC_GOP_MAX];
+    uint8_t kappa[SAC_POSTFILTER_PASSES * SAC_GOP_MAX];
+    for (size_t i = 0; i <= len; i++) in[i] = recon + (a + i) * n3;
+    for (size_t i = 0; i < len; i++) target[i] = frames + (a + 1 + i) * n3, out[i] = seg + i * n3;
+    sac__postfilter_segment(pf, a, b, b_intra, SAC_POSTFILTER_PASSES, in, target, kappa, out);
+    const size_t sec = sac__section_begin(w, SAC_SECTION_FILTER);
+    sac__put_u32(w, (uint32_t)b);
+    sac__put_bytes(w, kappa, SAC_POSTFILTER_PASSES * len);
+    sac__section_end(w, sec);
+    for (size_t f = a + 1; f < b; f++) memcpy(recon + f * n3, seg + (f - a - 1) * n3, n3 * sizeof(double));
+    memcpy(anchor_out, seg + (len - 1) * n3, n3 * sizeof(double));
+}
+
+
+sac_error sac__encode_pass(pass_job *j, const sac_encode_options *o, double step, unsigned gop, int choose,
+                           pass_result *res)
+{
+    const sac_allocator *a = j->a;
+    sac_message *msg = j->msg;
+    const sac_tuning *tu = j->tu;
+    const size_t n = j->n, m = j->m, t = j->t;
+    const uint32_t *faces = j->faces, *ids = j->ids, *trav = j->trav;
+    const double *frames = j->frames;
+    double *recon = j->recon;
+    uint8_t *fits = j->fits;
+    memset(res, 0, sizeof *res);
+    sac_pred_grid g = {.origin = {INFINITY, INFINITY, INFINITY}, .step = step, .gop = gop, .fits = 1};
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++)
+            if (frames[3 * i + (size_t)k] < g.origin[k]) g.origin[k] = frames[3 * i + (size_t)k];
+    const double *origin = g.origin;
+    sac_writer w;
+    sac__writer_init(&w, a);
+    sac_pred *p = NULL;
+    sac_header h;
+    memset(&h, 0, sizeof h);
+    h.nverts = (uint32_t)n;
+    h.ntris = (uint32_t)m;
+    h.nframes = (uint32_t)t;
+    h.mode = SAC_MODE_PREDICTIVE;
+    h.iframe_period = o->iframe_period;
+    h.ncomponents = (uint32_t)j->ncomp;
+    sac__header_write(&w, &h);
+    res->bytes_header = w.size;
+    const unsigned choices = o->fits;
+    g.intra_shift = tu->intra_shift;
+    const sac_pred_conn conn = trav ? SAC_PRED_CONN_TRAVERSAL_ORDER
+                               : ids    ? SAC_PRED_CONN_TRAVERSAL_IDS
+                               : o->reorder ? SAC_PRED_CONN_TRAVERSAL
+                                            : SAC_PRED_CONN_LIST;
+    g.conn = conn;
+    g.coder = tu->residual_coder;
+    const size_t nmore_max = o->mixed_refs;
+    g.more = (unsigned)nmore_max;
+    const unsigned pred_plan = (tu->most_decoded_order ? SAC_PRED_PLAN_ORDER : 0u) | (tu->near_weight ? SAC_PRED_PLAN_NEAR : 0u) |
+                               (tu->distance_weight ? SAC_PRED_PLAN_DIST : 0u) |
+                               (o->component_links ? SAC_PRED_PLAN_LINKS : 0u) | (o->vertex_steps == 1 ? SAC_PRED_PLAN_VSTEP : 0u);
+    g.plan = pred_plan;
+    const unsigned filter = o->temporal_filter ? SAC_POSTFILTER_PASSES : 0;
+    g.filter = filter;
+    size_t sec = sac__section_begin(&w, SAC_SECTION_GRID);
+    sac__pred_grid_write(&w, &g);
+    sac__section_end(&w, sec);
+    const double intra_step = ldexp(step, -(int)g.intra_shift);
+    res->bytes_grid = w.size - sec;
+    double t0 = sac__now();
+    sec = sac__section_begin(&w, SAC_SECTION_MESH);
+    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, trav, &w, recon);
+    sac__section_end(&w, sec);
+    res->bytes_mesh = w.size - sec;
+    j->t_frame0 += sac__now() - t0;
+    if (err == SAC_OK && o->progress && o->progress(o->progress_user, 1, t) != 0)
+        err = sac__fail(msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame 0");
+    if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, pred_plan, &p);
+    if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(p, msg, recon);
+    if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(p, msg, recon);
+    if (err == SAC_OK)
+        sac__pred_set_encoder(p, o->drift_max >= 0 ? o->drift_max : tu->drift_max, tu->drift_follow, tu->dead_zone,
+                              tu->dead_zone_normal);
+    if (err == SAC_OK) sac__pred_set_coder(p, (int)tu->residual_coder);
+    sac_postfilter *pf = NULL;
+    if (err == SAC_OK && filter) err = sac__postfilter_create(a, msg, n, m, faces, gop, &pf);
+    sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
+    uint32_t *plan_pos = sac__alloc(a, t, sizeof *plan_pos);
+    uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
+    double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
+    fit_trial trial;
+    sac__writer_init(&trial.w, a);
+    trial.out = sac__alloc(a, 3 * n, sizeof(double));
+    trial.rabs = sac__alloc(a, n, sizeof(uint32_t));
+    trial.models_before = sac__alloc(a, 1, sac__pred_models_bytes());
+    trial.models_best = sac__alloc(a, 1, sac__pred_models_bytes());
+    if (err == SAC_OK && (!plan || !plan_pos || !rabs || !alt || !trial.out || !trial.rabs || !trial.models_before || !trial.models_best))
+        err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, plan_pos);
+    /* format 1.8: the filtered anchors (after the pass, into recon) and one segment's frames */
+    size_t nanchors = 0;
+    for (size_t i = 1; err == SAC_OK && i < t; i++) nanchors += plan[i].kind != SAC_GOP_B;
+    double *fanchor = NULL, *fseg = NULL;
+    if (err == SAC_OK && pf) {
+        fanchor = sac__alloc(a, nanchors * 3 * n, sizeof(double));
+        fseg = sac__alloc(a, (size_t)gop * 3 * n, sizeof(double));
+        if (!fanchor || !fseg) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
+    }
+    size_t anchors_done = 0;
+    t0 = sac__now();
+    for (size_t i = 1; i < t && err == SAC_OK; i++) {
+        const sac_gop_entry *e = &plan[i];
+        const size_t f = e->frame;
+        const int intra = e->kind == SAC_GOP_INTRA;
+        double *out = recon + f * 3 * n;
+        if (intra) {
+            /* a random-access frame: coded on its own, or predicted from frame 0 (which a
+             * decoder always holds), whichever is smaller */
+            sac_writer wi, wr;
+            sac__writer_init(&wi, a);
+            sac__writer_init(&wr, a);
+            sac__put_u32(&wi, (uint32_t)f);
+            sac__put_u32(&wr, (uint32_t)f);
+            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE, NULL, NULL,
+                                         &wi, out);
+            sac_pred_refs r0 = {.a = recon, .fresh = 1};
+            if (err == SAC_OK)
+                err = code_inter(p, msg, &r0, frames + f * 3 * n, 1.0, choices, choose, fits + f, &trial, n, &wr, alt,
+                                 rabs + f * n);
+            if (err == SAC_OK && (sac__writer_error(&wi) != SAC_OK || sac__writer_error(&wr) != SAC_OK))
+                err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+            if (err == SAC_OK) {
+                const int from0 = wr.size < wi.size;
+                if (from0) memcpy(out, alt, 3 * n * sizeof(double));
+                sec = sac__section_begin(&w, from0 ? SAC_SECTION_RFRAME : SAC_SECTION_IFRAME);
+                sac__put_bytes(&w, from0 ? wr.data : wi.data, from0 ? wr.size : wi.size);
+                sac__section_end(&w, sec);
+                res->bytes_iframes += w.size - sec;
+            }
+            memset(rabs + f * n, 0, n * sizeof *rabs);
+            sac__writer_free(&wi);
+            sac__writer_free(&wr);
+        } else {
+            sec = sac__section_begin(&w, e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
+            sac__put_u32(&w, (uint32_t)f);
+            sac_pred_refs r = {.a = recon + (size_t)e->ref_a * 3 * n,
+                               .rabs_a = sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
+                               .a2 = e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
+                               .b = e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
+                               .alpha = e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0,
+                               .fresh = sac__gop_fresh_models(e, o->iframe_period)};
+            uint32_t more[SAC_PRED_MORE_MAX];
+            r.nmore = (unsigned)sac__gop_more_refs(plan, plan_pos, e, nmore_max, more);
+            for (unsigned j = 0; j < r.nmore; j++) r.more[j] = recon + (size_t)more[j] * 3 * n;
+            const double dz = e->kind != SAC_GOP_B  ? 1.0
+                              : sac__gop_is_leaf(e) ? tu->leaf_dead_zone_scale
+                                                    : tu->b_dead_zone_scale;
+            err = code_inter(p, msg, &r, frames + f * 3 * n, dz, choices,
+                             choose, fits + f, &trial, n, &w, out, rabs + f * n);
+            sac__section_end(&w, sec);
+            res->bytes_pframes += w.size - sec;
+        }
+        if (err == SAC_OK && pf && (i + 1 == t || plan[i + 1].seg_b != e->seg_b)) {
+            const size_t before = w.size;
+            filter_segment(pf, &w, e->seg_a, e->seg_b, sac__gop_is_intra(o->iframe_period, e->seg_b), n, frames, recon,
+                           fseg, fanchor + anchors_done++ * 3 * n);
+            res->bytes_pframes += w.size - before;
+        }
+        if (err == SAC_OK && o->progress && o->progress(o->progress_user, i + 1, t) != 0)
+            err = sac__fail(msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame %zu", f);
+    }
+    /* the filtered anchors, now that no frame refers to them */
+    for (size_t i = 1, k = 0; err == SAC_OK && pf && i < t; i++)
+        if (plan[i].kind != SAC_GOP_B)
+            memcpy(recon + (size_t)plan[i].frame * 3 * n, fanchor + k++ * 3 * n, 3 * n * sizeof(double));
+    sac__free(a, fanchor);
+    sac__free(a, fseg);
+    sac__postfilter_destroy(pf);
+    sac__free(a, plan);
+    sac__free(a, plan_pos);
+    sac__free(a, rabs);
+    sac__free(a, alt);
+    sac__writer_free(&trial.w);
+    sac__free(a, trial.out);
+    sac__free(a, trial.rabs);
+    sac__free(a, trial.models_before);
+    sac__free(a, trial.models_best);
+    j->t_code += sac__now() - t0;
+    sec = sac__section_begin(&w, SAC_SECTION_END);
+    sac__put_u32(&w, (uint32_t)t);
+    sac__section_end(&w, sec);
+    sac__pred_destroy(p);
+    if (err == SAC_OK && (err = sac__writer_error(&w)) != SAC_OK) sac__fail(msg, err, "out of memory");
+    if (err == SAC_OK) res->data = sac__writer_release(&w, &res->size);
+    sac__writer_free(&w);
+    return err;
+}
+
