@@ -118,7 +118,7 @@ def web_run(tmp_path_factory):
         "builds": list(BUILDS),
         "streams": [{"name": n, "file": n + ".sac"} for n in streams],
         "loader": {"file": "cloth.sac", "frames": [0, 31, 32, 5]},
-        "player": {"file": "cloth.sac", "frames": [0, 45], "fps": 30},
+        "player": {"file": "cloth.sac", "frames": [0, 45], "fps": 30, "bad": "damaged_header.sac"},
         "bench": {"sac": "cloth.sac", "raw": "frames.f32", "faces": "faces.u32", "nverts": int(frames.shape[1]),
                   "nframes": int(peers.shape[0]), "draco_bits": 12},
     }
@@ -198,6 +198,29 @@ def test_browser_page_survives_errors(web_run):
     results, expected, _ = web_run
     assert results["checks"]["afterErrors"] == expected["cloth"]["frames"][0]
     assert results["alive"] is True
+    assert not [c for c in results["console"] if c.startswith("pageerror")], results["console"]
+
+
+def test_browser_api_argument_errors(web_run):
+    results, expected, _ = web_run
+    r = results["checks"]["apiErrors"]
+    for k in ("openString", "openNumber"):
+        assert r[k]["type"] == "TypeError" and "ArrayBuffer" in r[k]["message"], r[k]
+    for k in ("outTooSmall", "facesTooSmall", "negativeFrame", "fractionalFrame", "rangePastEnd"):
+        assert r[k]["type"] == "RangeError", (k, r[k])
+    assert "9303 needed" in r["outTooSmall"]["message"]  # 3 x 3101 floats
+    assert r["stillDecodes"] == expected["cloth"]["frames"][0]
+    assert r["afterClose"]["type"] == "Error" and "after close" in r["afterClose"]["message"]
+    assert r["closeTwice"] == "no error"
+
+
+def test_player_reports_a_damaged_stream(web_run):
+    results, expected, _ = web_run
+    bad = results["playerBad"]
+    name = expected["damaged_header"]["open_error"]
+    assert bad["failed"] == name
+    assert bad["message"].startswith("Could not open the stream: " + name), bad["message"]
+    assert bad["state"]["frame"] == -1 and bad["state"]["drawn"] >= 1  # still rendering
     assert not [c for c in results["console"] if c.startswith("pageerror")], results["console"]
 
 

@@ -178,6 +178,34 @@ async function bench(decs, sacBytes, peers, repeats) {
   return res;
 }
 
+function thrown(f) {
+  try {
+    f();
+    return 'no error';
+  } catch (e) {
+    return errInfo(e);
+  }
+}
+
+async function apiErrors(dec, bytes) {
+  const s = dec.open(bytes);
+  const n = s.frameCount;
+  const r = {
+    openString: thrown(() => dec.open('clip.sac')),
+    openNumber: thrown(() => dec.open(42)),
+    outTooSmall: thrown(() => s.decodeFrame(0, new Float32Array(3))),
+    facesTooSmall: thrown(() => s.faces(new Uint32Array(3))),
+    negativeFrame: thrown(() => s.decodeFrame(-1)),
+    fractionalFrame: thrown(() => s.seek(1.5)),
+    rangePastEnd: thrown(() => s.decodeRange(n - 2, 3)),
+  };
+  r.stillDecodes = await sha256(s.decodeFrame(0));
+  s.close();
+  r.afterClose = thrown(() => s.next());
+  r.closeTwice = thrown(() => s.close());
+  return r;
+}
+
 export async function runChecks(manifestUrl, benchOptions) {
   const manifest = await (await fetch(manifestUrl)).json();
   const results = { manifest, builds: {} };
@@ -195,6 +223,8 @@ export async function runChecks(manifestUrl, benchOptions) {
   const s = decs[manifest.builds[0]].open(await fetchBytes('/data/' + first.file));
   results.afterErrors = await sha256(s.decodeFrame(0));
   s.close();
+  // the API's own argument checks (each entry: what was thrown)
+  results.apiErrors = await apiErrors(decs[manifest.builds[0]], await fetchBytes('/data/' + first.file));
   if (manifest.loader) {
     const bytes = await fetchBytes('/data/' + manifest.loader.file);
     results.loader = await checkLoader(decs[manifest.builds[0]], bytes, manifest.loader.frames);

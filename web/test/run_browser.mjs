@@ -116,6 +116,14 @@ try {
       await page.screenshot({ path: shot });
       results.player.push({ frame, shot, state });
     }
+    if (sample.bad) {  // a damaged stream: the player says why and keeps running
+      await page.goto(`${origin}/examples/player.html?src=/data/${sample.bad}`, { waitUntil: 'load' });
+      results.playerBad = await page.evaluate(async () => {
+        const failed = await window.sacPlayer.ready.then(() => 'opened', (e) => e.errorName || String(e));
+        await window.sacPlayer.rendered().catch(() => {});
+        return { failed, state: window.sacPlayer.state(), message: document.getElementById('msg').textContent };
+      });
+    }
   }
   results.alive = await page.evaluate(() => 1 + 1) === 2;
 } catch (e) {
