@@ -49,9 +49,9 @@ OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
 echo "sanitizers: $(( $(date +%s) - san_start )) s"
 
 # ---- web: the decoder as WebAssembly (web/) in headless chromium. Set-up here (apt emscripten
-# and chromium, npm ci of web/package-lock.json, the plain and SIMD128 builds; bounded), the
-# browser tests (tests/python/test_web.py) in the PoCL pytest below, failing, not skipping,
-# if a piece is missing (SAC_EXPECT_WEB).
+# and chromium, npm ci of web/package-lock.json, web/build.sh; bounded), the browser tests
+# (tests/python/test_web.py) in the PoCL pytest below, failing, not skipping, if a piece is
+# missing (SAC_EXPECT_WEB).
 echo "== web: set-up of the WebAssembly decoder and its browser tests (web/setup.sh)"
 web_start=$(date +%s)
 timeout 480 bash web/setup.sh

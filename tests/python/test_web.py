@@ -2,10 +2,10 @@
 puppeteer-core over a static server on 127.0.0.1 (web/test/run_browser.mjs).
 
 Every frame the browser decodes (the package's build; web/bench.py also checks the optional
-SIMD128 build's) must equal sac.decode's bit for bit (a SHA-256 per frame of its float32 bytes); a paper-mode stream is refused with
-SAC_ERROR_UNSUPPORTED; damaged streams throw the error sac.decode raises, at the same frame,
-and the page keeps working; the three.js loader's geometry follows the frames; the player's
-screenshot shows a rendered mesh. Set-up: bash web/setup.sh (apt emscripten and chromium,
+SIMD128 build's) must equal sac.decode's bit for bit (a SHA-256 per frame of its float32
+bytes); a paper-mode stream is refused with SAC_ERROR_UNSUPPORTED; damaged streams throw the
+error sac.decode raises, at the same frame, and the page keeps working; the three.js loader's
+geometry follows the frames; the player's screenshot shows a rendered mesh. Set-up: bash web/setup.sh (apt emscripten and chromium,
 npm ci in web/, web/build.sh). Skips, saying what is missing, without it; SAC_EXPECT_WEB=1
 (CI) makes a missing piece a failure instead. The package: `npm pack` in web/ holds the module.
 SAC_WEB_SCREENSHOT=doc/img/web_player.png copies the player's screenshot there (the README's).
