@@ -11,9 +11,10 @@
  *    sac_decoder_last_error().
  *  - Output arrays are caller-owned unless a function says it allocates; memory
  *    that libsac allocates for the caller is released with sac_free().
- *  - There is no global mutable state. A sac_context may be shared between threads:
- *    its OpenCL program cache and its error message are guarded by a lock.
- *    A sac_decoder is used by one thread at a time.
+ *  - No global mutable state, but one lock: the paper mode's eigen solver (ARPACK) keeps
+ *    Fortran SAVE state, so its calls are serialized process-wide. A sac_context may be
+ *    shared between threads: its OpenCL program cache, thread pool and error message are
+ *    guarded. A sac_decoder is used by one thread at a time.
  *  - Arrays: faces are uint32 triples (0-based, m x 3, row-major); positions are
  *    x,y,z triples per vertex; an animation is frame-major (t x n x 3).
  */
@@ -310,53 +311,33 @@ SAC_API sac_error sac_encode(sac_context *ctx, const sac_encode_options *options
                              const float *frames, void **out_data, size_t *out_size,
                              float *reconstruction, sac_encode_stats *stats);
 
+/* What a stream holds, from its header and GRID section (nothing decoded). Fields of the other
+ * mode are 0. doc/format.md defines each. */
 typedef struct sac_stream_info {
     size_t struct_size;
-    unsigned version_major, version_minor; /* the stream's format version (libsac 0.7.0 writes 1.6) */
+    unsigned version_major, version_minor; /* the stream's format version */
     size_t nverts, ntris, nframes, ncomponents;
     sac_mode mode;
+    /* paper mode */
     unsigned bases, bases_requested, bits, frame0_bits, iframe_period;
     int polar, entropy_coding;
-    /* as in sac_encode_stats; bytes_basis is the paper mode's BASIS, bytes_grid the predictive GRID */
+    /* section sizes, as in sac_encode_stats; bytes_basis is the paper mode's BASIS section */
     size_t bytes_header, bytes_mesh, bytes_basis, bytes_pframes, bytes_iframes, bytes_total;
-    double grid_step;         /* predictive mode: the grid step (absolute units) */
-    unsigned gop;             /* predictive mode: frames per group (1: P-frames only) */
-    /* predictive mode, format 1.3: 1 if the faces are coded by the traversal coder, so the
-     * decoded vertex and face order is the coder's (the encoder's reorder option); 2 (format
-     * 1.4, reorder 2) the face order is the coder's and the vertex order the input's; else 0 */
-    int order_free;
-    unsigned intra_shift;     /* predictive mode, format 1.3: frame 0 and I-frames on grid_step / 2^intra_shift */
-    /* predictive mode, format 1.4: the residual coder; 0 that of formats 1.0 to 1.3, 1 models
-     * carried between frames and sign contexts (libsac 0.5.0 and later write 1) */
-    unsigned residual_coder;
-    /* predictive mode: how frame 0 holds the faces (doc/format.md, GRID): 0 the triangle
-     * list in its order, 1 the traversal coder's order, 2 (format 1.4) that and the vertex
-     * numbering, 3 (format 1.5) those and the input's face order; 0 in the paper mode */
-    unsigned connectivity;
-    /* predictive mode, format 1.6: the most further references (past anchors) an inter-coded
-     * frame may mix into its prediction; 0 before 1.6 and in the paper mode (libsac 0.7.0
-     * writes 8) */
-    unsigned mixed_refs;
-    /* predictive mode, format 1.7: 1 if each connected component after the first is
-     * predicted, where its own decoded surface is too small, from the surface of the
-     * components before it nearest its first vertex (libsac 0.8.0 writes 1); else 0 */
-    unsigned component_links;
-    /* predictive mode, format 1.7: the order inter-coded frames code the vertices in: 1, the
-     * vertex with the most decoded neighbours first (libsac 0.8.0 writes 1); 0, breadth-first */
-    unsigned coding_order;
-    /* predictive mode, format 1.7: 1 if the local fits weigh a vertex's decoded neighbours
-     * 2.5 times more than the rest of its decoded 2-ring (libsac 0.8.0 writes 1); else 0 */
-    unsigned near_weight;
-    /* predictive mode, format 1.7: 1 if the local fits' weights fall with each ring vertex's
-     * distance from the vertex in the reference frame (libsac 0.8.0 writes 1); else 0 */
-    unsigned distance_weight;
-    /* predictive mode, format 1.8: the passes of the output's post-filter (FILTER sections;
-     * libsac 0.9.0 writes 2 unless temporal_filter is -1); 0: none */
-    unsigned temporal_filter;
-    /* predictive mode, format 1.9: 1 if each vertex's step follows its edge lengths in frame
-     * 0 (sac_encode_options.vertex_steps); else 0 */
-    unsigned vertex_steps;
-    size_t bytes_grid;
+    /* predictive mode */
+    double grid_step;         /* the inter-coded frames' grid step (absolute units) */
+    unsigned gop;             /* frames per group (1: P-frames only) */
+    int order_free;           /* 1: vertices and faces in the coder's order; 2: faces only; 0: the input's */
+    unsigned intra_shift;     /* frame 0 and I-frames on grid_step / 2^intra_shift */
+    unsigned residual_coder;  /* 1: models carried between frames, sign contexts; 0: afresh per frame */
+    unsigned connectivity;    /* how frame 0 holds the faces: 0 list, 1 traversal, 2 + numbering, 3 + face order */
+    unsigned mixed_refs;      /* past anchors a frame may mix into its prediction (the decoder holds them) */
+    unsigned component_links; /* 1: components' first vertices predicted from the surface nearest them */
+    unsigned coding_order;    /* 1: vertices coded most-decoded-neighbours first; 0: breadth-first */
+    unsigned near_weight;     /* 1: a ring's decoded neighbours weigh more in the local fits */
+    unsigned distance_weight; /* 1: ring weights fall with distance */
+    unsigned temporal_filter; /* the output post-filter's passes (0: none) */
+    unsigned vertex_steps;    /* 1: each vertex's step follows its edge lengths in frame 0 */
+    size_t bytes_grid;        /* the GRID section */
 } sac_stream_info;
 
 /* Reads the header and the section table of a stream without decoding it (cheap). */
@@ -365,12 +346,11 @@ SAC_API sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_
 
 typedef struct sac_decoder sac_decoder;
 
-/* Parses the stream, decodes frame 0 and rebuilds the basis. The decoder keeps its own
- * copy of data. On failure *out is NULL and the context holds the message. Predictive mode:
- * it holds gop + 1 decoded frames of the current group and max(1, mixed_refs) past anchors,
- * 24 bytes per vertex each (sac_stream_info says both), and with format 1.8's filter
- * (sac_stream_info.temporal_filter) 2 gop more: the group's output and the filter's scratch.
- * With the filter a frame's output needs its whole group decoded (a seek decodes it). */
+/* Checks the framing of the whole stream, decodes frame 0 (paper mode: rebuilds the basis too)
+ * and keeps its own copy of data. On failure *out is NULL and the context holds the message.
+ * A stream damaged after frame 0 opens; decoding stops at the damage with its error. Memory:
+ * sac_decoder_estimate_memory. Predictive mode with a temporal filter: a frame's output needs
+ * its whole group decoded (a seek decodes it). */
 SAC_API sac_error sac_decoder_create(sac_context *ctx, const void *data, size_t size,
                                      sac_decoder **out);
 SAC_API void sac_decoder_destroy(sac_decoder *dec);

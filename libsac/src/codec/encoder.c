@@ -127,10 +127,9 @@ static sac_error traversal_coder_order(const sac_allocator *a, sac_message *msg,
 
 /* Reorder 0, predictive mode: whether the triangle list coder (connectivity 0) keeps the
  * input's orders in fewer bytes than the traversal coder with the vertex numbering and the
- * face order (connectivity 3, format 1.5). Everything else in the stream is the same either
- * way, so the smaller connectivity is the smaller stream. The list coder wins where the
- * numbering follows the face order (vertices numbered by first use, horse_collapse);
- * elsewhere connectivity 3 needs 4 to 11 fewer bits per vertex on the shared animations. */
+ * face order (connectivity 3). Everything else in the stream is the same either way, so the
+ * smaller connectivity is the smaller stream; the list wins where the vertex numbering
+ * follows the face order. */
 static sac_error keep_triangle_list(const sac_allocator *a, sac_message *msg, const sac_encode_options *o, size_t nverts,
                                     size_t ntris, const uint32_t *faces, const uint32_t *faces2, const uint32_t *newid, int *keep)
 {

@@ -100,17 +100,11 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     } else {
         /* With both error targets and the default cap the encoder also searches with no cap,
          * then, where KG binds in the smaller stream, with a tighter cap, and keeps the
-         * smallest. No cap wins where STED binds and KG has room: measured under rate control
-         * (libsac 0.6.1, bench/README.md) at KG <= 1 %, STED <= 0.03 by 4 to 7 % on four of the
-         * five shared animations. A tighter cap (SAC_RATE_KG_CAP) trades STED room for KG: on
-         * chickencrossing at KG 0.5 %, STED 0.02 (order-free, libsac 0.7.0; KG binding under 3
-         * steps, 1.085 bpvf) 2 gives 1.058, 1.5 1.046 (both targets nearly binding), 1.25
-         * 1.052 and 1 1.083 (STED binding). */
+         * smallest: no cap wins where STED binds and KG has room, a tighter cap trades STED
+         * room for KG. */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == SAC_AUTO;
-        /* Format 1.9: where STED binds (always, with a STED target alone), the vertex steps
-         * move error from STED to KG: horse_collapse (order-free, KG 0.5 %, STED 0.02) 1.572
-         * bpvf against 1.622 (1.559 with them in every search). Where KG binds they cost more
-         * (pdance with them in every search: 0.585 against 0.568). */
+        /* Where STED binds (always, with a STED target alone), the vertex steps move error
+         * from STED to KG; where KG binds they cost more. */
         const int auto_vsteps = o->vertex_steps == SAC_AUTO && o->target_sted > 0 && o->target_bpvf <= 0;
         double best_s = 0;
         /* SAC_AUTO's first search: the default cap and a uniform step */
@@ -129,10 +123,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
                                   &best_fresh, &best_alt);
         /* The kept pass may reuse fit choices made at another step (within a factor 2): a
          * last search under its cap chooses them afresh at its step and searches on from
-         * there (error targets only: with a bpvf target fewer bytes is not the aim).
-         * Measured on samba (order-free, KG 0.5 %, STED 0.02, mixed_refs 8): 0.7864 bpvf at
-         * STED 0.0198 against 0.8039 at 0.01975 without it (its first pass alone: 0.7930 at
-         * 0.0194). */
+         * there (error targets only: with a bpvf target fewer bytes is not the aim). */
         if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
             err = sac__rate_search_alt(&job, best_alt, &best_recon, &best, &best_s, &best_fresh, &best_alt);
         if (err == SAC_OK && !best.data)

@@ -12,16 +12,13 @@
 
 #define MAX_PASSES 24
 /* Rate control stops at a pass within 1.5 % below the target, or after SAC_RATE_PASSES passes
- * at one within 10 %: closer to the target is fewer bits for the same promise (at STED 0.02 a
- * 10 % window left up to 5 % of the rate on the table; 0.8.0's 3 % window landed pjump at
- * 0.985 of its STED target, 2.5 % of its bits). */
+ * at one within 10 %: closer to the target is fewer bits for the same promise. */
 #define SAC_RATE_TIGHT 0.985
 #define SAC_RATE_PASSES 10
 /* The next step is the one the last two passes' power law (error or rate against step, a line
  * in log-log) puts at SAC_RATE_AIM of the target, the middle of the window: a secant in
  * log-log, kept inside the bracket once there is one. Before two passes it assumes
- * SAC_RATE_SLOPE_ERROR (the errors grow about like the step: STED as step^0.76 and KG as
- * step^1.06 on pjump near STED 0.02) or SAC_RATE_SLOPE_BPVF. */
+ * SAC_RATE_SLOPE_ERROR (the errors grow about like the step) or SAC_RATE_SLOPE_BPVF. */
 #define SAC_RATE_AIM 0.993
 #define SAC_RATE_SLOPE_ERROR 1.0
 #define SAC_RATE_SLOPE_BPVF (-1.5)
@@ -175,8 +172,7 @@ sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, double **best_r
     sac_encode_options alt_o = *o;
     alt_o.drift_max = alt_choice.cap;
     alt_o.vertex_steps = alt_choice.vertex_steps;
-    /* the fits are chosen afresh under this cap: choices shared with the default cap's search
-     * cost samba (order-free, KG 0.5 %, STED 0.02) 1.017 bpvf against 0.998 */
+    /* the fits are chosen afresh under this cap: the default cap's choices cost bits here */
     j->chosen_step = 0;
     if (best->data) alt_o.step = *best_s; /* a nearby cap's step is close: bracket it finely */
     pass_result alt = {0};
