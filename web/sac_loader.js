@@ -31,7 +31,8 @@ export class SacAnimation {
     this.setFrame(0);
   }
 
-  /** Shows frame i (0 <= i < frameCount): decodes it (sequential frames cost one step each). */
+  /** Shows frame i (0 <= i < frameCount): decodes it, synchronously (the first frame of a
+   * group decodes the whole group; a frame out of order seeks, from a random-access frame). */
   setFrame(i) {
     if (i === this.frame) return;
     const position = this.geometry.attributes.position;
