@@ -176,10 +176,10 @@ int main(void)
         int filter, mixed, gop;
         unsigned period;
     } cases[] = {
-        {"filter on", 0, 0, 0, 0},
-        {"filter off", -1, 0, 0, 0},
-        {"mixed refs 4, I-frames every 16, groups of 4", 0, 4, 4, 16},
-        {"P-frames only", -1, 0, 1, 0},
+        {"filter on", 1, 8, 0, 0},
+        {"filter off", 0, 8, 0, 0},
+        {"mixed refs 4, I-frames every 16, groups of 4", 1, 4, 4, 16},
+        {"P-frames only", 0, 8, 1, 0},
     };
     sac_context *enc_ctx = context(1, NULL);
     for (size_t c = 0; c < sizeof cases / sizeof *cases && enc_ctx; c++) {
@@ -187,7 +187,7 @@ int main(void)
         sac_encode_options_init(&o);
         o.step = 0.05;
         o.temporal_filter = cases[c].filter;
-        o.mixed_refs = cases[c].mixed;
+        o.mixed_refs = (unsigned)cases[c].mixed;
         o.gop = (unsigned)cases[c].gop;
         o.iframe_period = cases[c].period;
         void *data = NULL;

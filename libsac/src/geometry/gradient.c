@@ -5,37 +5,19 @@
  * other two (the deformation of the normal direction then weighs like theirs).
  * det V = |e1 x e2|^(3/2), so V^-1 is written with the adjugate. */
 #include "geometry/gradient.h"
+#include "geometry/vec3.h"
 
 #include <math.h>
-
-static void sub3(const double a[3], const double b[3], double r[3])
-{
-    r[0] = a[0] - b[0];
-    r[1] = a[1] - b[1];
-    r[2] = a[2] - b[2];
-}
-
-static void cross3(const double a[3], const double b[3], double r[3])
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double a[3], const double b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
 /* Columns e1, e2, n of the edge matrix; returns |e1 x e2| and sets *degenerate. */
 static double edge_frame(const double p1[3], const double p2[3], const double p3[3],
                          double e1[3], double e2[3], double n[3], int *degenerate)
 {
-    sub3(p2, p1, e1);
-    sub3(p3, p1, e2);
-    cross3(e1, e2, n);
-    double len = sqrt(dot3(n, n));
-    *degenerate = !(len > SAC_DEGENERATE_EPS * (dot3(e1, e1) + dot3(e2, e2)));
+    sac__sub3(e1, p2, p1);
+    sac__sub3(e2, p3, p1);
+    sac__cross3(n, e1, e2);
+    double len = sqrt(sac__dot3(n, n));
+    *degenerate = !(len > SAC_DEGENERATE_EPS * (sac__dot3(e1, e1) + sac__dot3(e2, e2)));
     if (len > 0) {
         double s = 1.0 / sqrt(len);
         n[0] *= s;
@@ -66,10 +48,10 @@ int sac__gradient_one(const double p1[3], const double p2[3], const double p3[3]
     edge_frame(q1, q2, q3, d, e, f, &unused);
     /* Rows of V^-1 are (b x c, c x a, a x b) / det V, with V = [a b c] as columns. */
     double r0[3], r1[3], r2[3];
-    cross3(b, c, r0);
-    cross3(c, a, r1);
-    cross3(a, b, r2);
-    double inv_det = 1.0 / dot3(a, r0);
+    sac__cross3(r0, b, c);
+    sac__cross3(r1, c, a);
+    sac__cross3(r2, a, b);
+    double inv_det = 1.0 / sac__dot3(a, r0);
     for (int i = 0; i < 3; i++) {
         /* row i of V~ = (d_i, e_i, f_i) */
         for (int k = 0; k < 3; k++)

@@ -8,13 +8,9 @@
  * CHOLMOD triplet so duplicates are summed in triangle order (bit-reproducible). */
 #include "mesh/laplacian.h"
 #include "geometry/gradient.h"
+#include "geometry/vec3.h"
 
 #include <math.h>
-
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
 /* |(p1 - p0) x (p2 - p0)| */
 static double twice_area(const double *p0, const double *p1, const double *p2)
@@ -27,7 +23,7 @@ static double twice_area(const double *p0, const double *p1, const double *p2)
     c[0] = u[1] * v[2] - u[2] * v[1];
     c[1] = u[2] * v[0] - u[0] * v[2];
     c[2] = u[0] * v[1] - u[1] * v[0];
-    return sqrt(dot3(c, c));
+    return sqrt(sac__dot3(c, c));
 }
 
 int sac__triangle_degenerate(const double *p0, const double *p1, const double *p2)
@@ -105,7 +101,7 @@ sac_error sac__fem_matrices(size_t nverts, size_t ntris, const uint32_t *faces,
                     u[d] = p[b][d] - p[c][d];
                     v[d] = p[e][d] - p[c][d];
                 }
-                w[c] = 0.5 * dot3(u, v) / a2;
+                w[c] = 0.5 * sac__dot3(u, v) / a2;
             }
             for (int c = 0; c < 3; c++) {
                 int b = (c + 1) % 3, e = (c + 2) % 3;

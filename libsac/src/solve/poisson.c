@@ -15,6 +15,7 @@
  * refactors numerically. The simplicial LDL' factorization is used because it does not
  * go through (possibly threaded) BLAS, so results are bit-reproducible. */
 #include "solve/poisson.h"
+#include "geometry/vec3.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -259,25 +260,6 @@ sac_poisson_stats sac__poisson_stats(const sac_poisson *p)
     return p ? p->stats : s;
 }
 
-static void sub3(double *r, const double *a, const double *b)
-{
-    r[0] = a[0] - b[0];
-    r[1] = a[1] - b[1];
-    r[2] = a[2] - b[2];
-}
-
-static void cross3(double *r, const double *a, const double *b)
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 /* Marks degenerate triangles and, when there are any, pins the lowest vertex of every
  * part of a component that they cut off from its anchor. */
 static void mark_fixed(sac_poisson *p, const double *prev, const double *anchor_pos)
@@ -287,12 +269,12 @@ static void mark_fixed(sac_poisson *p, const double *prev, const double *anchor_
         const uint32_t *f = p->faces + 3 * j;
         double e1[3], e2[3], c[3];
         /* the arithmetic of sac__gradient_one's test, so both stages agree exactly */
-        sub3(e1, prev + 3 * f[1], prev + 3 * f[0]);
-        sub3(e2, prev + 3 * f[2], prev + 3 * f[0]);
-        cross3(c, e1, e2);
-        double cn = sqrt(dot3(c, c));
+        sac__sub3(e1, prev + 3 * f[1], prev + 3 * f[0]);
+        sac__sub3(e2, prev + 3 * f[2], prev + 3 * f[0]);
+        sac__cross3(c, e1, e2);
+        double cn = sqrt(sac__dot3(c, c));
         /* written so that NaN or 0/0 counts as degenerate */
-        p->degen[j] = !(cn > SAC_DEGENERATE_EPS * (dot3(e1, e1) + dot3(e2, e2)));
+        p->degen[j] = !(cn > SAC_DEGENERATE_EPS * (sac__dot3(e1, e1) + sac__dot3(e2, e2)));
         ndeg += p->degen[j];
     }
     memset(p->state, V_FREE, n);
@@ -359,16 +341,16 @@ sac_error sac__poisson_solve(sac_poisson *p, sac_message *msg, const double *pre
             const uint32_t *f = p->faces + 3 * j;
             const double *Jj = J + 9 * j;
             double d[3][3], c[3], K[3][3], g[3][3];
-            sub3(d[0], prev + 3 * f[2], prev + 3 * f[1]);
-            sub3(d[1], prev + 3 * f[0], prev + 3 * f[2]);
-            sub3(d[2], prev + 3 * f[1], prev + 3 * f[0]);
-            cross3(c, d[2], d[1]);
+            sac__sub3(d[0], prev + 3 * f[2], prev + 3 * f[1]);
+            sac__sub3(d[1], prev + 3 * f[0], prev + 3 * f[2]);
+            sac__sub3(d[2], prev + 3 * f[1], prev + 3 * f[0]);
+            sac__cross3(c, d[2], d[1]);
             c[0] = -c[0], c[1] = -c[1], c[2] = -c[2]; /* (v1-v0) x (v2-v0) */
-            double cn = sqrt(dot3(c, c)), h = 0.5 / cn;
+            double cn = sqrt(sac__dot3(c, c)), h = 0.5 / cn;
             if (p->weighting == SAC_POISSON_UNWEIGHTED) h = 1.0 / (cn * cn); /* / area */
             for (int k = 0; k < 3; k++) {
-                for (int l = k; l < 3; l++) K[k][l] = K[l][k] = dot3(d[k], d[l]) * h;
-                cross3(g[k], c, d[k]); /* 2|c| area grad(phi_k) */
+                for (int l = k; l < 3; l++) K[k][l] = K[l][k] = sac__dot3(d[k], d[l]) * h;
+                sac__cross3(g[k], c, d[k]); /* 2|c| area grad(phi_k) */
                 g[k][0] *= h, g[k][1] *= h, g[k][2] *= h;
             }
             static const int pk[6] = {0, 1, 2, 0, 1, 2}, pl[6] = {0, 1, 2, 1, 2, 0};
@@ -382,7 +364,7 @@ sac_error sac__poisson_solve(sac_poisson *p, sac_message *msg, const double *pre
                 if (p->state[v] != V_FREE) continue;
                 int row = p->fidx[v];
                 for (int r = 0; r < 3; r++) {
-                    double acc = dot3(g[k], Jj + 3 * r);
+                    double acc = sac__dot3(g[k], Jj + 3 * r);
                     for (int l = 0; l < 3; l++)
                         if (l != k && p->state[f[l]] != V_FREE)
                             acc -= K[k][l] * p->xfix[3 * f[l] + r];

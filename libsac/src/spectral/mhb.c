@@ -16,6 +16,7 @@
 
 #include "common/alloc.h"
 #include "mesh/laplacian.h"
+#include "mesh/topology.h"
 #include "spectral/basis_rule.h"
 #include "spectral/symeig.h"
 
@@ -49,24 +50,6 @@ void sac__mhb_free(const sac_allocator *a, sac_mhb *b)
 }
 
 /* ------------------------------------------------------------------ components */
-
-static uint32_t uf_find(uint32_t *parent, uint32_t x)
-{
-    while (parent[x] != x) {
-        parent[x] = parent[parent[x]];
-        x = parent[x];
-    }
-    return x;
-}
-
-static void uf_union(uint32_t *parent, uint32_t x, uint32_t y)
-{
-    x = uf_find(parent, x);
-    y = uf_find(parent, y);
-    /* the smaller index becomes the root: the result does not depend on union order */
-    if (x < y) parent[y] = x;
-    else if (y < x) parent[x] = y;
-}
 
 /* --------------------------------------------------------- the Lanczos operator */
 
@@ -445,15 +428,15 @@ sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nv
     if (!parent || !vmap || !label || !active) goto oom;
 
     /* components through non-degenerate triangles; active vertices */
-    for (size_t i = 0; i < nverts; i++) parent[i] = (uint32_t)i;
+    sac__uf_init(parent, nverts);
     for (size_t t = 0; t < ntris; t++) {
         const uint32_t *f = faces + 3 * t;
         if (sac__triangle_degenerate(positions + 3 * (size_t)f[0], positions + 3 * (size_t)f[1],
                                      positions + 3 * (size_t)f[2]))
             continue;
         active[f[0]] = active[f[1]] = active[f[2]] = 1;
-        uf_union(parent, f[0], f[1]);
-        uf_union(parent, f[0], f[2]);
+        sac__uf_union(parent, f[0], f[1]);
+        sac__uf_union(parent, f[0], f[2]);
     }
     size_t n = 0, ncomp = 0;
     for (size_t i = 0; i < nverts; i++) label[i] = UINT32_MAX;
@@ -461,7 +444,7 @@ sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nv
         vmap[i] = UINT32_MAX;
         if (!active[i]) continue;
         vmap[i] = (uint32_t)n++;
-        uint32_t r = uf_find(parent, (uint32_t)i);
+        uint32_t r = sac__uf_find(parent, (uint32_t)i);
         if (label[r] == UINT32_MAX) label[r] = (uint32_t)ncomp++; /* by smallest vertex */
     }
     if (n == 0) {
@@ -471,7 +454,7 @@ sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nv
     comp = sac__alloc(a, n, sizeof *comp);
     if (!comp) goto oom;
     for (size_t i = 0; i < nverts; i++)
-        if (active[i]) comp[vmap[i]] = label[uf_find(parent, (uint32_t)i)];
+        if (active[i]) comp[vmap[i]] = label[sac__uf_find(parent, (uint32_t)i)];
 
     err = sac__fem_matrices(nverts, ntris, faces, positions, vmap, n, opt.lumped_mass, &L, &M, cc,
                             msg);
