@@ -14,6 +14,9 @@ meson test -C build --print-errorlogs
 echo "== the installed library: pkg-config and CMake consumers, the C player on the bundled sample, the wheel"
 SAC_CHECK_WHEEL=1 bash tools/check_install.sh build
 
+echo "== the decoder-only build (build-dec): no CHOLMOD/ARPACK/BLAS/OpenCL, the player on the bundled sample"
+bash tools/check_decoder_only.sh build-dec
+
 # ---- sanitizers: an ASan+UBSan build (clang) in a second build folder, its C tests and a
 # subset of pytest on its library; valgrind on the C tests of the plain build. About 7 minutes.
 san_start=$(date +%s)

@@ -186,6 +186,9 @@ def cmd_demo(a):
 
 def main(argv=None):
     """Runs the `sac` command line on argv (default sys.argv[1:]); returns the exit status."""
+    import warnings
+    # the library's warnings (a diverging paper-mode encode) as one line on stderr
+    warnings.formatwarning = lambda message, category, *args, **kw: "sac: warning: %s\n" % (message,)
     parser = argparse.ArgumentParser(prog="sac", description="Spectral Animation Compression of mesh animations.")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress output")
     sub = parser.add_subparsers(dest="command", required=True)
