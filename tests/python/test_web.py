@@ -118,7 +118,7 @@ def web_run(tmp_path_factory):
         "builds": list(BUILDS),
         "streams": [{"name": n, "file": n + ".sac"} for n in streams],
         "loader": {"file": "cloth.sac", "frames": [0, 31, 32, 5]},
-        "player": {"file": "cloth.sac", "frames": [0, 45], "fps": 30, "bad": "damaged_header.sac"},
+        "player": {"file": "cloth.sac", "frames": [0, 45], "fps": 30, "bad": "damaged_header.sac", "play": 6},
         "bench": {"sac": "cloth.sac", "raw": "frames.f32", "faces": "faces.u32", "nverts": int(frames.shape[1]),
                   "nframes": int(peers.shape[0]), "draco_bits": 12},
     }
@@ -212,6 +212,14 @@ def test_browser_api_argument_errors(web_run):
     assert r["stillDecodes"] == expected["cloth"]["frames"][0]
     assert r["afterClose"]["type"] == "Error" and "after close" in r["afterClose"]["message"]
     assert r["closeTwice"] == "no error"
+
+
+def test_player_plays_frames_decoded_in_its_worker(web_run):
+    results, expected, _ = web_run
+    p = results["playing"]
+    st = p["state"]
+    assert st["worker"] is True and st["fromWorker"] >= 6 and st["playing"] is False and st["error"] == ""
+    assert p["hash"] == expected["cloth"]["frames"][st["frame"]], "the frame shown (%d) is not sac.decode's" % st["frame"]
 
 
 def test_player_reports_a_damaged_stream(web_run):
@@ -323,7 +331,7 @@ def test_npm_pack_holds_the_module(tmp_path):
                           text=True, timeout=120, check=True)
     info = json.loads(proc.stdout)[0]
     files = {f["path"] for f in info["files"]}
-    need = {"package.json", "sac_decoder.js", "sac_loader.js", "README.md"} | {
+    need = {"package.json", "sac_decoder.js", "sac_loader.js", "sac_worker.js", "README.md"} | {
         "dist/sac_decoder_%s.%s" % (b, e) for b in BUILDS for e in ("js", "wasm")}
     assert need <= files, "missing from the package: %s" % sorted(need - files)
     assert not [f for f in files if f.startswith(("node_modules/", "test/"))]

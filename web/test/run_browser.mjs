@@ -116,6 +116,15 @@ try {
       await page.screenshot({ path: shot });
       results.player.push({ frame, shot, state });
     }
+    if (sample.play) {  // playing: frames decoded ahead in the worker reach the geometry
+      await page.goto(`${origin}/examples/player.html?src=/data/${sample.file}&fps=${sample.fps || 30}`, { waitUntil: 'load' });
+      await page.evaluate(async () => window.sacPlayer.ready);
+      await page.waitForFunction((n) => window.sacPlayer.state().fromWorker >= n, { timeout: 60000 }, sample.play);
+      results.playing = await page.evaluate(async () => {
+        window.sacPlayer.setPlaying(false);
+        return { state: window.sacPlayer.state(), hash: await window.sacPlayer.positionsHash() };
+      });
+    }
     if (sample.bad) {  // a damaged stream: the player says why and keeps running
       await page.goto(`${origin}/examples/player.html?src=/data/${sample.bad}`, { waitUntil: 'load' });
       results.playerBad = await page.evaluate(async () => {
