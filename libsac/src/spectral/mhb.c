@@ -384,55 +384,84 @@ static void cc_restore(cholmod_common *cc, const cc_saved *s)
     cc->method[0].ordering = s->ordering0;
 }
 
-
-sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nverts,
-                           size_t ntris, const uint32_t *faces, const double *positions,
-                           size_t l_req, const uint32_t *cluster_sizes, size_t nclusters,
-                           const sac_mhb_options *opt_in, sac_mhb *out, sac_message *msg)
-{
-    if (!out) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: out is NULL");
-    memset(out, 0, sizeof *out);
-    out->inertia = -1;
-    if (!cc || !faces || !positions || nverts == 0 || ntris == 0 ||
-        l_req == 0 || (cluster_sizes && nclusters == 0))
-        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: bad arguments");
-    if (nverts >= (size_t)INT32_MAX || ntris >= (size_t)INT32_MAX / 6)
-        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: mesh too large");
+/* The working state of one sac__mhb_compute call: the mesh it was given, the active
+ * problem's rows and components, the operators and the computed eigenpairs. Every pointer
+ * is owned here and released by work_free, whatever stage failed. */
+typedef struct mhb_work {
+    size_t nverts, ntris;
+    const uint32_t *faces;
+    const double *positions;
     sac_mhb_options opt;
-    if (opt_in) opt = *opt_in;
-    else sac__mhb_options_init(&opt);
-    if (!(opt.cluster_tol >= 0.0) || !(opt.arpack_tol >= 0.0))
-        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: bad options");
-    for (size_t i = 0; i < 3 * nverts; i++)
-        if (!isfinite(positions[i]))
-            return sac__fail(msg, SAC_ERROR_BAD_MESH, "vertex %zu has a non-finite coordinate",
-                             i / 3);
-    for (size_t t = 0; t < 3 * ntris; t++)
-        if (faces[t] >= nverts)
-            return sac__fail(msg, SAC_ERROR_BAD_MESH, "face %zu: vertex index %u >= %zu", t / 3,
-                             (unsigned)faces[t], nverts);
-
-    sac_error err = SAC_OK;
-    cc_saved saved;
-    cc_setup(cc, &saved);
-    uint32_t *parent = sac__alloc(a, nverts, sizeof *parent);
-    uint32_t *vmap = sac__alloc(a, nverts, sizeof *vmap);   /* vertex -> row or UINT32_MAX */
-    uint32_t *label = sac__alloc(a, nverts, sizeof *label); /* root -> component */
-    unsigned char *active = sac__calloc(a, nverts, 1);
-    uint32_t *comp = NULL, *sizes = NULL;
-    double *mlump = NULL, *carea = NULL, *ones = NULL, *csum = NULL, *tmp = NULL, *work = NULL;
-    double *lam = NULL, *Hrow = NULL, *Hfull = NULL, *MH = NULL, *start = NULL;
-    cholmod_sparse *L = NULL, *M = NULL, *K = NULL;
+    size_t l_req;
+    const uint32_t *given;   /* the decoder's partition, or NULL */
+    size_t ngiven;
+    uint32_t *parent, *vmap, *label; /* vmap: vertex -> row or UINT32_MAX; label: root -> comp */
+    unsigned char *active;
+    uint32_t *comp, *sizes;
+    double *mlump, *carea, *ones, *csum, *tmp, *work;
+    double *lam, *Hrow, *Hfull, *MH, *start;
+    cholmod_sparse *L, *M, *K;
     op_ctx o;
-    memset(&o, 0, sizeof o);
-    if (!parent || !vmap || !label || !active) goto oom;
+    size_t n, ncomp;         /* active rows, components */
+    size_t rest;             /* nonzero eigenpairs the problem has */
+    size_t l_target, ne, total;
+} mhb_work;
 
-    /* components through non-degenerate triangles; active vertices */
+static sac_error mhb_oom(sac_message *msg)
+{
+    return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "mhb: out of memory");
+}
+
+/* Releases every array and CHOLMOD object of w (NULLs are fine); cc is the one they came
+ * from. */
+static void work_free(const sac_allocator *a, cholmod_common *cc, mhb_work *w)
+{
+    if (w->o.X) cholmod_free_dense(&w->o.X, cc);
+    if (w->o.Y) cholmod_free_dense(&w->o.Y, cc);
+    if (w->o.E) cholmod_free_dense(&w->o.E, cc);
+    if (w->o.F) cholmod_free_factor(&w->o.F, cc);
+    cholmod_free_sparse(&w->K, cc);
+    cholmod_free_sparse(&w->L, cc);
+    cholmod_free_sparse(&w->M, cc);
+    sac__free(a, w->parent);
+    sac__free(a, w->vmap);
+    sac__free(a, w->label);
+    sac__free(a, w->active);
+    sac__free(a, w->comp);
+    sac__free(a, w->sizes);
+    sac__free(a, w->mlump);
+    sac__free(a, w->carea);
+    sac__free(a, w->ones);
+    sac__free(a, w->csum);
+    sac__free(a, w->tmp);
+    sac__free(a, w->work);
+    sac__free(a, w->lam);
+    sac__free(a, w->Hrow);
+    sac__free(a, w->Hfull);
+    sac__free(a, w->MH);
+    sac__free(a, w->start);
+}
+
+/* The active vertices (those of non-degenerate triangles), their rows (vmap, n) and their
+ * components (comp, ncomp; numbered by smallest vertex). Needs w's mesh; fills w.
+ * SAC_ERROR_BAD_MESH when no triangle is non-degenerate. */
+static sac_error find_components(const sac_allocator *a, mhb_work *w, sac_message *msg)
+{
+    size_t nverts = w->nverts;
+    w->parent = sac__alloc(a, nverts, sizeof *w->parent);
+    w->vmap = sac__alloc(a, nverts, sizeof *w->vmap);
+    w->label = sac__alloc(a, nverts, sizeof *w->label);
+    w->active = sac__calloc(a, nverts, 1);
+    if (!w->parent || !w->vmap || !w->label || !w->active) return mhb_oom(msg);
+    uint32_t *parent = w->parent, *vmap = w->vmap, *label = w->label;
+    unsigned char *active = w->active;
+
     sac__uf_init(parent, nverts);
-    for (size_t t = 0; t < ntris; t++) {
-        const uint32_t *f = faces + 3 * t;
-        if (sac__triangle_degenerate(positions + 3 * (size_t)f[0], positions + 3 * (size_t)f[1],
-                                     positions + 3 * (size_t)f[2]))
+    for (size_t t = 0; t < w->ntris; t++) {
+        const uint32_t *f = w->faces + 3 * t;
+        const double *p = w->positions;
+        if (sac__triangle_degenerate(p + 3 * (size_t)f[0], p + 3 * (size_t)f[1],
+                                     p + 3 * (size_t)f[2]))
             continue;
         active[f[0]] = active[f[1]] = active[f[2]] = 1;
         sac__uf_union(parent, f[0], f[1]);
@@ -447,231 +476,288 @@ sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nv
         uint32_t r = sac__uf_find(parent, (uint32_t)i);
         if (label[r] == UINT32_MAX) label[r] = (uint32_t)ncomp++; /* by smallest vertex */
     }
-    if (n == 0) {
-        err = sac__fail(msg, SAC_ERROR_BAD_MESH, "mhb: the mesh has no non-degenerate triangle");
-        goto fail;
-    }
-    comp = sac__alloc(a, n, sizeof *comp);
-    if (!comp) goto oom;
+    w->n = n;
+    w->ncomp = ncomp;
+    if (n == 0)
+        return sac__fail(msg, SAC_ERROR_BAD_MESH, "mhb: the mesh has no non-degenerate triangle");
+    w->comp = sac__alloc(a, n, sizeof *w->comp);
+    if (!w->comp) return mhb_oom(msg);
     for (size_t i = 0; i < nverts; i++)
-        if (active[i]) comp[vmap[i]] = label[sac__uf_find(parent, (uint32_t)i)];
+        if (active[i]) w->comp[vmap[i]] = label[sac__uf_find(parent, (uint32_t)i)];
+    return SAC_OK;
+}
 
-    err = sac__fem_matrices(nverts, ntris, faces, positions, vmap, n, opt.lumped_mass, &L, &M, cc,
-                            msg);
-    if (err != SAC_OK) goto fail;
+/* The FEM stiffness L and mass M of the active problem, each component's area and the
+ * Lanczos operator's context (w->o, without its factor). Needs find_components; errors are
+ * sac__fem_matrices' or out of memory. */
+static sac_error assemble_operators(const sac_allocator *a, cholmod_common *cc, mhb_work *w,
+                                    sac_message *msg)
+{
+    size_t n = w->n, ncomp = w->ncomp;
+    sac_error err = sac__fem_matrices(w->nverts, w->ntris, w->faces, w->positions, w->vmap, n,
+                                      w->opt.lumped_mass, &w->L, &w->M, cc, msg);
+    if (err != SAC_OK) return err;
 
-    mlump = sac__alloc(a, n, sizeof *mlump);
-    ones = sac__alloc(a, n, sizeof *ones);
-    carea = sac__calloc(a, ncomp, sizeof *carea);
-    csum = sac__alloc(a, ncomp, sizeof *csum);
-    tmp = sac__alloc(a, n, sizeof *tmp);
-    work = sac__alloc(a, n, sizeof *work);
-    if (!mlump || !ones || !carea || !csum || !tmp || !work) goto oom;
-    for (size_t i = 0; i < n; i++) ones[i] = 1.0;
-    sac__sym_upper_matvec(M, ones, mlump);
-    for (size_t i = 0; i < n; i++) carea[comp[i]] += mlump[i];
-    o.n = n;
-    o.M = M;
-    o.comp = comp;
-    o.mlump = mlump;
-    o.carea = carea;
-    o.ncomp = ncomp;
-    o.csum = csum;
-    o.tmp = tmp;
-    o.work = work;
-    o.cc = cc;
+    w->mlump = sac__alloc(a, n, sizeof *w->mlump);
+    w->ones = sac__alloc(a, n, sizeof *w->ones);
+    w->carea = sac__calloc(a, ncomp, sizeof *w->carea);
+    w->csum = sac__alloc(a, ncomp, sizeof *w->csum);
+    w->tmp = sac__alloc(a, n, sizeof *w->tmp);
+    w->work = sac__alloc(a, n, sizeof *w->work);
+    if (!w->mlump || !w->ones || !w->carea || !w->csum || !w->tmp || !w->work)
+        return mhb_oom(msg);
+    for (size_t i = 0; i < n; i++) w->ones[i] = 1.0;
+    sac__sym_upper_matvec(w->M, w->ones, w->mlump);
+    for (size_t i = 0; i < n; i++) w->carea[w->comp[i]] += w->mlump[i];
+    op_ctx *o = &w->o;
+    o->n = n;
+    o->M = w->M;
+    o->comp = w->comp;
+    o->mlump = w->mlump;
+    o->carea = w->carea;
+    o->ncomp = ncomp;
+    o->csum = w->csum;
+    o->tmp = w->tmp;
+    o->work = w->work;
+    o->cc = cc;
+    return SAC_OK;
+}
 
-    /* how many eigenpairs */
-    size_t rest = n - ncomp; /* nonzero eigenpairs the problem has */
-    size_t l_target = l_req < n ? l_req : n, ne;
-    size_t extra = opt.extra ? opt.extra : 1;
-    /* the solve is sized by l_req alone, in both modes, so that the decoder (given the
-     * partition) runs exactly the encoder's computation */
+/* How many eigenpairs to compute (ne nonzero ones, total with the null space) and the cut's
+ * target; checks the decoder's partition against this mesh (SAC_ERROR_BASIS_MISMATCH). The
+ * solve is sized by l_req alone, in both modes, so that the decoder (given the partition)
+ * runs exactly the encoder's computation. Allocates lam and Hrow. */
+static sac_error size_solve(const sac_allocator *a, mhb_work *w, sac_message *msg)
+{
+    size_t n = w->n, ncomp = w->ncomp;
+    w->rest = n - ncomp;
+    size_t l_target = w->l_req < n ? w->l_req : n, ne;
+    size_t extra = w->opt.extra ? w->opt.extra : 1;
     ne = l_target > ncomp ? l_target - ncomp : 0;
-    if (ne > 0) ne = ne + extra < rest ? ne + extra : rest;
-    if (cluster_sizes) {
+    if (ne > 0) ne = ne + extra < w->rest ? ne + extra : w->rest;
+    if (w->given) {
         size_t sum = 0;
-        for (size_t c = 0; c < nclusters; c++) {
-            if (cluster_sizes[c] == 0) {
-                err = sac__fail(msg, SAC_ERROR_BASIS_MISMATCH, "mhb: cluster %zu is empty", c);
-                goto fail;
-            }
-            sum += cluster_sizes[c];
+        for (size_t c = 0; c < w->ngiven; c++) {
+            if (w->given[c] == 0)
+                return sac__fail(msg, SAC_ERROR_BASIS_MISMATCH, "mhb: cluster %zu is empty", c);
+            sum += w->given[c];
         }
         size_t most = l_target > ncomp ? l_target : ncomp;
-        if (cluster_sizes[0] != ncomp || sum > ncomp + ne || sum > most) {
-            err = sac__fail(msg, SAC_ERROR_BASIS_MISMATCH,
-                            "mhb: the stream's basis (%zu bases, null space %u, %zu asked) does "
-                            "not fit this mesh (%zu active vertices, %zu components)",
-                            sum, (unsigned)cluster_sizes[0], l_req, n, ncomp);
-            goto fail;
-        }
+        if (w->given[0] != ncomp || sum > ncomp + ne || sum > most)
+            return sac__fail(msg, SAC_ERROR_BASIS_MISMATCH,
+                             "mhb: the stream's basis (%zu bases, null space %u, %zu asked) does "
+                             "not fit this mesh (%zu active vertices, %zu components)",
+                             sum, (unsigned)w->given[0], w->l_req, n, ncomp);
         l_target = sum;
     }
-    size_t total = ncomp + ne;
+    w->l_target = l_target;
+    w->ne = ne;
+    w->total = ncomp + ne;
 
-    lam = sac__alloc(a, total, sizeof *lam);
-    Hrow = sac__alloc(a, n * (ne ? ne : 1), sizeof *Hrow);
-    if (!lam || !Hrow) goto oom;
-    for (size_t c = 0; c < ncomp; c++) lam[c] = 0.0;
+    w->lam = sac__alloc(a, w->total, sizeof *w->lam);
+    w->Hrow = sac__alloc(a, n * (ne ? ne : 1), sizeof *w->Hrow);
+    if (!w->lam || !w->Hrow) return mhb_oom(msg);
+    for (size_t c = 0; c < ncomp; c++) w->lam[c] = 0.0;
+    return SAC_OK;
+}
 
-    if (ne > 0) {
-        size_t ncv = opt.ncv;
-        /* nev + max(20, nev/4): ARPACK's cost is its Level-2 orthogonalization against ncv
-         * vectors; more than this converges in no fewer solves (measured on pjump: about
-         * 275 solves for 108 pairs at any ncv from 124 to 217) */
-        if (ncv == 0) ncv = ne + (ne / 4 > 20 ? ne / 4 : 20);
-        if (ncv > rest) ncv = rest;
-        int dense = opt.solver == 2 || (opt.solver == 0 && (rest < 3 * ncv || ncv <= ne));
-        if (!dense && ncv <= ne) {
-            err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: ncv %zu too small for %zu pairs",
-                            ncv, ne);
-            goto fail;
-        }
-        out->dense = dense;
-        if (dense) {
-            err = run_dense(a, &o, L, ne, lam + ncomp, Hrow, msg);
-            if (err != SAC_OK) goto fail;
-        } else {
-            double sigma = shift(&o, L, positions, vmap, nverts);
-            double alpha[2] = {1.0, 0.0}, beta[2] = {-sigma, 0.0};
-            K = cholmod_add(L, M, alpha, beta, 1, 1, cc);
-            if (!K) {
-                err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "mhb: cholmod_add failed");
-                goto fail;
-            }
-            o.F = cholmod_analyze(K, cc);
-            if (!o.F || !cholmod_factorize(K, o.F, cc) || cc->status != CHOLMOD_OK) {
-                err = sac__fail(msg, SAC_ERROR_NUMERICAL,
-                                "mhb: factorization of L - sigma M failed (CHOLMOD status %d)",
-                                cc->status);
-                goto fail;
-            }
-            start = sac__alloc(a, n, sizeof *start);
-            sizes = sac__alloc(a, total, sizeof *sizes);
-            if (!start || !sizes) goto oom;
-            for (size_t i = 0; i < nverts; i++)
-                if (active[i])
-                    start[vmap[i]] = sac__probe(SAC_PROBE_START + opt.start_seed, i);
-            deflate(&o, start);
-            /* Lanczos, then the inertia check at the cut; if an eigenvalue below it was
-             * missed, again with twice the Lanczos vectors (deterministically, so the decoder
-             * retries exactly like the encoder) */
-            for (int attempt = 0;; attempt++) {
-                pthread_mutex_lock(&sac__arpack_lock);
-                err = run_arpack(a, &o, ne, ncv, sigma, opt.arpack_tol, start, lam + ncomp, Hrow,
-                                 msg);
-                pthread_mutex_unlock(&sac__arpack_lock);
-                if (err != SAC_OK) goto fail;
-                size_t lc;
-                partition_cut(ncomp, ne, lam, n, opt.cluster_tol, l_target, cluster_sizes,
-                              nclusters, sizes, &lc);
-                if (lc >= total) break; /* every eigenpair computed: nothing to miss */
-                double tau = 0.5 * (lam[lc - 1] + lam[lc]);
-                long below = lam[lc] > lam[lc - 1] ? count_below(L, M, tau, cc) : -1;
-                out->inertia = below;
-                if (below < 0 || (size_t)below == lc) break; /* verified (or unverifiable) */
-                if (attempt == 2 || ncv >= rest) {
-                    err = sac__fail(msg, SAC_ERROR_NUMERICAL,
-                                    "mhb: ARPACK missed eigenvalues: %ld below %.9g, %zu found",
-                                    below, tau, lc);
-                    goto fail;
-                }
-                ncv = 2 * ncv < rest ? 2 * ncv : rest;
-                out->retries++;
-            }
-            out->nsolves = o.nsolves;
-        }
+/* Shift-invert Lanczos: factors L - sigma M, runs ARPACK (under sac__arpack_lock) from the
+ * rule's start vector, then the inertia check at the cut; if an eigenvalue below it was
+ * missed, again with twice the Lanczos vectors (deterministically, so the decoder retries
+ * exactly like the encoder). Fills lam, Hrow, w->sizes and out's inertia, retries, nsolves;
+ * SAC_ERROR_NUMERICAL when the factorization fails or eigenvalues stay missed. */
+static sac_error solve_lanczos(const sac_allocator *a, cholmod_common *cc, mhb_work *w,
+                               size_t ncv, sac_mhb *out, sac_message *msg)
+{
+    size_t n = w->n, ncomp = w->ncomp, ne = w->ne, total = w->total;
+    double *lam = w->lam;
+    op_ctx *o = &w->o;
+    double sigma = shift(o, w->L, w->positions, w->vmap, w->nverts);
+    double alpha[2] = {1.0, 0.0}, beta[2] = {-sigma, 0.0};
+    w->K = cholmod_add(w->L, w->M, alpha, beta, 1, 1, cc);
+    if (!w->K) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "mhb: cholmod_add failed");
+    o->F = cholmod_analyze(w->K, cc);
+    if (!o->F || !cholmod_factorize(w->K, o->F, cc) || cc->status != CHOLMOD_OK)
+        return sac__fail(msg, SAC_ERROR_NUMERICAL,
+                         "mhb: factorization of L - sigma M failed (CHOLMOD status %d)",
+                         cc->status);
+    w->start = sac__alloc(a, n, sizeof *w->start);
+    w->sizes = sac__alloc(a, total, sizeof *w->sizes);
+    if (!w->start || !w->sizes) return mhb_oom(msg);
+    for (size_t i = 0; i < w->nverts; i++)
+        if (w->active[i])
+            w->start[w->vmap[i]] = sac__probe(SAC_PROBE_START + w->opt.start_seed, i);
+    deflate(o, w->start);
+    for (int attempt = 0;; attempt++) {
+        pthread_mutex_lock(&sac__arpack_lock);
+        sac_error err = run_arpack(a, o, ne, ncv, sigma, w->opt.arpack_tol, w->start,
+                                   lam + ncomp, w->Hrow, msg);
+        pthread_mutex_unlock(&sac__arpack_lock);
+        if (err != SAC_OK) return err;
+        size_t lc;
+        partition_cut(ncomp, ne, lam, n, w->opt.cluster_tol, w->l_target, w->given, w->ngiven,
+                      w->sizes, &lc);
+        if (lc >= total) break; /* every eigenpair computed: nothing to miss */
+        double tau = 0.5 * (lam[lc - 1] + lam[lc]);
+        long below = lam[lc] > lam[lc - 1] ? count_below(w->L, w->M, tau, cc) : -1;
+        out->inertia = below;
+        if (below < 0 || (size_t)below == lc) break; /* verified (or unverifiable) */
+        if (attempt == 2 || ncv >= w->rest)
+            return sac__fail(msg, SAC_ERROR_NUMERICAL,
+                             "mhb: ARPACK missed eigenvalues: %ld below %.9g, %zu found", below,
+                             tau, lc);
+        ncv = 2 * ncv < w->rest ? 2 * ncv : w->rest;
+        out->retries++;
     }
+    out->nsolves = o->nsolves;
+    return SAC_OK;
+}
 
-    if (!sizes) sizes = sac__alloc(a, total, sizeof *sizes);
-    if (!sizes) goto oom;
+/* The ne nonzero eigenpairs into lam + ncomp and Hrow: the dense solver for small problems
+ * (or when asked), else solve_lanczos. Needs size_solve; sets out->dense. Errors are the
+ * solvers', or SAC_ERROR_INVALID_ARGUMENT for an ncv too small. */
+static sac_error eigen_solve(const sac_allocator *a, cholmod_common *cc, mhb_work *w,
+                             sac_mhb *out, sac_message *msg)
+{
+    size_t ne = w->ne;
+    if (ne == 0) return SAC_OK;
+    size_t ncv = w->opt.ncv;
+    /* nev + max(20, nev/4): ARPACK's cost is its Level-2 orthogonalization against ncv
+     * vectors; more than this converges in no fewer solves (measured on pjump: about
+     * 275 solves for 108 pairs at any ncv from 124 to 217) */
+    if (ncv == 0) ncv = ne + (ne / 4 > 20 ? ne / 4 : 20);
+    if (ncv > w->rest) ncv = w->rest;
+    int solver = w->opt.solver;
+    int dense = solver == 2 || (solver == 0 && (w->rest < 3 * ncv || ncv <= ne));
+    if (!dense && ncv <= ne)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: ncv %zu too small for %zu pairs",
+                         ncv, ne);
+    out->dense = dense;
+    if (dense) return run_dense(a, &w->o, w->L, ne, w->lam + w->ncomp, w->Hrow, msg);
+    return solve_lanczos(a, cc, w, ncv, out, msg);
+}
+
+/* The cut (partition_cut, into w->sizes: *nc clusters, *l bases), the full-size,
+ * vertex-indexed bases (w->Hfull: null space first, then the nonzero ones; w->MH = M H)
+ * and the basis rule on every nonzero cluster. Needs eigen_solve; errors are out of memory
+ * or the rule's. */
+static sac_error assemble_basis(const sac_allocator *a, mhb_work *w, size_t *nc, size_t *l_out,
+                                sac_message *msg)
+{
+    size_t nverts = w->nverts, n = w->n, ncomp = w->ncomp;
+    if (!w->sizes) w->sizes = sac__alloc(a, w->total, sizeof *w->sizes);
+    if (!w->sizes) return mhb_oom(msg);
     size_t l;
-    size_t nc = partition_cut(ncomp, ne, lam, n, opt.cluster_tol, l_target, cluster_sizes,
-                              nclusters, sizes, &l);
+    *nc = partition_cut(ncomp, w->ne, w->lam, n, w->opt.cluster_tol, w->l_target, w->given,
+                        w->ngiven, w->sizes, &l);
+    *l_out = l;
 
-    /* full-size, vertex-indexed bases: null space first, then the nonzero ones */
-    Hfull = sac__calloc(a, nverts * (l ? l : 1), sizeof *Hfull);
-    MH = sac__calloc(a, nverts * (l ? l : 1), sizeof *MH);
-    if (!Hfull || !MH) goto oom;
+    w->Hfull = sac__calloc(a, nverts * (l ? l : 1), sizeof *w->Hfull);
+    w->MH = sac__calloc(a, nverts * (l ? l : 1), sizeof *w->MH);
+    if (!w->Hfull || !w->MH) return mhb_oom(msg);
+    double *Hfull = w->Hfull, *MH = w->MH;
+    const unsigned char *active = w->active;
+    const uint32_t *vmap = w->vmap;
     for (size_t i = 0; i < nverts; i++) {
         if (!active[i]) continue;
-        uint32_t r = vmap[i], c = comp[r];
-        if (c < l) Hfull[(size_t)c * nverts + i] = 1.0 / sqrt(carea[c]);
+        uint32_t r = vmap[i], c = w->comp[r];
+        if (c < l) Hfull[(size_t)c * nverts + i] = 1.0 / sqrt(w->carea[c]);
         for (size_t k = ncomp; k < l; k++)
-            Hfull[k * nverts + i] = Hrow[(k - ncomp) * n + r];
+            Hfull[k * nverts + i] = w->Hrow[(k - ncomp) * n + r];
     }
     for (size_t k = ncomp; k < l; k++) {
         for (size_t i = 0; i < nverts; i++)
-            if (active[i]) ones[vmap[i]] = Hfull[k * nverts + i];
-        sac__sym_upper_matvec(M, ones, tmp);
+            if (active[i]) w->ones[vmap[i]] = Hfull[k * nverts + i];
+        sac__sym_upper_matvec(w->M, w->ones, w->tmp);
         for (size_t i = 0; i < nverts; i++)
-            if (active[i]) MH[k * nverts + i] = tmp[vmap[i]];
+            if (active[i]) MH[k * nverts + i] = w->tmp[vmap[i]];
     }
-    {
-        size_t k0 = 0;
-        for (size_t c = 0; c < nc; c++) {
-            if (k0 >= ncomp) {
-                err = sac__mhb_canonicalize(a, nverts, sizes[c], k0, Hfull + k0 * nverts,
-                                            MH + k0 * nverts);
-                if (err != SAC_OK) {
-                    err = sac__fail(msg, err, "mhb: basis rule failed on cluster %zu (size %u)",
-                                    c, (unsigned)sizes[c]);
-                    goto fail;
-                }
-            }
-            k0 += sizes[c];
+    size_t k0 = 0;
+    for (size_t c = 0; c < *nc; c++) {
+        if (k0 >= ncomp) {
+            sac_error err = sac__mhb_canonicalize(a, nverts, w->sizes[c], k0,
+                                                  Hfull + k0 * nverts, MH + k0 * nverts);
+            if (err != SAC_OK)
+                return sac__fail(msg, err, "mhb: basis rule failed on cluster %zu (size %u)", c,
+                                 (unsigned)w->sizes[c]);
         }
+        k0 += w->sizes[c];
     }
+    return SAC_OK;
+}
 
-    out->nverts = nverts;
+/* Moves the basis, its eigenvalues and partition from w into out and computes its
+ * fingerprint. Needs assemble_basis (nc clusters, l bases); only out of memory fails. */
+static sac_error fill_output(const sac_allocator *a, mhb_work *w, size_t nc, size_t l,
+                             sac_mhb *out, sac_message *msg)
+{
+    out->nverts = w->nverts;
     out->l = l;
-    out->H = Hfull;
-    Hfull = NULL;
+    out->H = w->Hfull;
+    w->Hfull = NULL;
     out->lambda = sac__alloc(a, l ? l : 1, sizeof *out->lambda);
-    out->cluster_sizes = sizes;
-    sizes = NULL;
+    out->cluster_sizes = w->sizes;
+    w->sizes = NULL;
     out->nclusters = nc;
-    out->ncomponents = ncomp;
-    out->lumped_mass = opt.lumped_mass;
-    out->computed = total;
+    out->ncomponents = w->ncomp;
+    out->lumped_mass = w->opt.lumped_mass;
+    out->computed = w->total;
     out->fingerprint = sac__alloc(a, SAC_FINGERPRINT_LEN(l ? l : 1), sizeof(float));
-    if (!out->lambda || !out->fingerprint) goto oom;
-    memcpy(out->lambda, lam, l * sizeof *lam);
-    err = sac__mhb_fingerprint(a, nverts, ntris, faces, positions, opt.lumped_mass, l, out->H,
-                               out->lambda, out->fingerprint);
-    if (err != SAC_OK) goto oom;
-    goto cleanup;
+    if (!out->lambda || !out->fingerprint) return mhb_oom(msg);
+    memcpy(out->lambda, w->lam, l * sizeof *w->lam);
+    sac_error err = sac__mhb_fingerprint(a, w->nverts, w->ntris, w->faces, w->positions,
+                                         w->opt.lumped_mass, l, out->H, out->lambda,
+                                         out->fingerprint);
+    if (err != SAC_OK) return mhb_oom(msg);
+    return SAC_OK;
+}
 
-oom:
-    err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "mhb: out of memory");
-fail:
-    sac__mhb_free(a, out);
-cleanup:
-    if (o.X) cholmod_free_dense(&o.X, cc);
-    if (o.Y) cholmod_free_dense(&o.Y, cc);
-    if (o.E) cholmod_free_dense(&o.E, cc);
-    if (o.F) cholmod_free_factor(&o.F, cc);
-    cholmod_free_sparse(&K, cc);
-    cholmod_free_sparse(&L, cc);
-    cholmod_free_sparse(&M, cc);
+sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nverts,
+                           size_t ntris, const uint32_t *faces, const double *positions,
+                           size_t l_req, const uint32_t *cluster_sizes, size_t nclusters,
+                           const sac_mhb_options *opt_in, sac_mhb *out, sac_message *msg)
+{
+    if (!out) return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: out is NULL");
+    memset(out, 0, sizeof *out);
+    out->inertia = -1;
+    if (!cc || !faces || !positions || nverts == 0 || ntris == 0 ||
+        l_req == 0 || (cluster_sizes && nclusters == 0))
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: bad arguments");
+    if (nverts >= (size_t)INT32_MAX || ntris >= (size_t)INT32_MAX / 6)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: mesh too large");
+    mhb_work w;
+    memset(&w, 0, sizeof w);
+    if (opt_in) w.opt = *opt_in;
+    else sac__mhb_options_init(&w.opt);
+    if (!(w.opt.cluster_tol >= 0.0) || !(w.opt.arpack_tol >= 0.0))
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: bad options");
+    for (size_t i = 0; i < 3 * nverts; i++)
+        if (!isfinite(positions[i]))
+            return sac__fail(msg, SAC_ERROR_BAD_MESH, "vertex %zu has a non-finite coordinate",
+                             i / 3);
+    for (size_t t = 0; t < 3 * ntris; t++)
+        if (faces[t] >= nverts)
+            return sac__fail(msg, SAC_ERROR_BAD_MESH, "face %zu: vertex index %u >= %zu", t / 3,
+                             (unsigned)faces[t], nverts);
+    w.nverts = nverts;
+    w.ntris = ntris;
+    w.faces = faces;
+    w.positions = positions;
+    w.l_req = l_req;
+    w.given = cluster_sizes;
+    w.ngiven = nclusters;
+
+    cc_saved saved;
+    cc_setup(cc, &saved);
+    size_t nc = 0, l = 0;
+    sac_error err = find_components(a, &w, msg);
+    if (err == SAC_OK) err = assemble_operators(a, cc, &w, msg);
+    if (err == SAC_OK) err = size_solve(a, &w, msg);
+    if (err == SAC_OK) err = eigen_solve(a, cc, &w, out, msg);
+    if (err == SAC_OK) err = assemble_basis(a, &w, &nc, &l, msg);
+    if (err == SAC_OK) err = fill_output(a, &w, nc, l, out, msg);
+    if (err != SAC_OK) sac__mhb_free(a, out);
+    work_free(a, cc, &w);
     cc_restore(cc, &saved);
-    sac__free(a, parent);
-    sac__free(a, vmap);
-    sac__free(a, label);
-    sac__free(a, active);
-    sac__free(a, comp);
-    sac__free(a, sizes);
-    sac__free(a, mlump);
-    sac__free(a, carea);
-    sac__free(a, ones);
-    sac__free(a, csum);
-    sac__free(a, tmp);
-    sac__free(a, work);
-    sac__free(a, lam);
-    sac__free(a, Hrow);
-    sac__free(a, Hfull);
-    sac__free(a, MH);
-    sac__free(a, start);
     return err;
 }
