@@ -123,183 +123,245 @@ static void filter_segment(sac_postfilter *pf, sac_writer *w, size_t a, size_t b
 }
 
 
-sac_error sac__encode_pass(pass_job *j, const sac_encode_options *o, double step, unsigned gop, int choose,
-                           pass_result *res)
+/* One pass's state: the job, the options of this pass, the stream being written (w), the
+ * predictor and post-filter, the frame plan, every frame's residual sizes (rabs, the
+ * contexts), a fit trial's scratch, and the post-filter's filtered anchors and segment. */
+typedef struct pass_state {
+    pass_job *j;
+    const sac_encode_options *o;
+    sac_writer w;
+    sac_pred_grid g;
+    double intra_step;
+    int choose;
+    sac_pred *p;
+    sac_postfilter *pf;
+    sac_gop_entry *plan;
+    uint32_t *plan_pos, *rabs;
+    double *alt; /* a random-access frame coded from frame 0 */
+    fit_trial trial;
+    double *fanchor, *fseg;
+    size_t anchors_done;
+} pass_state;
+
+static void pass_free(pass_state *ps)
 {
-    const sac_allocator *a = j->a;
-    sac_message *msg = j->msg;
+    const sac_allocator *a = ps->j->a;
+    sac__free(a, ps->fanchor);
+    sac__free(a, ps->fseg);
+    sac__postfilter_destroy(ps->pf);
+    sac__free(a, ps->plan);
+    sac__free(a, ps->plan_pos);
+    sac__free(a, ps->rabs);
+    sac__free(a, ps->alt);
+    sac__writer_free(&ps->trial.w);
+    sac__free(a, ps->trial.out);
+    sac__free(a, ps->trial.rabs);
+    sac__free(a, ps->trial.models_before);
+    sac__free(a, ps->trial.models_best);
+    sac__pred_destroy(ps->p);
+    sac__writer_free(&ps->w);
+}
+
+/* The header, GRID and MESH (frame 0, decoded into recon) of the pass at step; the GRID
+ * section's choices from the options and constants. */
+static sac_error pass_head(pass_state *ps, double step, unsigned gop, pass_result *res)
+{
+    pass_job *j = ps->j;
+    const sac_encode_options *o = ps->o;
     const sac_tuning *tu = j->tu;
-    const size_t n = j->n, m = j->m, t = j->t;
-    const uint32_t *faces = j->faces, *ids = j->ids, *trav = j->trav;
-    const double *frames = j->frames;
-    double *recon = j->recon;
-    uint8_t *fits = j->fits;
-    memset(res, 0, sizeof *res);
-    sac_pred_grid g = {.origin = {INFINITY, INFINITY, INFINITY}, .step = step, .gop = gop, .fits = 1};
+    const size_t n = j->n;
+    sac_pred_grid *g = &ps->g;
+    *g = (sac_pred_grid){.origin = {INFINITY, INFINITY, INFINITY}, .step = step, .gop = gop, .fits = 1};
     for (size_t i = 0; i < n; i++)
         for (int k = 0; k < 3; k++)
-            if (frames[3 * i + (size_t)k] < g.origin[k]) g.origin[k] = frames[3 * i + (size_t)k];
-    const double *origin = g.origin;
-    sac_writer w;
-    sac__writer_init(&w, a);
-    sac_pred *p = NULL;
+            if (j->frames[3 * i + (size_t)k] < g->origin[k]) g->origin[k] = j->frames[3 * i + (size_t)k];
     sac_header h;
     memset(&h, 0, sizeof h);
     h.nverts = (uint32_t)n;
-    h.ntris = (uint32_t)m;
-    h.nframes = (uint32_t)t;
+    h.ntris = (uint32_t)j->m;
+    h.nframes = (uint32_t)j->t;
     h.mode = SAC_MODE_PREDICTIVE;
     h.iframe_period = o->iframe_period;
     h.ncomponents = (uint32_t)j->ncomp;
-    sac__header_write(&w, &h);
-    res->bytes_header = w.size;
-    const unsigned choices = o->fits;
-    g.intra_shift = tu->intra_shift;
-    const sac_pred_conn conn = trav ? SAC_PRED_CONN_TRAVERSAL_ORDER
-                               : ids    ? SAC_PRED_CONN_TRAVERSAL_IDS
-                               : o->reorder ? SAC_PRED_CONN_TRAVERSAL
-                                            : SAC_PRED_CONN_LIST;
-    g.conn = conn;
-    g.coder = tu->residual_coder;
-    const size_t nmore_max = o->mixed_refs;
-    g.more = (unsigned)nmore_max;
-    const unsigned pred_plan = (tu->most_decoded_order ? SAC_PRED_PLAN_ORDER : 0u) | (tu->near_weight ? SAC_PRED_PLAN_NEAR : 0u) |
-                               (tu->distance_weight ? SAC_PRED_PLAN_DIST : 0u) |
-                               (o->component_links ? SAC_PRED_PLAN_LINKS : 0u) | (o->vertex_steps == 1 ? SAC_PRED_PLAN_VSTEP : 0u);
-    g.plan = pred_plan;
-    const unsigned filter = o->temporal_filter ? SAC_POSTFILTER_PASSES : 0;
-    g.filter = filter;
-    size_t sec = sac__section_begin(&w, SAC_SECTION_GRID);
-    sac__pred_grid_write(&w, &g);
-    sac__section_end(&w, sec);
-    const double intra_step = ldexp(step, -(int)g.intra_shift);
-    res->bytes_grid = w.size - sec;
+    sac__header_write(&ps->w, &h);
+    res->bytes_header = ps->w.size;
+    g->intra_shift = tu->intra_shift;
+    g->conn = j->trav ? SAC_PRED_CONN_TRAVERSAL_ORDER
+              : j->ids  ? SAC_PRED_CONN_TRAVERSAL_IDS
+              : o->reorder ? SAC_PRED_CONN_TRAVERSAL
+                           : SAC_PRED_CONN_LIST;
+    g->coder = tu->residual_coder;
+    g->more = o->mixed_refs;
+    g->plan = (tu->most_decoded_order ? SAC_PRED_PLAN_ORDER : 0u) | (tu->near_weight ? SAC_PRED_PLAN_NEAR : 0u) |
+              (tu->distance_weight ? SAC_PRED_PLAN_DIST : 0u) | (o->component_links ? SAC_PRED_PLAN_LINKS : 0u) |
+              (o->vertex_steps == 1 ? SAC_PRED_PLAN_VSTEP : 0u);
+    g->filter = o->temporal_filter ? SAC_POSTFILTER_PASSES : 0;
+    size_t sec = sac__section_begin(&ps->w, SAC_SECTION_GRID);
+    sac__pred_grid_write(&ps->w, g);
+    sac__section_end(&ps->w, sec);
+    ps->intra_step = ldexp(step, -(int)g->intra_shift);
+    res->bytes_grid = ps->w.size - sec;
     double t0 = sac__now();
-    sec = sac__section_begin(&w, SAC_SECTION_MESH);
-    sac_error err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames, conn, ids, trav, &w, recon);
-    sac__section_end(&w, sec);
-    res->bytes_mesh = w.size - sec;
+    sec = sac__section_begin(&ps->w, SAC_SECTION_MESH);
+    sac_error err = sac__pred_intra_encode(j->a, j->msg, n, j->m, j->faces, g->origin, ps->intra_step, j->frames,
+                                           (sac_pred_conn)g->conn, j->ids, j->trav, &ps->w, j->recon);
+    sac__section_end(&ps->w, sec);
+    res->bytes_mesh = ps->w.size - sec;
     j->t_frame0 += sac__now() - t0;
-    if (err == SAC_OK && o->progress && o->progress(o->progress_user, 1, t) != 0)
-        err = sac__fail(msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame 0");
-    if (err == SAC_OK) err = sac__pred_create(a, msg, n, m, faces, origin, step, pred_plan, &p);
-    if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(p, msg, recon);
-    if (err == SAC_OK && (pred_plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(p, msg, recon);
-    if (err == SAC_OK)
-        sac__pred_set_encoder(p, o->drift_max >= 0 ? o->drift_max : tu->drift_max, tu->drift_follow, tu->dead_zone,
-                              tu->dead_zone_normal);
-    if (err == SAC_OK) sac__pred_set_coder(p, (int)tu->residual_coder);
-    sac_postfilter *pf = NULL;
-    if (err == SAC_OK && filter) err = sac__postfilter_create(a, msg, n, m, faces, gop, &pf);
-    sac_gop_entry *plan = sac__alloc(a, t, sizeof *plan);
-    uint32_t *plan_pos = sac__alloc(a, t, sizeof *plan_pos);
-    uint32_t *rabs = sac__alloc(a, t * n, sizeof *rabs); /* every frame's residual sizes (contexts) */
-    double *alt = sac__alloc(a, 3 * n, sizeof(double));  /* a random-access frame coded from frame 0 */
-    fit_trial trial;
-    sac__writer_init(&trial.w, a);
-    trial.out = sac__alloc(a, 3 * n, sizeof(double));
-    trial.rabs = sac__alloc(a, n, sizeof(uint32_t));
-    trial.models_before = sac__alloc(a, 1, sac__pred_models_bytes());
-    trial.models_best = sac__alloc(a, 1, sac__pred_models_bytes());
-    if (err == SAC_OK && (!plan || !plan_pos || !rabs || !alt || !trial.out || !trial.rabs || !trial.models_before || !trial.models_best))
-        err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    if (err == SAC_OK) sac__gop_plan(t, gop, o->iframe_period, plan, plan_pos);
-    /* format 1.8: the filtered anchors (after the pass, into recon) and one segment's frames */
-    size_t nanchors = 0;
-    for (size_t i = 1; err == SAC_OK && i < t; i++) nanchors += plan[i].kind != SAC_GOP_B;
-    double *fanchor = NULL, *fseg = NULL;
-    if (err == SAC_OK && pf) {
-        fanchor = sac__alloc(a, nanchors * 3 * n, sizeof(double));
-        fseg = sac__alloc(a, (size_t)gop * 3 * n, sizeof(double));
-        if (!fanchor || !fseg) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
-    }
-    size_t anchors_done = 0;
-    t0 = sac__now();
-    for (size_t i = 1; i < t && err == SAC_OK; i++) {
-        const sac_gop_entry *e = &plan[i];
-        const size_t f = e->frame;
-        const int intra = e->kind == SAC_GOP_INTRA;
-        double *out = recon + f * 3 * n;
-        if (intra) {
-            /* a random-access frame: coded on its own, or predicted from frame 0 (which a
-             * decoder always holds), whichever is smaller */
-            sac_writer wi, wr;
-            sac__writer_init(&wi, a);
-            sac__writer_init(&wr, a);
-            sac__put_u32(&wi, (uint32_t)f);
-            sac__put_u32(&wr, (uint32_t)f);
-            err = sac__pred_intra_encode(a, msg, n, m, faces, origin, intra_step, frames + f * 3 * n, SAC_PRED_CONN_NONE, NULL, NULL,
-                                         &wi, out);
-            sac_pred_refs r0 = {.a = recon, .fresh = 1};
-            if (err == SAC_OK)
-                err = code_inter(p, msg, &r0, frames + f * 3 * n, 1.0, choices, choose, fits + f, &trial, n, &wr, alt,
-                                 rabs + f * n);
-            if (err == SAC_OK && (sac__writer_error(&wi) != SAC_OK || sac__writer_error(&wr) != SAC_OK))
-                err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-            if (err == SAC_OK) {
-                const int from0 = wr.size < wi.size;
-                if (from0) memcpy(out, alt, 3 * n * sizeof(double));
-                sec = sac__section_begin(&w, from0 ? SAC_SECTION_RFRAME : SAC_SECTION_IFRAME);
-                sac__put_bytes(&w, from0 ? wr.data : wi.data, from0 ? wr.size : wi.size);
-                sac__section_end(&w, sec);
-                res->bytes_iframes += w.size - sec;
-            }
-            memset(rabs + f * n, 0, n * sizeof *rabs);
-            sac__writer_free(&wi);
-            sac__writer_free(&wr);
-        } else {
-            sec = sac__section_begin(&w, e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
-            sac__put_u32(&w, (uint32_t)f);
-            sac_pred_refs r = {.a = recon + (size_t)e->ref_a * 3 * n,
-                               .rabs_a = sac__gop_is_intra(o->iframe_period, e->ref_a) ? NULL : rabs + (size_t)e->ref_a * n,
-                               .a2 = e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
-                               .b = e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
-                               .alpha = e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0,
-                               .fresh = sac__gop_fresh_models(e, o->iframe_period)};
-            uint32_t more[SAC_PRED_MORE_MAX];
-            r.nmore = (unsigned)sac__gop_more_refs(plan, plan_pos, e, nmore_max, more);
-            for (unsigned j = 0; j < r.nmore; j++) r.more[j] = recon + (size_t)more[j] * 3 * n;
-            const double dz = e->kind != SAC_GOP_B  ? 1.0
-                              : sac__gop_is_leaf(e) ? tu->leaf_dead_zone_scale
-                                                    : tu->b_dead_zone_scale;
-            err = code_inter(p, msg, &r, frames + f * 3 * n, dz, choices,
-                             choose, fits + f, &trial, n, &w, out, rabs + f * n);
-            sac__section_end(&w, sec);
-            res->bytes_pframes += w.size - sec;
-        }
-        if (err == SAC_OK && pf && (i + 1 == t || plan[i + 1].seg_b != e->seg_b)) {
-            const size_t before = w.size;
-            filter_segment(pf, &w, e->seg_a, e->seg_b, sac__gop_is_intra(o->iframe_period, e->seg_b), n, frames, recon,
-                           fseg, fanchor + anchors_done++ * 3 * n);
-            res->bytes_pframes += w.size - before;
-        }
-        if (err == SAC_OK && o->progress && o->progress(o->progress_user, i + 1, t) != 0)
-            err = sac__fail(msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame %zu", f);
-    }
-    /* the filtered anchors, now that no frame refers to them */
-    for (size_t i = 1, k = 0; err == SAC_OK && pf && i < t; i++)
-        if (plan[i].kind != SAC_GOP_B)
-            memcpy(recon + (size_t)plan[i].frame * 3 * n, fanchor + k++ * 3 * n, 3 * n * sizeof(double));
-    sac__free(a, fanchor);
-    sac__free(a, fseg);
-    sac__postfilter_destroy(pf);
-    sac__free(a, plan);
-    sac__free(a, plan_pos);
-    sac__free(a, rabs);
-    sac__free(a, alt);
-    sac__writer_free(&trial.w);
-    sac__free(a, trial.out);
-    sac__free(a, trial.rabs);
-    sac__free(a, trial.models_before);
-    sac__free(a, trial.models_best);
-    j->t_code += sac__now() - t0;
-    sec = sac__section_begin(&w, SAC_SECTION_END);
-    sac__put_u32(&w, (uint32_t)t);
-    sac__section_end(&w, sec);
-    sac__pred_destroy(p);
-    if (err == SAC_OK && (err = sac__writer_error(&w)) != SAC_OK) sac__fail(msg, err, "out of memory");
-    if (err == SAC_OK) res->data = sac__writer_release(&w, &res->size);
-    sac__writer_free(&w);
+    if (err == SAC_OK && o->progress && o->progress(o->progress_user, 1, j->t) != 0)
+        err = sac__fail(j->msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame 0");
     return err;
 }
 
+/* The predictor (from decoded frame 0), the post-filter, the plan and the scratch. */
+static sac_error pass_setup(pass_state *ps)
+{
+    pass_job *j = ps->j;
+    const sac_allocator *a = j->a;
+    sac_message *msg = j->msg;
+    const sac_tuning *tu = j->tu;
+    const size_t n = j->n, t = j->t;
+    const unsigned plan = ps->g.plan;
+    sac_error err = sac__pred_create(a, msg, n, j->m, j->faces, ps->g.origin, ps->g.step, plan, &ps->p);
+    if (err == SAC_OK && (plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(ps->p, msg, j->recon);
+    if (err == SAC_OK && (plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(ps->p, msg, j->recon);
+    if (err != SAC_OK) return err;
+    sac__pred_set_encoder(ps->p, ps->o->drift_max >= 0 ? ps->o->drift_max : tu->drift_max, tu->drift_follow, tu->dead_zone,
+                          tu->dead_zone_normal);
+    sac__pred_set_coder(ps->p, (int)tu->residual_coder);
+    if (ps->g.filter && (err = sac__postfilter_create(a, msg, n, j->m, j->faces, ps->g.gop, &ps->pf)) != SAC_OK) return err;
+    ps->plan = sac__alloc(a, t, sizeof *ps->plan);
+    ps->plan_pos = sac__alloc(a, t, sizeof *ps->plan_pos);
+    ps->rabs = sac__alloc(a, t * n, sizeof *ps->rabs);
+    ps->alt = sac__alloc(a, 3 * n, sizeof(double));
+    ps->trial.out = sac__alloc(a, 3 * n, sizeof(double));
+    ps->trial.rabs = sac__alloc(a, n, sizeof(uint32_t));
+    ps->trial.models_before = sac__alloc(a, 1, sac__pred_models_bytes());
+    ps->trial.models_best = sac__alloc(a, 1, sac__pred_models_bytes());
+    if (!ps->plan || !ps->plan_pos || !ps->rabs || !ps->alt || !ps->trial.out || !ps->trial.rabs ||
+        !ps->trial.models_before || !ps->trial.models_best)
+        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    sac__gop_plan(t, ps->g.gop, ps->o->iframe_period, ps->plan, ps->plan_pos);
+    if (ps->pf) { /* the filtered anchors (after the pass, into recon) and one segment's frames */
+        size_t nanchors = 0;
+        for (size_t i = 1; i < t; i++) nanchors += ps->plan[i].kind != SAC_GOP_B;
+        ps->fanchor = sac__alloc(a, nanchors * 3 * n, sizeof(double));
+        ps->fseg = sac__alloc(a, (size_t)ps->g.gop * 3 * n, sizeof(double));
+        if (!ps->fanchor || !ps->fseg) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
+    }
+    return SAC_OK;
+}
+
+/* A random-access frame f: coded on its own, or predicted from frame 0 (which a decoder
+ * always holds), whichever is smaller. */
+static sac_error code_random_access(pass_state *ps, size_t f, pass_result *res)
+{
+    pass_job *j = ps->j;
+    const sac_allocator *a = j->a;
+    const size_t n = j->n;
+    double *out = j->recon + f * 3 * n;
+    sac_writer wi, wr;
+    sac__writer_init(&wi, a);
+    sac__writer_init(&wr, a);
+    sac__put_u32(&wi, (uint32_t)f);
+    sac__put_u32(&wr, (uint32_t)f);
+    sac_error err = sac__pred_intra_encode(a, j->msg, n, j->m, j->faces, ps->g.origin, ps->intra_step, j->frames + f * 3 * n,
+                                           SAC_PRED_CONN_NONE, NULL, NULL, &wi, out);
+    sac_pred_refs r0 = {.a = j->recon, .fresh = 1};
+    if (err == SAC_OK)
+        err = code_inter(ps->p, j->msg, &r0, j->frames + f * 3 * n, 1.0, ps->o->fits, ps->choose, j->fits + f, &ps->trial, n,
+                         &wr, ps->alt, ps->rabs + f * n);
+    if (err == SAC_OK && (sac__writer_error(&wi) != SAC_OK || sac__writer_error(&wr) != SAC_OK))
+        err = sac__fail(j->msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    if (err == SAC_OK) {
+        const int from0 = wr.size < wi.size;
+        if (from0) memcpy(out, ps->alt, 3 * n * sizeof(double));
+        const size_t sec = sac__section_begin(&ps->w, from0 ? SAC_SECTION_RFRAME : SAC_SECTION_IFRAME);
+        sac__put_bytes(&ps->w, from0 ? wr.data : wi.data, from0 ? wr.size : wi.size);
+        sac__section_end(&ps->w, sec);
+        res->bytes_iframes += ps->w.size - sec;
+    }
+    memset(ps->rabs + f * n, 0, n * sizeof *ps->rabs);
+    sac__writer_free(&wi);
+    sac__writer_free(&wr);
+    return err;
+}
+
+/* A P- or B-frame, from its references in recon. */
+static sac_error code_predicted(pass_state *ps, const sac_gop_entry *e, pass_result *res)
+{
+    pass_job *j = ps->j;
+    const sac_tuning *tu = j->tu;
+    const size_t n = j->n, f = e->frame;
+    double *recon = j->recon;
+    const unsigned period = ps->o->iframe_period;
+    const size_t sec = sac__section_begin(&ps->w, e->kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME);
+    sac__put_u32(&ps->w, (uint32_t)f);
+    sac_pred_refs r = {.a = recon + (size_t)e->ref_a * 3 * n,
+                       .rabs_a = sac__gop_is_intra(period, e->ref_a) ? NULL : ps->rabs + (size_t)e->ref_a * n,
+                       .a2 = e->ref_a2 == SAC_GOP_NONE ? NULL : recon + (size_t)e->ref_a2 * 3 * n,
+                       .b = e->kind == SAC_GOP_B ? recon + (size_t)e->ref_b * 3 * n : NULL,
+                       .alpha = e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0,
+                       .fresh = sac__gop_fresh_models(e, period)};
+    uint32_t more[SAC_PRED_MORE_MAX];
+    r.nmore = (unsigned)sac__gop_more_refs(ps->plan, ps->plan_pos, e, ps->o->mixed_refs, more);
+    for (unsigned k = 0; k < r.nmore; k++) r.more[k] = recon + (size_t)more[k] * 3 * n;
+    const double dz = e->kind != SAC_GOP_B ? 1.0 : sac__gop_is_leaf(e) ? tu->leaf_dead_zone_scale : tu->b_dead_zone_scale;
+    sac_error err = code_inter(ps->p, j->msg, &r, j->frames + f * 3 * n, dz, ps->o->fits, ps->choose, j->fits + f,
+                               &ps->trial, n, &ps->w, recon + f * 3 * n, ps->rabs + f * n);
+    sac__section_end(&ps->w, sec);
+    res->bytes_pframes += ps->w.size - sec;
+    return err;
+}
+
+/* Every frame after frame 0 in coding order, each segment's FILTER section after its last
+ * frame, then the filtered anchors into recon (no frame refers to them any more). */
+static sac_error pass_frames(pass_state *ps, pass_result *res)
+{
+    pass_job *j = ps->j;
+    const sac_encode_options *o = ps->o;
+    const size_t n = j->n, t = j->t;
+    sac_error err = SAC_OK;
+    for (size_t i = 1; i < t && err == SAC_OK; i++) {
+        const sac_gop_entry *e = &ps->plan[i];
+        err = e->kind == SAC_GOP_INTRA ? code_random_access(ps, e->frame, res) : code_predicted(ps, e, res);
+        if (err == SAC_OK && ps->pf && (i + 1 == t || ps->plan[i + 1].seg_b != e->seg_b)) {
+            const size_t before = ps->w.size;
+            filter_segment(ps->pf, &ps->w, e->seg_a, e->seg_b, sac__gop_is_intra(o->iframe_period, e->seg_b), n, j->frames,
+                           j->recon, ps->fseg, ps->fanchor + ps->anchors_done++ * 3 * n);
+            res->bytes_pframes += ps->w.size - before;
+        }
+        if (err == SAC_OK && o->progress && o->progress(o->progress_user, i + 1, t) != 0)
+            err = sac__fail(j->msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame %zu",
+                            (size_t)e->frame);
+    }
+    for (size_t i = 1, k = 0; err == SAC_OK && ps->pf && i < t; i++)
+        if (ps->plan[i].kind != SAC_GOP_B)
+            memcpy(j->recon + (size_t)ps->plan[i].frame * 3 * n, ps->fanchor + k++ * 3 * n, 3 * n * sizeof(double));
+    return err;
+}
+
+sac_error sac__encode_pass(pass_job *j, const sac_encode_options *o, double step, unsigned gop, int choose,
+                           pass_result *res)
+{
+    memset(res, 0, sizeof *res);
+    pass_state ps;
+    memset(&ps, 0, sizeof ps);
+    ps.j = j;
+    ps.o = o;
+    ps.choose = choose;
+    sac__writer_init(&ps.w, j->a);
+    sac__writer_init(&ps.trial.w, j->a);
+    sac_error err = pass_head(&ps, step, gop, res);
+    if (err == SAC_OK) err = pass_setup(&ps);
+    const double t0 = sac__now();
+    if (err == SAC_OK) err = pass_frames(&ps, res);
+    j->t_code += sac__now() - t0;
+    const size_t sec = sac__section_begin(&ps.w, SAC_SECTION_END);
+    sac__put_u32(&ps.w, (uint32_t)j->t);
+    sac__section_end(&ps.w, sec);
+    if (err == SAC_OK && (err = sac__writer_error(&ps.w)) != SAC_OK) sac__fail(j->msg, err, "out of memory");
+    if (err == SAC_OK) res->data = sac__writer_release(&ps.w, &res->size);
+    pass_free(&ps);
+    return err;
+}
