@@ -9,7 +9,13 @@ cc = meson.get_compiler('c')
 python3 = find_program('python3')
 
 m_dep = cc.find_library('m', required: false)
-thread_dep = dependency('threads')
+# WebAssembly without shared memory starts no threads: the pool runs on the caller alone
+# (contexts there are made with threads = 1), so no -pthread and no atomics in the module.
+if host_machine.system() == 'emscripten'
+  thread_dep = dependency('', required: false)
+else
+  thread_dep = dependency('threads')
+endif
 # The decoder-only build: the predictive mode's decoder in plain C99, without CHOLMOD,
 # ARPACK, BLAS or OpenCL (a paper-mode stream is refused with SAC_ERROR_UNSUPPORTED).
 decoder_only = get_option('decoder_only')
