@@ -8,8 +8,8 @@
 /* The encoder's aim for vertex v: its input position moved by part of the error its decoded
  * neighbours already carry (p->follow of their mean offset). STED measures the shape of
  * each neighbourhood, not where it lies, so an error the neighbours share costs little, and
- * following it leaves far fewer residuals to code (measured on pdance, at STED 0.02: 2.6
- * against 3.1 bpvf); the part not followed keeps the drift bounded (KG). Encoder only. */
+ * following it leaves far fewer residuals to code; the part not followed keeps the drift
+ * bounded (KG). Encoder only. */
 static void aim(const sac_pred *p, size_t k, const double *target, double out[3])
 {
     const uint32_t v = p->order[k];

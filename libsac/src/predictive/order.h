@@ -25,11 +25,8 @@ typedef enum sac_pred_order_rule {
  * Most decoded first: the next vertex is the one with the most decoded neighbours (counted up
  * to SAC_PRED_ORDER_COUNT_MAX); among those, the one that reached that count first; where
  * several reached it at once, in the order the faces (then corners) of the vertex taken list
- * them. The coding front then stays smoother: on pjump (a Python model of the rule) 93 % of
- * the vertices have 3 decoded neighbours and 3 % have 2, where breadth-first leaves 17 % with
- * 2, and those cost 60 % more bits than the ones with 3. Measured at step 0.03 (order-free,
- * bench/README.md): 4.5 % fewer bits on pdance and pjump, 10 % on samba, 1 % on
- * horse_collapse, 2 % on chickencrossing, with a lower STED on all five. */
+ * them. The coding front then stays smoother: more vertices are coded with three decoded
+ * neighbours, fewer with two, which cost more bits. */
 #define SAC_PRED_ORDER_COUNT_MAX 15
 sac_error sac__pred_order(const sac_allocator *a, sac_message *msg, sac_pred_order_rule rule, size_t nverts,
                           size_t ntris, const uint32_t *F, const uint32_t *vf_start, const uint32_t *vf,

@@ -16,8 +16,7 @@
 
 typedef struct sac_mhb_options {
     double cluster_tol;   /* relative gap of sac__mhb_clusters; default SAC_MHB_CLUSTER_TOL */
-    double arpack_tol;    /* ARPACK's relative Ritz tolerance; default 1e-13 (1e-12 costs as
-                           * many solves on pjump) */
+    double arpack_tol;    /* ARPACK's relative Ritz tolerance; default 1e-13 */
     size_t extra;         /* eigenpairs computed past the cut; default 4 (at least 1 is used) */
     size_t ncv;           /* Lanczos vectors; 0: chosen from the number of eigenpairs */
     int lumped_mass;      /* 0 (default): consistent FEM mass; 1: lumped (diagonal) */

@@ -22,7 +22,7 @@ typedef enum sac_projection_kind {
      * i.e. Pm = H^T M (C^T C)^-1 C^T, computed as the transpose of C Y with
      * (C^T C + eps U) Y = M H (l solves, one CHOLMOD factorization). C^T C is singular where a
      * component is 3-colourable (a field +1/-1/0 on the three colour classes averages to 0 on
-     * every triangle: the regular grid, two pieces of chickencrossing) and on vertices in no
+     * every triangle: a regular grid, some pieces of real meshes) and on vertices in no
      * triangle. U is the graph Laplacian of the triangle edges (edge weights = number of
      * triangles holding the edge) plus 1 on the diagonal of a vertex in no triangle, and
      * eps = SAC_PROJECTION_REG: it damps exactly those oscillating null fields, and changes
