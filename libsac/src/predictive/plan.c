@@ -158,19 +158,15 @@ done:
 /* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): a component's first vertices have almost no decoded ring
  * of their own, so they fell back to weak predictions (the first to constant velocity over a
  * whole group of frames, the next ones to their decoded neighbours' translation), and their
- * error carried the whole component (on chickencrossing, 41 components: over half of the
- * decoded error was each component's own translation). Each component after the first, up to
+ * error carried the whole component. Each component after the first, up to
  * the SAC_PRED_LINK_MAX-th, is linked to the vertex of the components before it nearest to
  * its first vertex in frame 0; that vertex and the next ones a breadth-first walk over the
  * mesh from it meets (SAC_PRED_LINK_PROXY in all, every one decoded before the component)
  * join the decoded 2-ring of each of the component's vertices whose own has fewer than
  * SAC_PRED_LINK_RING vertices (up to MAX_RING), so they move with the surface next to them.
- * Components are contiguous in the order, so the walk stays among decoded vertices.
- * Measured on chickencrossing at step 0.035 (order-free, breadth-first): 0.683 bpvf against
- * 1.000, KG 0.547 against 0.576 %, STED 0.0148 against 0.0173 (a proxy of 3 / 4 / 7 / 9 / 16 with rings under
- * 3: 0.712 / 0.698 / 0.698 / 0.699 / 0.720; 7 with rings under 4 / 5 / 6 / 8: 0.682 / 0.683 /
- * 0.699 / 0.962: a ring that holds enough of its own surface is better without). Cost:
- * SAC_PRED_LINK_MAX x nverts distances at most, once. */
+ * Components are contiguous in the order, so the walk stays among decoded vertices; a ring
+ * that holds enough of its own surface is better without the link. Cost: SAC_PRED_LINK_MAX x
+ * nverts distances at most, once. */
 #define SAC_PRED_LINK_RING 5
 #define SAC_PRED_LINK_PROXY 7
 #define SAC_PRED_LINK_MAX 256
@@ -293,9 +289,7 @@ void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double 
  * triangles are small and too many where they are large; the step that minimizes the bits
  * for the same mean relative error grows with the local edge length. KG, which sees
  * absolute error, grows, so the encoder's rate control takes it only where STED binds.
- * The square root is the best of the powers 1/4, 1/2, 3/4 and 1 measured on horse_collapse
- * (order-free, KG 0.5 %, STED 0.02: 1.586, 1.566, 1.574 and 1.613 bpvf against 1.622), the
- * harmonic mean beats the arithmetic (1.559 against 1.566). */
+ * The square root and the harmonic mean are the best of the powers and means measured. */
 sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0)
 {
     const size_t n = p->n;

@@ -12,17 +12,13 @@
 
 /* How strongly each fit pulls the affine map toward the rigid one (geometry/local_fit.h:
  * lambda = c * trace(P) / 3, P the ring's weighted scatter in the reference frame, so the
- * choice does not depend on the mesh's size or the step). Fit 0 is the rigid fit. Measured at
- * step 0.02 (bpvf, the encoder choosing per frame against rigid only): pjump 2.62 against
- * 4.66, samba 2.04 against 3.34, pdance 1.59 against 2.36, horse_collapse 2.75 against 2.91
- * (c = 0.001, 0.01, 0.1: about the same; one fixed c is 1-10 % worse than the choice: the best
- * c differs between animations and between frames). */
+ * choice does not depend on the mesh's size or the step). Fit 0 is the rigid fit; the best
+ * strength differs between animations and frames, so the encoder chooses one per frame. */
 static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
 
 /* v's decoded 2-ring in this frame: b its positions, w its weights (neighbours corrected in
  * this frame, a non-zero residual, carry this frame's measured motion, the others only echo
- * their prediction: the corrected ones weigh 3 times more; measured: 2.5 % fewer bits at equal
- * STED on pdance and horse_collapse, 1/4 costs 10 % more, 10 costs 3 % more). Returns the
+ * their prediction: the corrected ones weigh SAC_PRED_MOVED_WEIGHT times more). Returns the
  * ring's size. */
 static size_t ring_current(const sac_pred *p, size_t k, double b[3 * MAX_RING], double w[MAX_RING])
 {
