@@ -1,19 +1,16 @@
-/* encoder.c - sac_encode: the paper's outline (section 3.7) end to end.
- *
- * Step 1 codes M_0 and decodes it; everything after runs on M'_0. Step 2 builds the
- * basis on M'_0. Each later frame is coded against the reconstructed previous frame
- * (closed loop) and reconstructed exactly as the decoder will (session.c, pframe.c). */
+/* encoder.c - sac_encode: the options and input checks, the mesh orders each mode codes,
+ * and the dispatch to the mode's encoder (paper/encode.c, predictive/encode.c). */
 #include <math.h>
 #include <string.h>
 
 #include "backend/context.h"
 #include "predictive/encode.h"
 #include "predictive/predictive.h"
-#include "paper/session.h"
-#include "coding/meshcoder.h"
+#include "paper/encode.h"
 #include "coding/mesh_traversal.h"
 #include "coding/rangecoder.h"
 #include "mesh/reorder.h"
+#include "mesh/topology.h"
 #include "common/alloc.h"
 
 void sac_encode_options_init(sac_encode_options *o)
@@ -225,160 +222,30 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
     return err;
 }
 
-/* sac_encode after its checks, on the faces and frames as they will be coded. */
+/* sac_encode after its checks, on the faces and frames as they will be coded: the dispatch to
+ * the mode's encoder, whose stats reach the caller only when the encode succeeds. newid and
+ * trav are the predictive mode's (sac__encode_predictive); the paper mode gets NULLs. */
 static sac_error encode_checked(sac_context *ctx, const sac_encode_options *opt, size_t nverts, size_t ntris,
                                 size_t nframes, const uint32_t *faces, const float *frames, const uint32_t *newid,
                                 const uint32_t *trav, void **out_data, size_t *out_size, float *reconstruction,
                                 sac_encode_stats *stats)
 {
     sac_encode_options o = *opt;
-    sac_error err = SAC_OK;
-    const sac_allocator *a = ctx->alloc;
+    sac_error err;
     sac_message msg;
     msg.text[0] = 0;
     sac_encode_stats st;
     memset(&st, 0, sizeof st);
-    if (o.mode == SAC_MODE_PREDICTIVE) {
+    if (o.mode == SAC_MODE_PREDICTIVE)
         err = sac__encode_predictive(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, newid, trav, out_data,
                                      out_size, reconstruction, &st);
-        if (err == SAC_OK && stats) {
-            size_t keep = stats->struct_size;
-            memcpy(stats, &st, keep);
-            stats->struct_size = keep;
-        }
-        return sac__ctx_take(ctx, err, &msg);
-    }
-    sac_session *s = NULL;
-    float *recon = NULL;
-    sac_writer w, mesh;
-    sac__writer_init(&w, a);
-    sac__writer_init(&mesh, a);
-    double *target = sac__alloc(a, 3 * nverts, sizeof(double));
-    double *prev = sac__alloc(a, 3 * nverts, sizeof(double));
-    double *cur = sac__alloc(a, 3 * nverts, sizeof(double));
-    if (!target || !prev || !cur) {
-        err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-        goto done;
-    }
-
-    /* step 1: M_0 -> M'_0 */
-    double t = sac__now();
-    for (size_t i = 0; i < 3 * nverts; i++) target[i] = frames[i];
-    if ((err = sac__mesh_encode(a, &msg, nverts, ntris, faces, target, o.frame0_bits, &mesh, prev)) != SAC_OK) goto done;
-    st.t_frame0 = sac__now() - t;
-
-    /* step 2: the basis on M'_0 */
-    t = sac__now();
-    sac_header h;
-    memset(&h, 0, sizeof h);
-    h.nverts = (uint32_t)nverts;
-    h.ntris = (uint32_t)ntris;
-    h.nframes = (uint32_t)nframes;
-    h.mode = (uint8_t)o.mode;
-    h.flags = (uint8_t)((o.polar ? SAC_FLAG_POLAR : 0) | (o.entropy_coding ? SAC_FLAG_ENTROPY : 0));
-    h.bits = (uint8_t)o.bits;
-    h.frame0_bits = (uint8_t)o.frame0_bits;
-    h.bases_requested = (uint16_t)o.bases;
-    h.iframe_period = o.iframe_period;
-    if ((err = sac__session_create(a, &msg, &h, faces, prev, NULL, 0, ctx, 1, &s)) != SAC_OK) goto done;
-    /* The decoder checks its basis against the stream's float32 fingerprint; eigenvalues scale
-     * as 1 / size^2 and overflow float32 below a size of about 1e-18: such a stream could not
-     * be decoded, so refuse the mesh here. */
-    for (size_t i = 0; i < 2 * s->basis.l; i++)
-        if (!isfinite(s->basis.fp[i])) {
-            err = sac__fail(&msg, SAC_ERROR_BAD_MESH, "frame 0 is too small for the paper mode: its eigenvalues overflow "
-                            "the stream's float32 basis fingerprint (scale the animation up)");
-            goto done;
-        }
-    st.t_basis = sac__now() - t;
-
-    sac__header_write(&w, &h);
-    st.bytes_header = w.size;
-    size_t sec = sac__section_begin(&w, SAC_SECTION_MESH);
-    sac__put_bytes(&w, mesh.data, mesh.size);
-    sac__section_end(&w, sec);
-    st.bytes_mesh = w.size - sec;
-    sec = sac__section_begin(&w, SAC_SECTION_BASIS);
-    sac__codec_basis_write(&s->basis, &w);
-    sac__section_end(&w, sec);
-    st.bytes_basis = w.size - sec;
-    /* the reconstruction goes to the caller only when the encode succeeds */
-    if (reconstruction && !(recon = sac__alloc(a, nframes * 3 * nverts, sizeof(float)))) {
-        err = sac__fail(&msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the reconstruction");
-        goto done;
-    }
-    if (recon)
-        for (size_t i = 0; i < 3 * nverts; i++) recon[i] = (float)prev[i];
-    if (o.progress && o.progress(o.progress_user, 1, nframes) != 0) {
-        err = sac__fail(&msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame 0");
-        goto done;
-    }
-
-    for (size_t f = 1; f < nframes; f++) {
-        const float *src = frames + f * 3 * nverts;
-        for (size_t i = 0; i < 3 * nverts; i++) target[i] = src[i];
-        int iframe = o.iframe_period && f % o.iframe_period == 0;
-        double kg = 0;
-        for (int again = 0; again < 2; again++) {
-            sec = sac__section_begin(&w, iframe ? SAC_SECTION_IFRAME : SAC_SECTION_PFRAME);
-            err = iframe ? sac__iframe_encode(s, &msg, (uint32_t)f, target, &w, cur)
-                         : sac__pframe_encode(s, &msg, (uint32_t)f, prev, target, &w, cur);
-            if (err != SAC_OK) goto done;
-            sac__section_end(&w, sec);
-            /* the closed loop can diverge: each frame's error against its input is measured */
-            if ((err = sac_kg_error(1, nverts, target, cur, &kg)) != SAC_OK) {
-                sac__fail(&msg, err, "frame %zu: its error could not be measured", f);
-                goto done;
-            }
-            if (iframe || !o.error_iframes || !(kg > o.error_bound)) break;
-            w.size = sec; /* coded again as an I-frame, which resets the loop */
-            iframe = 1;
-            st.iframes_added++;
-        }
-        if (!(kg <= st.worst_frame_error)) st.worst_frame_error = kg, st.worst_frame = f;
-        if (kg > o.error_bound) st.frames_over_bound++;
-        if (iframe) st.bytes_iframes += w.size - sec;
-        else st.bytes_pframes += w.size - sec;
-        if (recon)
-            for (size_t i = 0; i < 3 * nverts; i++) recon[f * 3 * nverts + i] = (float)cur[i];
-        double *tmp = prev;
-        prev = cur;
-        cur = tmp;
-        if (o.progress && o.progress(o.progress_user, f + 1, nframes) != 0) {
-            err = sac__fail(&msg, SAC_ERROR_CANCELLED, "sac_encode: cancelled by the progress callback at frame %zu", f);
-            goto done;
-        }
-    }
-    sec = sac__section_begin(&w, SAC_SECTION_END);
-    sac__put_u32(&w, (uint32_t)nframes);
-    sac__section_end(&w, sec);
-    if ((err = sac__writer_error(&w)) != SAC_OK) {
-        sac__fail(&msg, err, "out of memory");
-        goto done;
-    }
-    st.t_gradient = s->stats.t_gradient;
-    st.t_polar = s->stats.t_polar;
-    st.t_project = s->stats.t_project;
-    st.t_code = s->t_code;
-    st.t_restore = s->t_restore;
-    st.t_solve = s->t_solve;
-    st.bases = s->basis.l;
-    st.flipped = s->stats.flipped;
-    st.degenerate = s->stats.degenerate;
-    *out_data = sac__writer_release(&w, out_size);
-    if (recon) memcpy(reconstruction, recon, nframes * 3 * nverts * sizeof(float));
-    if (stats) {
+    else
+        err = sac__encode_paper(ctx, &msg, &o, nverts, ntris, nframes, faces, frames, out_data, out_size,
+                                reconstruction, &st);
+    if (err == SAC_OK && stats) {
         size_t keep = stats->struct_size;
         memcpy(stats, &st, keep);
         stats->struct_size = keep;
     }
-done:
-    sac__free(a, recon);
-    sac__session_destroy(s);
-    sac__writer_free(&w);
-    sac__writer_free(&mesh);
-    sac__free(a, target);
-    sac__free(a, prev);
-    sac__free(a, cur);
     return sac__ctx_take(ctx, err, &msg);
 }

@@ -3,5 +3,5 @@
 if decoder_only
   sac_dec_sources += files('decode_refused.c')
 else
-  sac_full_sources += files('session.c', 'basis.c', 'pframe.c', 'iframe.c', 'decode.c')
+  sac_full_sources += files('session.c', 'basis.c', 'pframe.c', 'iframe.c', 'decode.c', 'encode.c')
 endif
