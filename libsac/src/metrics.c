@@ -290,38 +290,34 @@ static void list_triangles(const sted_topology *t, size_t n, const size_t *out_o
     }
 }
 
-static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
-                                const uint32_t *faces, sted_topology *t)
+/* The edges (t->ev, t->nedges; lower end first, ordered by it) and the stars (CSR:
+ * t->star_off, star_nbr, star_edge) of the faces. Undirected edges are bucketed by their
+ * lower end and de-duplicated with a stamp per upper end: O(m + n), no sort; edges of a
+ * repeated vertex (a degenerate face) are dropped. boff (n + 1, zeroed) and mark (n) are
+ * the caller's scratch. Out of memory leaves t partly filled, for topology_free. */
+static sac_error build_edges(const sac_allocator *a, size_t n, size_t m, const uint32_t *faces,
+                             sted_topology *t, size_t *boff, uint32_t *mark)
 {
-    sac_error err = SAC_ERROR_OUT_OF_MEMORY;
-    memset(t, 0, sizeof *t);
-    size_t *boff = NULL, *out_off = NULL;
-    uint32_t *bhi = NULL, *mark = NULL, *out_nbr = NULL, *out_edge = NULL, *stamp_edge = NULL;
-    size_t npairs = 3 * m;
-
-    /* Undirected edges, bucketed by their lower end, de-duplicated with a stamp per upper
-     * end: O(m + n), no sort. Edges of a repeated vertex (a degenerate face) are dropped. */
-    boff = sac__calloc(a, n + 1, sizeof *boff);
-    bhi = sac__alloc(a, npairs, sizeof *bhi);
-    mark = sac__alloc(a, n, sizeof *mark);
-    if (!boff || !bhi || !mark) goto done;
+    uint32_t *bhi = sac__alloc(a, 3 * m, sizeof *bhi);
+    if (!bhi) return SAC_ERROR_OUT_OF_MEMORY;
     for (size_t j = 0; j < m; j++)
         for (size_t k = 0; k < 3; k++) {
             uint32_t u = faces[3 * j + k], v = faces[3 * j + (k + 1) % 3];
             if (u != v) boff[(u < v ? u : v) + 1]++;
         }
     for (size_t v = 0; v < n; v++) boff[v + 1] += boff[v];
-    {
-        size_t *cur = t->star_off = sac__alloc(a, n + 1, sizeof *cur); /* borrowed as a cursor */
-        if (!cur) goto done;
-        memcpy(cur, boff, (n + 1) * sizeof *cur);
-        for (size_t j = 0; j < m; j++)
-            for (size_t k = 0; k < 3; k++) {
-                uint32_t u = faces[3 * j + k], v = faces[3 * j + (k + 1) % 3];
-                if (u < v) bhi[cur[u]++] = v;
-                else if (v < u) bhi[cur[v]++] = u;
-            }
+    size_t *cur = t->star_off = sac__alloc(a, n + 1, sizeof *cur); /* borrowed as a cursor */
+    if (!cur) {
+        sac__free(a, bhi);
+        return SAC_ERROR_OUT_OF_MEMORY;
     }
+    memcpy(cur, boff, (n + 1) * sizeof *cur);
+    for (size_t j = 0; j < m; j++)
+        for (size_t k = 0; k < 3; k++) {
+            uint32_t u = faces[3 * j + k], v = faces[3 * j + (k + 1) % 3];
+            if (u < v) bhi[cur[u]++] = v;
+            else if (v < u) bhi[cur[v]++] = u;
+        }
     for (size_t v = 0; v < n; v++) mark[v] = UINT32_MAX;
     size_t ne = 0;
     for (size_t lo = 0; lo < n; lo++)
@@ -332,7 +328,10 @@ static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
             }
     t->nedges = ne;
     t->ev = sac__alloc(a, 2 * ne, sizeof *t->ev);
-    if (!t->ev) goto done;
+    if (!t->ev) {
+        sac__free(a, bhi);
+        return SAC_ERROR_OUT_OF_MEMORY;
+    }
     for (size_t v = 0; v < n; v++) mark[v] = UINT32_MAX;
     ne = 0;
     for (size_t lo = 0; lo < n; lo++)
@@ -344,7 +343,6 @@ static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
                 ne++;
             }
     sac__free(a, bhi);
-    bhi = NULL;
 
     /* Stars (CSR). */
     size_t *so = t->star_off;
@@ -356,7 +354,7 @@ static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
     for (size_t v = 0; v < n; v++) so[v + 1] += so[v];
     t->star_nbr = sac__alloc(a, 2 * ne, sizeof *t->star_nbr);
     t->star_edge = sac__alloc(a, 2 * ne, sizeof *t->star_edge);
-    if (!t->star_nbr || !t->star_edge) goto done;
+    if (!t->star_nbr || !t->star_edge) return SAC_ERROR_OUT_OF_MEMORY;
     memcpy(boff, so, (n + 1) * sizeof *boff); /* boff reused as a cursor */
     for (size_t e = 0; e < ne; e++) {
         uint32_t u = t->ev[2 * e], v = t->ev[2 * e + 1];
@@ -365,12 +363,23 @@ static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
         t->star_nbr[boff[v]] = u;
         t->star_edge[boff[v]++] = (uint32_t)e;
     }
+    return SAC_OK;
+}
 
-    /* Out-edges toward higher rank, for the triangle listing. */
-    out_off = sac__calloc(a, n + 1, sizeof *out_off);
-    out_nbr = sac__alloc(a, ne, sizeof *out_nbr);
-    out_edge = sac__alloc(a, ne, sizeof *out_edge);
-    stamp_edge = sac__alloc(a, n, sizeof *stamp_edge);
+/* The opposite edges of each vertex (CSR: t->opp_off, opp_edge), from the triangles of the
+ * edge graph (list_triangles over out-edges toward higher rank). Needs build_edges; boff
+ * (n + 1) and mark (n) are the caller's scratch. Out of memory leaves t partly filled, for
+ * topology_free. */
+static sac_error build_opposites(const sac_allocator *a, size_t n, sted_topology *t, size_t *boff,
+                                 uint32_t *mark)
+{
+    sac_error err = SAC_ERROR_OUT_OF_MEMORY;
+    size_t ne = t->nedges;
+    const size_t *so = t->star_off;
+    size_t *out_off = sac__calloc(a, n + 1, sizeof *out_off);
+    uint32_t *out_nbr = sac__alloc(a, ne, sizeof *out_nbr);
+    uint32_t *out_edge = sac__alloc(a, ne, sizeof *out_edge);
+    uint32_t *stamp_edge = sac__alloc(a, n, sizeof *stamp_edge);
     t->opp_off = sac__calloc(a, n + 1, sizeof *t->opp_off);
     if (!out_off || !out_nbr || !out_edge || !stamp_edge || !t->opp_off) goto done;
 #define RANK_LESS(u, v) \
@@ -400,15 +409,28 @@ static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
     memcpy(boff, t->opp_off, n * sizeof *boff);
     list_triangles(t, n, out_off, out_nbr, out_edge, mark, stamp_edge, boff, 0);
     err = SAC_OK;
-
 done:
-    sac__free(a, boff);
-    sac__free(a, bhi);
-    sac__free(a, mark);
     sac__free(a, out_off);
     sac__free(a, out_nbr);
     sac__free(a, out_edge);
     sac__free(a, stamp_edge);
+    return err;
+}
+
+/* The STED topology of the faces (n vertices, m faces, indices checked): edges, stars and
+ * opposite edges, into t (the caller frees it with topology_free). Only out of memory fails,
+ * and then t is empty. */
+static sac_error topology_build(const sac_allocator *a, size_t n, size_t m,
+                                const uint32_t *faces, sted_topology *t)
+{
+    sac_error err = SAC_ERROR_OUT_OF_MEMORY;
+    memset(t, 0, sizeof *t);
+    size_t *boff = sac__calloc(a, n + 1, sizeof *boff);
+    uint32_t *mark = sac__alloc(a, n, sizeof *mark);
+    if (boff && mark) err = build_edges(a, n, m, faces, t, boff, mark);
+    if (err == SAC_OK) err = build_opposites(a, n, t, boff, mark);
+    sac__free(a, boff);
+    sac__free(a, mark);
     if (err != SAC_OK) topology_free(a, t);
     return err;
 }
