@@ -49,8 +49,6 @@ void sac__mhb_free(const sac_allocator *a, sac_mhb *b)
     memset(b, 0, sizeof *b);
 }
 
-/* ------------------------------------------------------------------ components */
-
 /* --------------------------------------------------------- the Lanczos operator */
 
 typedef struct op_ctx {
@@ -623,8 +621,7 @@ static sac_error eigen_solve(const sac_allocator *a, cholmod_common *cc, mhb_wor
     if (ne == 0) return SAC_OK;
     size_t ncv = w->opt.ncv;
     /* nev + max(20, nev/4): ARPACK's cost is its Level-2 orthogonalization against ncv
-     * vectors; more than this converges in no fewer solves (measured on pjump: about
-     * 275 solves for 108 pairs at any ncv from 124 to 217) */
+     * vectors; more than this converges in no fewer solves */
     if (ncv == 0) ncv = ne + (ne / 4 > 20 ? ne / 4 : 20);
     if (ncv > w->rest) ncv = w->rest;
     int solver = w->opt.solver;
