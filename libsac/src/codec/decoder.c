@@ -39,12 +39,11 @@ typedef struct scan_result {
  * offset[f] frame f's section, offset[nframes + b] (format 1.8) the FILTER section of the
  * segment that ends at anchor b. a: the
  * allocator for the predictive mode's coding plan (NULL: malloc). */
-static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, sac_message *msg, scan_result *res,
-                      size_t *offset, size_t offset_count)
+/* The header and the sections before the frames (GRID and MESH, or MESH and BASIS), from r
+ * (over data, size bytes) into res. */
+static sac_error scan_head(sac_reader *rp, const uint8_t *data, size_t size, sac_message *msg, scan_result *res)
 {
-    memset(res, 0, sizeof *res);
-    sac_reader r;
-    sac__reader_init(&r, data, size);
+    sac_reader r = *rp;
     sac_error err = sac__header_read(&r, msg, &res->h);
     if (err != SAC_OK) return err;
     res->bytes[0] = r.pos;
@@ -89,7 +88,22 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
     }
+    *rp = r;
+    return SAC_OK;
+}
 
+/* The frames' sections after scan_head, in coding order, to the END section: the intact ones,
+ * the first damage and, if offset != NULL, where each frame's section starts. */
+static sac_error scan_frames(const sac_allocator *a, sac_reader *rp, size_t size, scan_result *res, size_t *offset,
+                             size_t offset_count, sac_message *msg)
+{
+    sac_reader r = *rp;
+    const sac_header *h = &res->h;
+    const int predictive = h->mode == SAC_MODE_PREDICTIVE;
+    sac_reader payload;
+    uint8_t type;
+    size_t at;
+    sac_error err;
     /* Sections come in coding order (predictive/gop.h: in the paper mode and in format 1.0 that is
      * frame order); frames 0 .. available-1 are those whose sections, and all they depend on,
      * come before the first damage. */
@@ -167,6 +181,17 @@ static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, 
     }
     res->bytes[5] = size;
     return SAC_OK;
+}
+
+static sac_error scan(const sac_allocator *a, const uint8_t *data, size_t size, sac_message *msg, scan_result *res,
+                      size_t *offset, size_t offset_count)
+{
+    memset(res, 0, sizeof *res);
+    sac_reader r;
+    sac__reader_init(&r, data, size);
+    sac_error err = scan_head(&r, data, size, msg, res);
+    if (err != SAC_OK) return err;
+    return scan_frames(a, &r, size, res, offset, offset_count, msg);
 }
 
 static void fill_info(const scan_result *res, sac_stream_info *info)
