@@ -6,7 +6,7 @@
 Every clip of the input folder is one task: ``sac.load``, ``sac.encode`` (the same API and
 options as one clip), the stream written to ``OUT/<name>.sac``. Clips are the files that
 ``sac.load`` reads as animations (``.npz``, ``.pc2``, ``.mdd``, ``.glb``, ``.gltf``,
-``.usd``, ``.usda``, ``.usdc``; point caches find their rest mesh beside them, see
+``.usd``, ``.usda``, ``.usdc``, ``.abc`` through bpy; point caches find their rest mesh beside them, see
 sac.formats) and the subfolders that hold an OBJ or PLY frame sequence. Loose .obj/.ply
 files at the top are not clips (they are rest meshes, or single frames). Hidden files are
 skipped.
@@ -23,7 +23,7 @@ import time
 
 __all__ = ["CLIP_EXTS", "find_clips", "compress_clip", "compress_folder"]
 
-CLIP_EXTS = (".npz", ".pc2", ".mdd", ".glb", ".gltf", ".usd", ".usda", ".usdc")
+CLIP_EXTS = (".npz", ".pc2", ".mdd", ".glb", ".gltf", ".usd", ".usda", ".usdc", ".abc")
 _FRAME_EXTS = (".obj", ".ply")
 
 
