@@ -186,9 +186,6 @@ def cmd_demo(a):
 
 def main(argv=None):
     """Runs the `sac` command line on argv (default sys.argv[1:]); returns the exit status."""
-    import warnings
-    # the library's warnings (a diverging paper-mode encode) as one line on stderr
-    warnings.formatwarning = lambda message, category, *args, **kw: "sac: warning: %s\n" % (message,)
     parser = argparse.ArgumentParser(prog="sac", description="Spectral Animation Compression of mesh animations.")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress output")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -223,11 +220,18 @@ def main(argv=None):
     p.set_defaults(func=cmd_demo)
     _cli_tools.register(sub, _encode_args, _encode_kwargs)   # render, plot, batch
     args = parser.parse_args(argv)
+    import warnings
+    # the library's warnings (a diverging paper-mode encode) as one line on stderr, for this
+    # command only (main may run inside another program)
+    keep = warnings.formatwarning
+    warnings.formatwarning = lambda message, category, *rest, **kw: "sac: warning: %s\n" % (message,)
     try:
         args.func(args)
     except (OSError, ValueError, TypeError, RuntimeError, ImportError, _SacError) as exc:
         print("sac: error: %s" % exc, file=sys.stderr)
         return 1
+    finally:
+        warnings.formatwarning = keep
     return 0
 
 
