@@ -32,12 +32,12 @@ struct sac_decoder {
     struct sac_session *s;        /* paper mode */
     sac_pred *pred;        /* predictive mode */
     double grid_origin[3], grid_step;
-    int fits;              /* predictive mode, format 1.2: inter-coded frames carry a fit byte */
-    double intra_step;     /* predictive mode: frame 0's and the I-frames' grid step (format 1.3) */
+    int fits;              /* predictive mode: inter-coded frames carry a fit byte */
+    double intra_step;     /* predictive mode: frame 0's and the I-frames' grid step */
     /* predictive mode: the coding plan (predictive/gop.h) and the decoded frames of the segment
      * seg_a .. seg_b around the frame asked for: slot i holds frame seg_a + i, with its
      * residual sizes; hist holds the anchors before seg_a along the anchor chain, nearest
-     * first (a P-frame's second reference, and format 1.6's further references), hist_n of
+     * first (a P-frame's second reference, and the further references), hist_n of
      * them, entry j in hist slot (hist_head + j) % hist_cap. */
     unsigned gop;
     sac_gop_entry *plan;
@@ -45,13 +45,13 @@ struct sac_decoder {
     double *slot, *hist;
     uint32_t *hist_frame;
     size_t hist_cap, hist_n, hist_head;
-    unsigned more;         /* format 1.6: the further references a frame may mix in (GRID) */
+    unsigned more;         /* the further references a frame may mix in (GRID) */
     uint32_t *slot_rabs;
     uint8_t *slot_done;
     size_t seg_a, seg_b;
     int seg_valid;
     size_t intact;
-    sac_postfilter *pf;    /* format 1.8: the post-filter (NULL: the stream has none) */
+    sac_postfilter *pf;    /* the post-filter (NULL: the stream has none) */
     unsigned filter;       /* its passes */
     double *filt;          /* the output of the segment filt_a .. filt_b, frame filt_a + 1 first */
     size_t filt_a, filt_b;

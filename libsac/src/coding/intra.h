@@ -9,15 +9,15 @@
 #include "common/bytes.h"
 #include "common/error.h"
 
-/* How frame 0's payload holds the faces (format 1.3: the GRID section's connectivity byte). */
+/* How frame 0's payload holds the faces (the GRID section's connectivity byte). */
 typedef enum sac_pred_conn {
     SAC_PRED_CONN_NONE = -1,     /* I-frames: no faces (faces is input) */
     SAC_PRED_CONN_LIST = 0,      /* the triangle list in its order (coding/mesh_connectivity.c) */
     SAC_PRED_CONN_TRAVERSAL = 1, /* rebuilt in traversal order (coding/mesh_traversal.c): the
                                     encoder's faces must already be in that order */
-    SAC_PRED_CONN_TRAVERSAL_IDS = 2, /* format 1.4: as 1, then each coded vertex's input index
+    SAC_PRED_CONN_TRAVERSAL_IDS = 2, /* as 1, then each coded vertex's input index
                                        (the vertex order kept, the faces in the coder's) */
-    SAC_PRED_CONN_TRAVERSAL_ORDER = 3 /* format 1.5: the triangle list as the traversal, the
+    SAC_PRED_CONN_TRAVERSAL_ORDER = 3 /* the triangle list as the traversal, the
                                          numbering, then the face order and rotation
                                          (coding/face_order.c): both orders kept */
 } sac_pred_conn;

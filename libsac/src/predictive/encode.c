@@ -123,7 +123,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
                                   &best_fresh, &best_alt);
         /* The kept pass may reuse fit choices made at another step (within a factor 2): a
          * last search under its cap chooses them afresh at its step and searches on from
-         * there (error targets only: with a bpvf target fewer bytes is not the aim). */
+         * there (error targets only: with a rate target fewer bytes is not the aim). */
         if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
             err = sac__rate_search_alt(&job, best_alt, &best_recon, &best, &best_s, &best_fresh, &best_alt);
         if (err == SAC_OK && !best.data)

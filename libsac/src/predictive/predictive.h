@@ -4,17 +4,17 @@
  * encode.c (the encoder), postfilter.c (the temporal post-filter); frame 0 and I-frames are
  * coding/intra.c's.
  *
- * Traversal: one component at a time from its lowest vertex, breadth-first or (format 1.7)
+ * Traversal: one component at a time from its lowest vertex, breadth-first or
  * the vertex with the most decoded neighbours first (order.c), so every vertex
  * but a component's first has decoded neighbours when it is coded.
  * Prediction of vertex v in an inter-coded frame: the local motion that best maps v's
  * decoded 2-ring in the reference frame onto the same vertices already decoded in this
- * frame, applied to v's reference position: rigid (Kabsch), or from format 1.2 on an affine
+ * frame, applied to v's reference position: rigid (Kabsch), or an affine
  * map pulled toward the rigid one, as the frame's fit byte says (the encoder codes the frame
  * with each of the SAC_PRED_FITS fits and keeps the smallest). A P-frame has one reference
  * (the anchor before); a B-frame has one on each side and takes the mean of the two
- * predictions weighted by distance, which interpolates the local shape between them. From
- * format 1.6 a frame may also mix in the anchors before its references (predict_mix): each
+ * predictions weighted by distance, which interpolates the local shape between them. A
+ * frame may also mix in the anchors before its references (predict_mix): each
  * vertex's mix is fitted to its decoded 2-ring, so a pose that comes back is predicted from
  * where it was seen before. Where no fit exists, the
  * deformation gradient of a decoded neighbouring triangle carries v (Sumner's fourth vertex,
@@ -22,10 +22,10 @@
  * interpolated (B); a component's first vertex moves with constant velocity (P).
  * Coding: DPCM. The residual x - prediction, expressed in the vertex's local frame (two
  * tangents and the normal of the reference frame), is quantized to a multiple of the step
- * (format 1.9: optionally the vertex's own, from its edge lengths in frame 0) with a dead
+ * (optionally the vertex's own, from its edge lengths in frame 0) with a dead
  * zone and coded per axis by adaptive Exp-Golomb, the context chosen by the size of the
  * decoded neighbours' residuals in this frame and of v's own in the reference frame;
- * with residual coder 1 (format 1.4) the sign has contexts of its own and the models carry on
+ * with residual coder 1 the sign has contexts of its own and the models carry on
  * from frame to frame (predictive.h).
  * What the encoder aims at (aim(), encoder only): STED measures each neighbourhood's shape,
  * so the encoder follows part of the error its decoded neighbours share, within a hard cap.
@@ -33,7 +33,7 @@
  * zone is 0.6 step per tangent axis and 0.75 along the normal in P-frames, 2.5 times that in
  * B-frames and 3.5 times in those no frame refers to (the encoder's dz_scale; sac.h states
  * it). Frame 0 and I-frames are snapped to a grid 2^intra_shift times
- * finer (format 1.3) and coded spatially. */
+ * finer and coded spatially. */
 #ifndef SAC_PREDICTIVE_PREDICTIVE_H
 #define SAC_PREDICTIVE_PREDICTIVE_H
 
@@ -47,25 +47,25 @@
 typedef struct sac_pred sac_pred;
 
 /* The traversal and predictor plan of a mesh, and the grid. faces must be valid; plan: GRID's
- * plan byte (format 1.7, SAC_PRED_PLAN_*; 0 before): the vertex order and the ring weights
+ * plan byte (SAC_PRED_PLAN_*): the vertex order and the ring weights
  * (the component links come later, from sac__pred_link). */
 sac_error sac__pred_create(const sac_allocator *a, sac_message *msg, size_t nverts, size_t ntris,
                            const uint32_t *faces, const double origin[3], double step, unsigned plan,
                            sac_pred **out);
 void sac__pred_destroy(sac_pred *p);
-/* GRID's plan byte (format 1.7): what the plan of the stream's predictor holds. */
+/* GRID's plan byte: what the plan of the stream's predictor holds. */
 #define SAC_PRED_PLAN_LINKS 0x01 /* sac__pred_link */
 #define SAC_PRED_PLAN_ORDER 0x02 /* the vertex order SAC_PRED_ORDER_MOST_DECODED, else breadth-first */
 #define SAC_PRED_PLAN_NEAR 0x04  /* a ring's decoded neighbours weigh SAC_PRED_NEAR_WEIGHT times more */
 #define SAC_PRED_PLAN_DIST 0x08  /* a ring vertex's weight falls with its distance from the vertex */
-#define SAC_PRED_PLAN_VSTEP 0x10 /* format 1.9: each vertex's step follows its edge lengths (sac__pred_scale) */
+#define SAC_PRED_PLAN_VSTEP 0x10 /* each vertex's step follows its edge lengths (sac__pred_scale) */
 #define SAC_PRED_PLAN_ALL 0x1F   /* other bits are reserved */
 
-/* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): links each later component's first vertices to the
+/* GRID's plan byte SAC_PRED_PLAN_LINKS: links each later component's first vertices to the
  * surface nearest them in frame 0 (pos0: decoded frame 0, in the coded order), for the
  * encoder and the decoder alike; once, after sac__pred_create. */
 sac_error sac__pred_link(sac_pred *p, sac_message *msg, const double *pos0);
-/* Format 1.9 (GRID's plan byte, SAC_PRED_PLAN_VSTEP): each vertex's step in inter-coded
+/* GRID's plan byte SAC_PRED_PLAN_VSTEP: each vertex's step in inter-coded
  * frames from the edge lengths at it in pos0 (decoded frame 0, in the coded order; see
  * predictive.c); once, after sac__pred_create, for the encoder and the decoder alike. */
 sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
@@ -73,7 +73,7 @@ sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
 #define SAC_PRED_VSTEP_MAX 2.0
 
 /* Frame 0 and I-frames lie on a grid 2^intra_shift times finer than the inter-coded
- * frames' (GRID, format 1.3): their error is white and reaches every frame predicted from
+ * frames': their error is white and reaches every frame predicted from
  * them. The encoder's shift is sac_tuning.intra_shift; a stream may say 0..this. */
 #define SAC_PRED_INTRA_SHIFT_MAX 8
 
@@ -82,7 +82,7 @@ sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
  * and the P-frames' dead zone in steps on the tangent axes and along the normal. */
 void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double dead_zone, double dead_zone_normal);
 
-/* The residual coder (format 1.4: GRID's coder byte). 0: formats 1.0 to 1.3, every
+/* The residual coder (GRID's coder byte). 0: formats 1.0 to 1.3, every
  * inter-coded frame's adaptive models start afresh. 1: the models carry on from one
  * inter-coded frame to the next in coding order, one set for P-frames (along the anchor
  * chain) and one for B-frames (within a segment), refs->fresh saying where a set starts
@@ -96,10 +96,10 @@ size_t sac__pred_models_bytes(void);
 void sac__pred_models_save(const sac_pred *p, int bframe, void *buf);
 void sac__pred_models_load(sac_pred *p, int bframe, const void *buf);
 
-/* Format 1.6: the most further references a frame's prediction mixes in (predictive/gop.h,
+/* The most further references a frame's prediction mixes in (predictive/gop.h,
  * sac__gop_more_refs; the GRID section's byte says how many a stream's frames take). */
 #define SAC_PRED_MORE_MAX 16
-/* The fit byte's flag (format 1.6): the frame mixes its further references in. */
+/* The fit byte's flag: the frame mixes its further references in. */
 #define SAC_PRED_FIT_MIX 0x10
 
 /* What an inter-coded frame is predicted from (all decoded frames, n x 3; see predictive/gop.h). */
@@ -110,17 +110,17 @@ typedef struct sac_pred_refs {
                                 vertex moves with constant velocity), else NULL */
     const double *b;         /* B: the reference after, else NULL */
     double alpha;            /* B: (f - f_a) / (f_b - f_a) */
-    unsigned fit;            /* the local fit, 0 .. SAC_PRED_FITS - 1 (format 1.2: the frame's fit byte) */
-    int fresh;               /* format 1.4: the frame's entropy models start afresh
+    unsigned fit;            /* the local fit, 0 .. SAC_PRED_FITS - 1 (the frame's fit byte) */
+    int fresh;               /* the frame's entropy models start afresh
                                 (sac__gop_fresh_models; RFRAMEs: always) */
-    /* format 1.6: with nmore > 0 (the frame's fit byte says so) each vertex is predicted from
+    /* with nmore > 0 (the frame's fit byte says so) each vertex is predicted from
      * a mix of a, b and these further decoded frames (sac__gop_more_refs), its weights fitted
      * to the decoded 2-ring (predictive.c, predict_mix) */
     const double *more[SAC_PRED_MORE_MAX];
     unsigned nmore;
 } sac_pred_refs;
 
-/* The local fits a vertex's prediction may use (format 1.2; one per inter-coded frame, chosen
+/* The local fits a vertex's prediction may use (one per inter-coded frame, chosen
  * by the encoder): 0 is the rigid fit of formats 1.0 and 1.1, the others affine fits pulled
  * toward it, each more strongly (predictive.c). */
 #define SAC_PRED_FITS 4

@@ -50,7 +50,7 @@ static double ratio(const sac_encode_options *o, const pass_result *r, size_t n,
 /* Rate control promises a pass within 10 % of the target (SAC_RATE_WINDOW): of two passes that
  * meet it, one inside the window beats one below it; else, for an error target the smaller
  * stream wins (the error is not quite monotonic in the step: dead zones, fit choices), for a
- * bpvf target the smaller step. */
+ * rate target the smaller step. */
 #define SAC_RATE_WINDOW 0.9
 static int better_pass(const sac_encode_options *o, const pass_result *cur, double s_cur, const pass_result *best,
                        double s_best, size_t n, size_t t)
@@ -112,7 +112,7 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, d
     sac_error err = SAC_OK;
     const size_t n = j->n, t = j->t;
     /* Errors grow with the step, the rate falls: the side that meets the target is the
-     * small steps for an error target and the large ones for a bpvf target. better_pass
+     * small steps for an error target and the large ones for a rate target. better_pass
      * decides which of the passes that meet it is kept. */
     const int err_target = o->target_bpvf <= 0;
     double s = o->step > 0 ? o->step : SAC_PRED_DEFAULT_STEP, s_ok = 0, s_bad = 0, r_ok = 0, r_bad = 0, s_last = 0, r_last = 0;

@@ -21,7 +21,7 @@
 /* A ring vertex corrected in this frame (a non-zero residual) carries its measured motion; the
  * others only echo their prediction: the corrected weigh this much more in the local fits. */
 #define SAC_PRED_MOVED_WEIGHT 3.0
-/* Format 1.7 (GRID's plan, SAC_PRED_PLAN_NEAR): a ring's decoded neighbours, nearer the vertex
+/* GRID's plan SAC_PRED_PLAN_NEAR: a ring's decoded neighbours, nearer the vertex
  * than the rest of its 2-ring, weigh this much more in the local fits and the mixes. */
 #define SAC_PRED_NEAR_WEIGHT 2.5
 /* the mesh coder's grid positions take up to 30 bits per coordinate */
@@ -34,8 +34,8 @@ struct sac_pred {
     double origin[3], step;
     double drift_max;           /* encoder only (sac__pred_set_encoder): in steps */
     double follow, dead_zone, dead_zone_normal; /* encoder only */
-    double near_weight;         /* format 1.7: the weight of a ring's decoded neighbours (1 before) */
-    int dist_weight;            /* format 1.7: weights fall with the distance (SAC_PRED_PLAN_DIST) */
+    double near_weight;         /* the weight of a ring's decoded neighbours */
+    int dist_weight;            /* weights fall with the distance (SAC_PRED_PLAN_DIST) */
     uint32_t *order;            /* n */
     uint32_t *cand_start, *cand; /* CSR by order position: predictor faces */
     uint32_t *nb_start, *nb;     /* CSR by order position: decoded neighbours */
@@ -44,7 +44,7 @@ struct sac_pred {
     double *normal;              /* n x 3: area-weighted vertex normals of refs->a (unnormalized) */
     uint32_t *rabs;              /* n: |residual| summed over axes, this frame */
     const sac_pred_refs *refs;   /* what the frame being coded is predicted from */
-    int coder;                   /* the residual coder (format 1.4: GRID's coder byte) */
+    int coder;                   /* the residual coder (GRID's coder byte) */
     sac_eg_model model[2][NCTX][3]; /* [0]: P-frames and RFRAMEs, [1]: B-frames */
     sac_rc_bit sign[2][3][5];    /* coder 1: [set][axis][the decoded neighbours' residuals] */
     int8_t *qs;                  /* n x 3: each residual clamped to -2..2, this frame */
