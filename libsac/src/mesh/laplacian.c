@@ -33,6 +33,20 @@ int sac__triangle_degenerate(const double *p0, const double *p1, const double *p
     return sac__triangle_is_degenerate(p0, p1, p2);
 }
 
+sac_error sac__mesh_check_input(size_t nverts, size_t ntris, const uint32_t *faces, const double *positions,
+                                sac_message *msg)
+{
+    for (size_t i = 0; i < 3 * nverts; i++)
+        if (!isfinite(positions[i]))
+            return sac__fail(msg, SAC_ERROR_BAD_MESH, "vertex %zu has a non-finite coordinate",
+                             i / 3);
+    for (size_t t = 0; t < 3 * ntris; t++)
+        if (faces[t] >= nverts)
+            return sac__fail(msg, SAC_ERROR_BAD_MESH, "face %zu: vertex index %u >= %zu", t / 3,
+                             (unsigned)faces[t], nverts);
+    return SAC_OK;
+}
+
 /* appends (min(i,j), max(i,j), x): the upper triangle, as stype = 1 wants */
 static void put(cholmod_triplet *T, uint32_t i, uint32_t j, double x)
 {
@@ -55,14 +69,8 @@ sac_error sac__fem_matrices(size_t nverts, size_t ntris, const uint32_t *faces,
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fem_matrices: bad arguments");
     if (nrows > (size_t)INT32_MAX || ntris > (size_t)INT32_MAX / 6)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fem_matrices: mesh too large");
-    for (size_t i = 0; i < 3 * nverts; i++)
-        if (!isfinite(positions[i]))
-            return sac__fail(msg, SAC_ERROR_BAD_MESH, "vertex %zu has a non-finite coordinate",
-                             i / 3);
-    for (size_t t = 0; t < 3 * ntris; t++)
-        if (faces[t] >= nverts)
-            return sac__fail(msg, SAC_ERROR_BAD_MESH, "face %zu: vertex index %u >= %zu", t / 3,
-                             (unsigned)faces[t], nverts);
+    sac_error checked = sac__mesh_check_input(nverts, ntris, faces, positions, msg);
+    if (checked != SAC_OK) return checked;
 
     cholmod_triplet *TL = NULL, *TM = NULL;
     size_t cap = 6 * (ntris ? ntris : 1);

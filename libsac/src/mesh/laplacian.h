@@ -15,6 +15,11 @@
  * spectral stage treats their vertices as not held by them. */
 int sac__triangle_degenerate(const double *p0, const double *p1, const double *p2);
 
+/* SAC_ERROR_BAD_MESH, naming the vertex or face, unless every coordinate of positions (nverts
+ * x 3) is finite and every index of faces (ntris x 3) is below nverts. */
+sac_error sac__mesh_check_input(size_t nverts, size_t ntris, const uint32_t *faces, const double *positions,
+                                sac_message *msg);
+
 /* Builds, on the vertices listed in vmap, the FEM stiffness L (positive semi-definite,
  * L = G^T A G: L_ij = -(cot alpha_ij + cot beta_ij)/2 for an edge, L_ii = -sum_j L_ij) and the
  * FEM mass M (consistent: area/6 on the diagonal and area/12 off the diagonal per triangle;

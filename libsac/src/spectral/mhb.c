@@ -728,14 +728,8 @@ sac_error sac__mhb_compute(const sac_allocator *a, cholmod_common *cc, size_t nv
     else sac__mhb_options_init(&w.opt);
     if (!(w.opt.cluster_tol >= 0.0) || !(w.opt.arpack_tol >= 0.0))
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "mhb: bad options");
-    for (size_t i = 0; i < 3 * nverts; i++)
-        if (!isfinite(positions[i]))
-            return sac__fail(msg, SAC_ERROR_BAD_MESH, "vertex %zu has a non-finite coordinate",
-                             i / 3);
-    for (size_t t = 0; t < 3 * ntris; t++)
-        if (faces[t] >= nverts)
-            return sac__fail(msg, SAC_ERROR_BAD_MESH, "face %zu: vertex index %u >= %zu", t / 3,
-                             (unsigned)faces[t], nverts);
+    sac_error checked = sac__mesh_check_input(nverts, ntris, faces, positions, msg);
+    if (checked != SAC_OK) return checked;
     w.nverts = nverts;
     w.ntris = ntris;
     w.faces = faces;
