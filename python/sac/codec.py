@@ -156,7 +156,7 @@ def encode_with_details(faces, frames, *, mode="predictive", reorder=False, prog
     if vertex_map is not None:
         info["vertex_map"] = vertex_map
     if mode == "paper":
-        bound = options.get("error_bound") or 10.0
+        bound = opts.error_bound  # the library's default unless the caller set one
         if info["worst_frame_error"] > bound:
             import warnings
             warnings.warn(errors.DivergenceWarning(
