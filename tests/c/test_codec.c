@@ -207,9 +207,16 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
           "fits 0 accepted");
     o.fits = 4;
-    const char junk[] = "\x89SAC\r\n\x1a\n\x02\x00\x00\x00 a newer major version";
+    /* a newer major, a minor of 1.x past 1.9 and of 2.x past 2.0 */
+    static const char junk[3][64] = {"\x89SAC\r\n\x1a\n\x03\x00\x00\x00 a newer major version",
+                          "\x89SAC\r\n\x1a\n\x01\x00\x0a\x00 a minor 1.x never had",
+                          "\x89SAC\r\n\x1a\n\x02\x00\x01\x00 a newer minor of 2"};
     sac_decoder *d = (sac_decoder *)1;
-    CHECK(sac_decoder_create(ctx, junk, sizeof junk, &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version");
+    for (int j = 0; j < 3; j++) {
+        CHECK(sac_decoder_create(ctx, junk[j], sizeof junk[j], &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version %d", j);
+        d = (sac_decoder *)1;
+    }
+    d = NULL;
     CHECK(sac_decoder_create(ctx, "hello", 5, &d) == SAC_ERROR_TRUNCATED_STREAM, "short garbage");
 }
 

@@ -583,7 +583,7 @@ static void test_local_fit(rng *r)
         for (size_t i = 0; i < n; i++)
             for (int c = 0; c < 3; c++)
                 q[3 * i + c] = t[c] + Q[3 * c] * p[3 * i] + Q[3 * c + 1] * p[3 * i + 1] + Q[3 * c + 2] * p[3 * i + 2];
-        CHECK(sac__local_fit(n, p, q, w, 0.0, pc, qc, J), "rigid fit failed (n %zu)", n);
+        CHECK(sac__local_fit(SAC_FIT_ARITH_POLAR, n, p, q, w, 0.0, pc, qc, J), "rigid fit failed (n %zu)", n);
         if (!planar) e_rigid = maxd(e_rigid, diff_fro(J, Q));
         double ws = 0, pw[3] = {0, 0, 0};
         for (size_t i = 0; i < n; i++) {
@@ -598,7 +598,7 @@ static void test_local_fit(rng *r)
                                0.01 * gauss(r);
         for (int fit = 0; fit < 3; fit++) {
             const double ridge = fit == 0 ? 1e-9 : fit == 1 ? 0.03 : 0.3;
-            CHECK(sac__local_fit(n, p, q, w, ridge, pc, qc, J), "ridge fit failed");
+            CHECK(sac__local_fit(SAC_FIT_ARITH_POLAR, n, p, q, w, ridge, pc, qc, J), "ridge fit failed");
             ridge_reference(n, p, q, w, ridge, Jr);
             /* with 3-5 points and no ridge to speak of the scatter is (nearly) singular and
              * both solves lose digits: compare where the problem is well posed */
@@ -609,7 +609,7 @@ static void test_local_fit(rng *r)
             }
             if (planar) { /* the direction the ring does not span stays rigid: J e_z = R e_z */
                 double R[9];
-                CHECK(sac__local_fit(n, p, q, w, 0.0, pc, qc, R), "rigid fit failed");
+                CHECK(sac__local_fit(SAC_FIT_ARITH_POLAR, n, p, q, w, 0.0, pc, qc, R), "rigid fit failed");
                 for (int c = 0; c < 3; c++) e_normal = maxd(e_normal, fabs(J[3 * c + 2] - R[3 * c + 2]));
             }
         }
@@ -630,14 +630,14 @@ static void test_local_fit(rng *r)
                 q[3 * i + c] = gauss(r);
             }
         }
-        CHECK(sac__local_fit(8, p, q, w, 0.0, pc, qc, R0), "rigid fit failed");
-        CHECK(sac__local_fit(8, p, q, w, 0.003, pc, qc, J), "ridge fit failed");
+        CHECK(sac__local_fit(SAC_FIT_ARITH_POLAR, 8, p, q, w, 0.0, pc, qc, R0), "rigid fit failed");
+        CHECK(sac__local_fit(SAC_FIT_ARITH_POLAR, 8, p, q, w, 0.003, pc, qc, J), "ridge fit failed");
         CHECK(diff_fro(J, R0) == 0, "collapsed ring: J is not the rigid fit (|J| = %g)", fro(J));
     }
     /* degenerate input: too few points, and every point at one place */
-    CHECK(!sac__local_fit(2, p, q, w, 0.03, pc, qc, J), "2 points must not fit");
+    CHECK(!sac__local_fit(SAC_FIT_ARITH_POLAR, 2, p, q, w, 0.03, pc, qc, J), "2 points must not fit");
     for (int i = 0; i < 3 * N; i++) p[i] = 1.0, q[i] = 2.0;
-    if (sac__local_fit(N, p, q, w, 0.03, pc, qc, J))
+    if (sac__local_fit(SAC_FIT_ARITH_POLAR, N, p, q, w, 0.03, pc, qc, J))
         for (int i = 0; i < 9; i++) CHECK(isfinite(J[i]), "coincident points: J not finite");
     printf("local fit: rigid %.1e, centroid %.1e, ridge vs reference %.1e, affine %.3f, flat-ring normal %.1e\n", e_rigid,
            e_centroid, e_ref, e_affine, e_normal);

@@ -134,7 +134,7 @@ int main(void)
         for (size_t i = 0; i < NRINGS; i++) {
             const uint32_t j = start[i], count = start[i + 1] - j;
             double pc[3], qc[3], J[9];
-            int c_ok = sac__local_fit(count, p + 3 * j, q + 3 * j, w + j, ridges[f], pc, qc, J);
+            int c_ok = sac__local_fit(SAC_FIT_ARITH_POLAR, count, p + 3 * j, q + 3 * j, w + j, ridges[f], pc, qc, J);
             fits += c_ok != 0;
             if (c_ok != ok[i]) {
                 differ++;

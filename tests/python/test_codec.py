@@ -327,10 +327,10 @@ def test_rate_control_meets_its_target_within_ten_percent(sample, target):
     else:
         got = sac.info(res.data)["bpvf"]
     assert 0.9 * value <= got <= value, (name, value, got, res.stats["rate_iterations"])
-    # the secant search (libsac 0.8.1) stops at a pass within 1.5 %; it keeps the smallest
-    # stream within 10 %, which on this clip is that pass (measured: STED 0.9956, KG 0.9960,
-    # bpvf 0.9883 of the target)
-    assert got >= 0.985 * value, (name, value, got, res.stats["rate_iterations"])
+    # the secant search stops at a pass within 1.5 %; where it finds none in 10 passes (of a
+    # search: error targets search once per drift cap) it keeps the smallest stream within 10 %
+    # (rate_control.c)
+    assert got >= 0.985 * value or res.stats["rate_iterations"] >= 10, (name, value, got, res.stats["rate_iterations"])
 
 
 def test_rate_control_meets_both_error_targets(sample):

@@ -112,7 +112,7 @@ def estimate(faces, idx, mask, frames, a, b, f):
 def test_the_filter_only_adds_filter_sections(pair):
     on, off = pair
     assert sac.info(on.data)["temporal_filter"] == 2 and sac.info(off.data)["temporal_filter"] == 0
-    assert (sac.info(on.data)["version_major"], sac.info(on.data)["version_minor"]) == (1, 9)
+    assert (sac.info(on.data)["version_major"], sac.info(on.data)["version_minor"]) == (2, 0)
     s_on = [(typ, on.data[at:at + 12 + length]) for at, typ, length in stream_sections(on.data) if typ not in (GRID, FILTER)]
     s_off = [(typ, off.data[at:at + 12 + length]) for at, typ, length in stream_sections(off.data) if typ != GRID]
     assert s_on == s_off, "the frame sections are the unfiltered stream's: the filter is out of the loop"
@@ -202,7 +202,7 @@ def test_hostile_filter_bytes_are_refused(pair):
         sac.decode(edit(on.data, grid, 39, 4))
     # a 1.7 header with a 40-byte GRID
     b = bytearray(on.data)
-    b[10] = 7
+    b[8], b[10] = 1, 7
     import zlib
     b[60:64] = zlib.crc32(bytes(b[:60])).to_bytes(4, "little")
     with pytest.raises(sac.CorruptStreamError, match="40-byte GRID section in a format 1.7"):

@@ -63,7 +63,7 @@ static sac_error scan_head(sac_reader *rp, const uint8_t *data, size_t size, sac
         res->basis_len = payload.size;
         res->bytes[2] = r.pos - at;
         sac_pred_grid g;
-        if ((err = sac__pred_grid_read(&payload, res->h.version_minor, msg, &g)) != SAC_OK) return err;
+        if ((err = sac__pred_grid_read(&payload, res->h.version_major, res->h.version_minor, msg, &g)) != SAC_OK) return err;
         res->grid = g;
         res->v11 = res->basis_len >= 33; /* format 1.1 on: random-access frames may be RFRAMEs */
         at = r.pos;
@@ -200,7 +200,7 @@ static void fill_info(const scan_result *res, sac_stream_info *info)
     sac_stream_info i;
     memset(&i, 0, sizeof i);
     i.struct_size = keep;
-    i.version_major = SAC_FORMAT_MAJOR;
+    i.version_major = res->h.version_major;
     i.version_minor = res->h.version_minor; /* the stream's format version, not this decoder's */
     i.nverts = res->h.nverts;
     i.ntris = res->h.ntris;
@@ -336,7 +336,10 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
                            (unsigned)res->grid.plan, &d->pred);
     if (err == SAC_OK && (res->grid.plan & SAC_PRED_PLAN_LINKS)) err = sac__pred_link(d->pred, msg, d->pos0);
     if (err == SAC_OK && (res->grid.plan & SAC_PRED_PLAN_VSTEP)) err = sac__pred_scale(d->pred, msg, d->pos0);
-    if (err == SAC_OK) sac__pred_set_coder(d->pred, res->grid.coder);
+    if (err == SAC_OK) {
+        sac__pred_set_coder(d->pred, res->grid.coder);
+        sac__pred_set_arith(d->pred, res->h.version_major);
+    }
     if (err == SAC_OK && res->grid.filter) {
         d->filter = (unsigned)res->grid.filter;
         err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, d->gop, &d->pf);

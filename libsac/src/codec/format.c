@@ -1,4 +1,4 @@
-/* format.c - bitstream v1 framing. Every length is checked against the bytes left before
+/* format.c - the bitstream's framing. Every length is checked against the bytes left before
  * it is used, and every section's crc is checked before its payload is parsed. */
 #include "codec/format.h"
 
@@ -37,9 +37,11 @@ sac_error sac__header_read(sac_reader *r, sac_message *msg, sac_header *h)
     if (memcmp(pre, sac__magic, 8) != 0)
         return sac__fail(msg, SAC_ERROR_UNSUPPORTED_VERSION, "not a libsac stream (bad magic number)");
     unsigned major = pre[8] | (unsigned)pre[9] << 8, minor = pre[10] | (unsigned)pre[11] << 8;
-    if (major != SAC_FORMAT_MAJOR)
-        return sac__fail(msg, SAC_ERROR_UNSUPPORTED_VERSION,
-                         "stream format %u.%u; this decoder reads %d.x", major, minor, SAC_FORMAT_MAJOR);
+    if (!(major == 1 && minor <= SAC_FORMAT_1_MINOR_MAX) && !(major == SAC_FORMAT_MAJOR && minor <= SAC_FORMAT_MINOR))
+        return sac__fail(msg, SAC_ERROR_UNSUPPORTED_VERSION, "stream format %u.%u; this decoder reads 1.0 to 1.%d and %d.0%s%.0d",
+                         major, minor, SAC_FORMAT_1_MINOR_MAX, SAC_FORMAT_MAJOR, SAC_FORMAT_MINOR ? " to 2." : "",
+                         SAC_FORMAT_MINOR);
+    h->version_major = (uint16_t)major;
     h->version_minor = (uint16_t)minor;
     const uint8_t *body = sac__get_span(r, SAC_HEADER_SIZE + 4);
     if (!body) return sac__fail(msg, SAC_ERROR_TRUNCATED_STREAM, "stream ends inside the header");

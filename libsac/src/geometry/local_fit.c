@@ -3,6 +3,7 @@
 
 #include <math.h>
 
+#include "geometry/horn.h"
 #include "geometry/polar.h"
 
 int sac__inverse3(const double A[9], double M[9])
@@ -16,10 +17,22 @@ int sac__inverse3(const double A[9], double M[9])
     return 1;
 }
 
-int sac__local_fit(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
-                   double qc[3], double J[9])
+/* sac__inverse3 with one division (SAC_FIT_ARITH_HORN). */
+static int inverse3_scaled(const double A[9], double M[9])
 {
-    if (count < 3) return 0;
+    double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
+                   A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
+                   A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
+    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
+    if (!(det > 0) || !isfinite(det)) return 0;
+    const double id = 1.0 / det;
+    for (int i = 0; i < 9; i++) M[i] = c[i] * id;
+    return 1;
+}
+
+/* The weighted centroids (the same arithmetic in both formats). */
+static void centroids(size_t count, const double *p, const double *q, const double *w, double pc[3], double qc[3])
+{
     double wsum = 0;
     for (int r = 0; r < 3; r++) pc[r] = qc[r] = 0;
     for (size_t i = 0; i < count; i++) {
@@ -34,6 +47,61 @@ int sac__local_fit(size_t count, const double *p, const double *q, const double 
         pc[r] *= inv;
         qc[r] *= inv;
     }
+}
+
+/* J = A = (H + lambda R)(P + lambda I)^-1 in place of R = J, unless A is not to be trusted
+ * (local_fit.h). P: the scatter before the ridge; H is consumed. */
+static void ridge_solve(int horn, double ridge, double H[9], double P[9], double J[9])
+{
+    const double lambda = ridge * (P[0] + P[4] + P[8]) / 3.0;
+    for (int i = 0; i < 9; i++) H[i] += lambda * J[i];
+    for (int i = 0; i < 3; i++) P[4 * i] += lambda;
+    double M[9];
+    if (!(horn ? inverse3_scaled(P, M) : sac__inverse3(P, M))) return; /* all points at one place: the rigid fit stands */
+    double A[9], norm2 = 0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            A[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];
+            norm2 += A[3 * r + c] * A[3 * r + c];
+        }
+    /* A reference ring that has (nearly) collapsed gives a map that blows its offsets up
+     * without bound: beyond an RMS stretch of SAC_LOCAL_FIT_MAX_STRETCH the rigid fit stands. */
+    if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return;
+    for (int i = 0; i < 9; i++) J[i] = A[i];
+}
+
+/* SAC_FIT_ARITH_HORN: one pass over the points for H, the scatter P (6 sums: it is symmetric)
+ * and the bound of Horn's eigenvalue. */
+static int local_fit_horn(size_t count, const double *p, const double *q, const double *w, double ridge,
+                          const double pc[3], const double qc[3], double J[9])
+{
+    double H[9] = {0}, S[6] = {0}, gb = 0; /* S: P's xx yy zz xy xz yz */
+    for (size_t i = 0; i < count; i++) {
+        const double *a = p + 3 * i, *b = q + 3 * i;
+        const double da[3] = {a[0] - pc[0], a[1] - pc[1], a[2] - pc[2]};
+        const double db[3] = {b[0] - qc[0], b[1] - qc[1], b[2] - qc[2]};
+        const double wb[3] = {w[i] * db[0], w[i] * db[1], w[i] * db[2]};
+        const double wa[3] = {w[i] * da[0], w[i] * da[1], w[i] * da[2]};
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) H[3 * r + c] += wb[r] * da[c];
+        S[0] += wa[0] * da[0], S[1] += wa[1] * da[1], S[2] += wa[2] * da[2];
+        S[3] += wa[0] * da[1], S[4] += wa[0] * da[2], S[5] += wa[1] * da[2];
+        gb += wb[0] * db[0] + wb[1] * db[1] + wb[2] * db[2];
+    }
+    const double ga = S[0] + S[1] + S[2]; /* sqrt(ga gb) bounds Horn's eigenvalue (Cauchy-Schwarz) */
+    if (sac__rotation_horn(H, sqrt(ga * gb), J) & SAC_POLAR_NONFINITE) return 0;
+    if (!(ridge > 0)) return 1;
+    double P[9] = {S[0], S[3], S[4], S[3], S[1], S[5], S[4], S[5], S[2]};
+    ridge_solve(1, ridge, H, P, J);
+    return 1;
+}
+
+int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const double *q, const double *w, double ridge,
+                   double pc[3], double qc[3], double J[9])
+{
+    if (count < 3) return 0;
+    centroids(count, p, q, w, pc, qc);
+    if (arith == SAC_FIT_ARITH_HORN) return local_fit_horn(count, p, q, w, ridge, pc, qc, J);
     double H[9] = {0}; /* sum w (q - qc)(p - pc)^T: its rotation factor maps p-offsets to q-offsets */
     for (size_t i = 0; i < count; i++) {
         const double *a = p + 3 * i, *b = q + 3 * i;
@@ -44,25 +112,12 @@ int sac__local_fit(size_t count, const double *p, const double *q, const double 
     /* collinear points leave the rotation about their line free: polar picks one, deterministically */
     if (sac__polar3(H, J, S) & SAC_POLAR_NONFINITE) return 0;
     if (!(ridge > 0)) return 1;
-    double P[9] = {0}, M[9];
+    double P[9] = {0};
     for (size_t i = 0; i < count; i++) {
         const double *a = p + 3 * i;
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++) P[3 * r + c] += w[i] * (a[r] - pc[r]) * (a[c] - pc[c]);
     }
-    const double lambda = ridge * (P[0] + P[4] + P[8]) / 3.0;
-    for (int i = 0; i < 9; i++) H[i] += lambda * J[i];
-    for (int i = 0; i < 3; i++) P[4 * i] += lambda;
-    if (!sac__inverse3(P, M)) return 1; /* all points at one place: the rigid fit stands */
-    double A[9], norm2 = 0;
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++) {
-            A[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];
-            norm2 += A[3 * r + c] * A[3 * r + c];
-        }
-    /* A reference ring that has (nearly) collapsed gives a map that blows its offsets up
-     * without bound: beyond an RMS stretch of SAC_LOCAL_FIT_MAX_STRETCH the rigid fit stands. */
-    if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return 1;
-    for (int i = 0; i < 9; i++) J[i] = A[i];
+    ridge_solve(0, ridge, H, P, J);
     return 1;
 }

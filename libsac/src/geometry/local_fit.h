@@ -1,16 +1,23 @@
 /* local_fit.h - the local motion of a small point set between two frames: the rigid fit
  * (Kabsch) or an affine fit with a ridge toward it. The predictive mode predicts each vertex
- * with it from its decoded 2-ring (predictive/predict.c); the arithmetic is part of bitstream
- * 1.2 (doc/format.md, "Local fits"), so its operation order is fixed. */
+ * with it from its decoded 2-ring (predictive/predict.c); the arithmetic is part of the
+ * bitstream (doc/format.md, "Local fits"), so its operation order is fixed, and each format
+ * major keeps its own (sac_fit_arith). */
 #ifndef SAC_GEOMETRY_LOCAL_FIT_H
 #define SAC_GEOMETRY_LOCAL_FIT_H
 
 #include <stddef.h>
 
+/* The arithmetic of a stream's local fits. */
+typedef enum sac_fit_arith {
+    SAC_FIT_ARITH_POLAR = 0, /* formats 1.x: the rotation by sac__polar3, M = A^-1 by 9 divisions */
+    SAC_FIT_ARITH_HORN = 1   /* format 2.x: by sac__rotation_horn, M by one division and 9 products */
+} sac_fit_arith;
+
 /* count points p[i] (reference frame) and q[i] (this frame), 3 doubles each, weights w[i] > 0:
  * the weighted centroids pc and qc and the 3x3 map J (row-major) with q - qc ~ J (p - pc).
  * ridge = 0: J = R, the rotation factor of the polar decomposition of
- * H = sum w (q - qc)(p - pc)^T. ridge = k > 0: J = (H + lambda R)(P + lambda I)^-1 with
+ * H = sum w (q - qc)(p - pc)^T (in arith's arithmetic: both give R to about 1e-12). ridge = k > 0: J = (H + lambda R)(P + lambda I)^-1 with
  * P = sum w (p - pc)(p - pc)^T and lambda = k trace(P) / 3, the least-squares affine map
  * with a ridge toward R; J = R where P + lambda I is singular, or where that map's Frobenius
  * norm is not at most sqrt(3) SAC_LOCAL_FIT_MAX_STRETCH (a collapsed reference ring; or
@@ -19,7 +26,7 @@
 /* M = A^-1 for a symmetric 3 x 3 A by cofactors (row-major; M[i] = cofactor / det, det by
  * the first row); 0 (M unset) where det is not positive and finite. */
 int sac__inverse3(const double A[9], double M[9]);
-int sac__local_fit(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
+int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
                    double qc[3], double J[9]);
 
 #endif

@@ -104,7 +104,9 @@ static double colnorm2(const double M[9], int k)
     return M[k] * M[k] + M[3 + k] * M[3 + k] + M[6 + k] * M[6 + k];
 }
 
-unsigned sac__polar3(const double J[9], double U[9], double P[9])
+/* sac__polar3, or its U alone where P is NULL (the flags then only say NONFINITE or SINGULAR
+ * for a zero J): one body, so that both give U bit for bit alike. */
+static unsigned polar_core(const double J[9], double U[9], double P[9])
 {
     static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
     double m = 0.0;
@@ -117,7 +119,7 @@ unsigned sac__polar3(const double J[9], double U[9], double P[9])
     if (!finite || m == 0.0) {
         for (int i = 0; i < 9; i++) {
             U[i] = I3[i];
-            P[i] = J[i];
+            if (P) P[i] = J[i];
         }
         return finite ? SAC_POLAR_SINGULAR : SAC_POLAR_NONFINITE;
     }
@@ -163,6 +165,7 @@ unsigned sac__polar3(const double J[9], double U[9], double P[9])
         for (int j = 0; j < 3; j++)
             U[3 * i + j] = Qt[i] * V[3 * j] + Qt[3 + i] * V[3 * j + 1] + Qt[6 + i] * V[3 * j + 2];
 
+    if (!P) return 0;
     /* P = sym(U^T J). */
     double G[9];
     for (int i = 0; i < 3; i++)
@@ -183,6 +186,10 @@ unsigned sac__polar3(const double J[9], double U[9], double P[9])
     if (fabs(smin) <= SAC_POLAR_SINGULAR_RTOL * smax) flags |= SAC_POLAR_SINGULAR;
     return flags;
 }
+
+unsigned sac__polar3(const double J[9], double U[9], double P[9]) { return polar_core(J, U, P); }
+
+unsigned sac__polar3_rotation(const double J[9], double U[9]) { return polar_core(J, U, NULL); }
 
 unsigned sac__polar3_batch(size_t count, const double *J, double *U, double *P,
                            size_t *flipped, size_t *singular)

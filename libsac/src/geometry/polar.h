@@ -23,6 +23,11 @@
  * Returns the SAC_POLAR_* flags (0 for an ordinary invertible J). */
 unsigned sac__polar3(const double J[9], double U[9], double P[9]);
 
+/* U alone, bit for bit sac__polar3's. Returns SAC_POLAR_NONFINITE (U = I) for a non-finite
+ * J, SAC_POLAR_SINGULAR (U = I) for J = 0, else 0: it does not test for flipped or nearly
+ * singular J. */
+unsigned sac__polar3_rotation(const double J[9], double U[9]);
+
 /* sac__polar3 over count matrices (9 doubles each, as in sac_polar_decompose). Counts the
  * flipped and singular matrices into *flipped / *singular when those are not NULL, and
  * returns the OR of all flags. */

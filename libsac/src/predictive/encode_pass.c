@@ -229,6 +229,7 @@ static sac_error pass_setup(pass_state *ps)
     sac__pred_set_encoder(ps->p, ps->o->drift_max >= 0 ? ps->o->drift_max : tu->drift_max, tu->drift_follow, tu->dead_zone,
                           tu->dead_zone_normal);
     sac__pred_set_coder(ps->p, (int)tu->residual_coder);
+    sac__pred_set_arith(ps->p, SAC_FORMAT_MAJOR);
     if (ps->g.filter && (err = sac__postfilter_create(a, msg, n, j->m, j->faces, ps->g.gop, &ps->pf)) != SAC_OK) return err;
     ps->plan = sac__alloc(a, t, sizeof *ps->plan);
     ps->plan_pos = sac__alloc(a, t, sizeof *ps->plan_pos);

@@ -23,16 +23,19 @@ void sac__pred_grid_write(sac_writer *w, const sac_pred_grid *g)
     sac__put_u8(w, (uint8_t)g->filter);
 }
 
-/* The payload's length in each format: 32 bytes in 1.0; 33 from 1.1 (+ gop); 34 from 1.2
+/* The payload's length in each format: 40 bytes in 2.x; in 1.x: 32 bytes in 1.0; 33 from 1.1 (+ gop); 34 from 1.2
  * (+ fits); 36 from 1.3 (+ intra shift, connectivity); 37 from 1.4 (+ coder); 38 from 1.6
  * (+ further references); 39 from 1.7 (+ plan); 40 from 1.8 (+ filter). */
 static int length_ok(size_t len) { return len >= 32 && len <= 40 && len != 35; }
 
-sac_error sac__pred_grid_read(sac_reader *r, unsigned minor, sac_message *msg, sac_pred_grid *g)
+sac_error sac__pred_grid_read(sac_reader *r, unsigned major, unsigned minor, sac_message *msg, sac_pred_grid *g)
 {
     memset(g, 0, sizeof *g);
     const size_t len = sac__reader_left(r);
-    if (!length_ok(len)) return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length (%zu bytes)", len);
+    if (!length_ok(len) || (major >= 2 && len != 40))
+        return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length (%zu bytes%s)", len,
+                         major >= 2 ? "; 40 in format 2" : "");
+    if (major >= 2) minor = 100; /* every field of 1.x is there (the checks below are 1.x's) */
     static const struct { size_t len; unsigned minor; } since[] = {{38, 6}, {39, 7}, {40, 8}};
     for (size_t i = 0; i < sizeof since / sizeof since[0]; i++)
         if (len >= since[i].len && minor < since[i].minor)

@@ -23,10 +23,10 @@ typedef struct sac_pred_grid {
 /* Writes g as the current format's GRID payload (40 bytes). */
 void sac__pred_grid_write(sac_writer *w, const sac_pred_grid *g);
 
-/* Reads a GRID payload of a format 1.minor stream: its length says which fields it has (32
- * bytes: format 1.0; each later minor appends, see the source); absent fields take what
- * their format meant. Refuses (SAC_ERROR_CORRUPT_STREAM, naming the field) an unknown length,
+/* Reads a GRID payload of a format major.minor stream: in 2.x it has every field (40 bytes);
+ * in 1.x its length says which (32 bytes: format 1.0; each later minor appends, see the
+ * source), absent fields taking what their format meant. Refuses (SAC_ERROR_CORRUPT_STREAM, naming the field) an unknown length,
  * a field out of range or one its minor does not have. */
-sac_error sac__pred_grid_read(sac_reader *r, unsigned minor, sac_message *msg, sac_pred_grid *g);
+sac_error sac__pred_grid_read(sac_reader *r, unsigned major, unsigned minor, sac_message *msg, sac_pred_grid *g);
 
 #endif

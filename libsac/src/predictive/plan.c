@@ -323,3 +323,5 @@ sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0)
 
 
 void sac__pred_set_coder(sac_pred *p, int coder) { p->coder = coder; }
+
+void sac__pred_set_arith(sac_pred *p, unsigned major) { p->arith = major >= 2 ? SAC_FIT_ARITH_HORN : SAC_FIT_ARITH_POLAR; }

@@ -76,7 +76,7 @@ static int predict_fit(const sac_pred *p, size_t k, const double *ref, size_t co
     if (count < 3) return 0;
     ring_ref(p, k, ref, a);
     const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
-    if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) return 0;
+    if (!sac__local_fit(p->arith, count, a, b, w, fit_ridge[fit], pc, qc, J)) return 0;
     fit_apply(pc, qc, J, ref + 3 * (size_t)p->order[k], pred);
     return 1;
 }
@@ -126,7 +126,7 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
         const double *ref = refs[j];
         ring_ref(p, k, ref, a);
         double pc[3], qc[3], J[9];
-        if (!sac__local_fit(count, a, b, w, fit_ridge[fit], pc, qc, J)) {
+        if (!sac__local_fit(p->arith, count, a, b, w, fit_ridge[fit], pc, qc, J)) {
             if (j < fixed) return 0;
             continue;
         }

@@ -89,6 +89,9 @@ void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double 
  * afresh (predictive/gop.h); and each residual's sign has a context of its own, the decoded
  * neighbours' residuals on its axis (predictive.c). */
 void sac__pred_set_coder(sac_pred *p, int coder);
+/* The local fits' arithmetic of a stream of format major (geometry/local_fit.h): 1.x's
+ * until this is called; the encoder calls it with SAC_FORMAT_MAJOR. */
+void sac__pred_set_arith(sac_pred *p, unsigned major);
 #define SAC_PRED_CODER_MAX 1
 /* The encoder tries several fits per frame from one state: coder 1's model set of P-frames
  * (bframe 0) or B-frames (1) saved and loaded through a buffer of sac__pred_models_bytes(). */

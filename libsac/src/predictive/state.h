@@ -9,6 +9,7 @@
 #include "predictive/predictive.h"
 #include "coding/rangecoder.h"
 #include "coding/symbols.h"
+#include "geometry/local_fit.h"
 
 #define MAX_CAND 6
 #define MAX_NB 8
@@ -45,6 +46,7 @@ struct sac_pred {
     uint32_t *rabs;              /* n: |residual| summed over axes, this frame */
     const sac_pred_refs *refs;   /* what the frame being coded is predicted from */
     int coder;                   /* the residual coder (GRID's coder byte) */
+    sac_fit_arith arith;         /* the local fits' arithmetic (the stream's format major) */
     sac_eg_model model[2][NCTX][3]; /* [0]: P-frames and RFRAMEs, [1]: B-frames */
     sac_rc_bit sign[2][3][5];    /* coder 1: [set][axis][the decoded neighbours' residuals] */
     int8_t *qs;                  /* n x 3: each residual clamped to -2..2, this frame */

@@ -1,0 +1,21 @@
+/* horn.h - the rotation factor of a 3x3 cross-covariance by Horn's unit quaternion (J. Opt.
+ * Soc. Am. A 4(4), 1987): the local fits of format 2.0 (geometry/local_fit.h). */
+#ifndef SAC_GEOMETRY_HORN_H
+#define SAC_GEOMETRY_HORN_H
+
+/* At most this many Newton steps on the characteristic polynomial; a rigid ring's starting
+ * bound is the root itself, so the loop ends early (this is a guard). */
+#define SAC_HORN_MAX_NEWTON 30
+
+/* U (row-major, det +1): the rotation that maximizes trace(U^T H), as sac__polar3's U of H to
+ * rounding. The largest eigenvalue of Horn's symmetric 4x4 matrix N(H) is found by Newton
+ * steps on its characteristic polynomial lambda^4 - 2 |H|^2 lambda^2 - 8 det(H) lambda +
+ * det N, from bound (an upper bound on it, such as sqrt(sum w |p - pc|^2 sum w |q - qc|^2); a
+ * bound that is not positive or exceeds sqrt(3) |H|_F is replaced by the latter); the
+ * eigenvector is the column of largest diagonal of the adjugate of N - lambda I. Only
+ * + - * / and comparisons, in a fixed order, so every IEEE double device gives the same U.
+ * Where H is zero or not finite, or the largest eigenvalue is (nearly) double (collinear
+ * points), U comes from sac__polar3_rotation and its flags are returned; else 0. */
+unsigned sac__rotation_horn(const double H[9], double bound, double U[9]);
+
+#endif
