@@ -250,6 +250,11 @@ typedef struct sac_encode_options {
      * small); 0: a uniform step; SAC_AUTO (default): with target_sted, the encoder tries both
      * and keeps the smaller stream, else uniform. */
     int vertex_steps;
+    /* Decode speed against bits, 0 (default) .. 3: each level caps the decoder's work per
+     * vertex, 1: at most 4 mixed references (of mixed_refs) and one post-filter pass, 2: 2
+     * and one, 3: no mixed references and no post-filter. The stream says what it uses; any
+     * decoder plays every level. bench/README.md gives each level's bits and decode time. */
+    unsigned decode_speed;
 
     /* ---- paper mode (SAC_MODE_PAPER) */
     unsigned bases;           /* l, manifold harmonic bases, 1..min(nverts-1, 4096); default 100 */

@@ -98,6 +98,7 @@ typedef struct sac_encode_options {
     int component_links;
     int temporal_filter;
     int vertex_steps;
+    unsigned decode_speed;
     unsigned bases;
     unsigned bits;
     unsigned frame0_bits;

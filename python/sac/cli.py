@@ -66,6 +66,8 @@ def _encode_args(p):
                         "encoder's choice (auto)")
     g.add_argument("--no-temporal-filter", dest="temporal_filter", action="store_false", default=None,
                    help="do not post-filter the output toward each group's other frames")
+    g.add_argument("--decode-speed", type=int, default=None, choices=range(4),
+                   help="decode speed against bits, 0 (default) .. 3 (fastest decode, most bits)")
     g = p.add_argument_group("paper mode")
     g.add_argument("--bases", type=int, default=None, help="manifold harmonic bases l (default 100)")
     g.add_argument("--bits", type=int, default=None, help="descriptor quantization bits (default 18)")
@@ -83,7 +85,7 @@ def _encode_args(p):
 
 def _encode_kwargs(a):
     names = ("iframe_period", "step", "target_kg", "target_sted", "target_bpvf", "gop", "fits", "drift_max",
-             "mixed_refs", "component_links", "temporal_filter", "bases", "bits", "frame0_bits", "polar",
+             "mixed_refs", "component_links", "temporal_filter", "decode_speed", "bases", "bits", "frame0_bits", "polar",
              "entropy_coding", "error_bound", "error_iframes")
     kw = {k: getattr(a, k) for k in names if getattr(a, k) is not None}
     if a.vertex_steps != "auto":

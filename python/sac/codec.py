@@ -54,7 +54,7 @@ _OPTIONS = {
     "target_bpvf": ("predictive", "number"), "gop": ("predictive", "count"), "fits": ("predictive", "count"),
     "drift_max": ("predictive", "number"), "mixed_refs": ("predictive", "count"),
     "component_links": ("predictive", "bool"), "temporal_filter": ("predictive", "bool"),
-    "vertex_steps": ("predictive", "auto_bool"),
+    "vertex_steps": ("predictive", "auto_bool"), "decode_speed": ("predictive", "count"),
     "bases": ("paper", "count"), "bits": ("paper", "count"), "frame0_bits": ("paper", "count"),
     "polar": ("paper", "bool"), "entropy_coding": ("paper", "bool"),
     "error_bound": ("paper", "number"), "error_iframes": ("paper", "bool"),
@@ -88,6 +88,8 @@ def _options(mode, values, tuning=None, keep=None):
             value = float(value)
         if name == "mixed_refs" and value > 16:
             raise ValueError("mixed_refs must be an int in 0..16, got %r" % (value,))
+        if name == "decode_speed" and value > 3:
+            raise ValueError("decode_speed must be an int in 0..3, got %r" % (value,))
         setattr(opts, name, value)
     if tuning:
         t = ffi.new("sac_tuning *")
@@ -192,7 +194,9 @@ def encode(faces, frames, **options):
     output of format 1.7); vertex_steps (None: the encoder's choice; format 1.9) scales each
     vertex's step by its edge lengths in frame 0 (True), finer where the triangles are small,
     which STED rewards and KG does not; None tries it under a STED target where STED binds
-    and keeps the smaller stream, and is uniform otherwise (False: always uniform).
+    and keeps the smaller stream, and is uniform otherwise (False: always uniform);
+    decode_speed (0; 0..3) trades bits for decode time: 1 caps the mixed references at 4 and
+    the post-filter at one pass, 2 at 2 and one, 3 uses neither (bench/README.md has the curve).
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
     that order (encode_with_details gives the map). reorder="faces" (predictive mode): the

@@ -207,6 +207,12 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
           "fits 0 accepted");
     o.fits = 4;
+    o.decode_speed = 4;
+    CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
+          "decode_speed 4 accepted");
+    sac_context_last_error(ctx, msg, sizeof msg);
+    CHECK(strstr(msg, "decode_speed") != NULL, "message names decode_speed: %s", msg);
+    o.decode_speed = 0;
     /* a newer major, a minor of 1.x past 1.9 and of 2.x past 2.0 */
     static const char junk[3][64] = {"\x89SAC\r\n\x1a\n\x03\x00\x00\x00 a newer major version",
                           "\x89SAC\r\n\x1a\n\x01\x00\x0a\x00 a minor 1.x never had",

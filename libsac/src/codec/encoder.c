@@ -60,6 +60,7 @@ static const char *foreign_option(const sac_encode_options *o)
     if (o->component_links != d.component_links) return "component_links";
     if (o->temporal_filter != d.temporal_filter) return "temporal_filter";
     if (o->vertex_steps != d.vertex_steps) return "vertex_steps";
+    if (o->decode_speed != d.decode_speed) return "decode_speed";
     if (o->tuning) return "tuning";
     return NULL;
 }

@@ -11,6 +11,7 @@
 #include "predictive/encode_pass.h"
 #include "predictive/gop.h"
 #include "predictive/predictive.h"
+#include "predictive/speed.h"
 
 /* The tighter drift cap tried where KG binds. */
 #define SAC_RATE_KG_CAP 1.5
@@ -35,6 +36,8 @@ static sac_error check_options(sac_message *msg, const sac_encode_options *o, co
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "vertex_steps %d is not 1 (on), 0 (off) or SAC_AUTO", o->vertex_steps);
     if (o->component_links != 0 && o->component_links != 1)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "component_links %d is not 1 (linked) or 0 (not)", o->component_links);
+    if (o->decode_speed > SAC_DECODE_SPEED_MAX)
+        return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "decode_speed %u is not in 0..%d", o->decode_speed, SAC_DECODE_SPEED_MAX);
     if (o->fits < 1 || o->fits > SAC_PRED_FITS)
         return sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "fits %u is not in 1..%d", o->fits, SAC_PRED_FITS);
     if (tu->struct_size < sizeof(size_t) || tu->struct_size > sizeof *tu)

@@ -14,6 +14,7 @@
 #include "predictive/grid.h"
 #include "predictive/postfilter.h"
 #include "predictive/predictive.h"
+#include "predictive/speed.h"
 
 /* gop 0: the encoder chooses the group size by the step (mean edge lengths): longer groups
  * spend fewer bits on anchors and more error between them, which pays at loose targets. */
@@ -104,19 +105,19 @@ static sac_error code_inter(sac_pred *p, sac_message *msg, sac_pred_refs *r, con
  * unfiltered frames; their outputs (the strengths chosen against the input) go to seg (b - a
  * frames): then the B-frames, which no later frame refers to, are filtered in recon, and
  * anchor b, which later frames refer to unfiltered, into anchor_out. */
-static void filter_segment(sac_postfilter *pf, sac_writer *w, size_t a, size_t b, int b_intra, size_t n,
+static void filter_segment(sac_postfilter *pf, sac_writer *w, unsigned passes, size_t a, size_t b, int b_intra, size_t n,
                            const double *frames, double *recon, double *seg, double *anchor_out)
 {
     const size_t n3 = 3 * n, len = b - a;
     const double *in[SAC_GOP_MAX + 1], *target[SAC_GOP_MAX];
     double *out[SAC_GOP_MAX];
-    uint8_t kappa[SAC_POSTFILTER_PASSES * SAC_GOP_MAX];
+    uint8_t kappa[SAC_POSTFILTER_PASSES_MAX * SAC_GOP_MAX];
     for (size_t i = 0; i <= len; i++) in[i] = recon + (a + i) * n3;
     for (size_t i = 0; i < len; i++) target[i] = frames + (a + 1 + i) * n3, out[i] = seg + i * n3;
-    sac__postfilter_segment(pf, a, b, b_intra, SAC_POSTFILTER_PASSES, in, target, kappa, out);
+    sac__postfilter_segment(pf, a, b, b_intra, passes, in, target, kappa, out);
     const size_t sec = sac__section_begin(w, SAC_SECTION_FILTER);
     sac__put_u32(w, (uint32_t)b);
-    sac__put_bytes(w, kappa, SAC_POSTFILTER_PASSES * len);
+    sac__put_bytes(w, kappa, passes * len);
     sac__section_end(w, sec);
     for (size_t f = a + 1; f < b; f++) memcpy(recon + f * n3, seg + (f - a - 1) * n3, n3 * sizeof(double));
     memcpy(anchor_out, seg + (len - 1) * n3, n3 * sizeof(double));
@@ -191,11 +192,11 @@ static sac_error pass_head(pass_state *ps, double step, unsigned gop, pass_resul
               : o->reorder ? SAC_PRED_CONN_TRAVERSAL
                            : SAC_PRED_CONN_LIST;
     g->coder = tu->residual_coder;
-    g->more = o->mixed_refs;
+    g->more = sac__speed_mixed_refs(o);
     g->plan = (tu->most_decoded_order ? SAC_PRED_PLAN_ORDER : 0u) | (tu->near_weight ? SAC_PRED_PLAN_NEAR : 0u) |
               (tu->distance_weight ? SAC_PRED_PLAN_DIST : 0u) | (o->component_links ? SAC_PRED_PLAN_LINKS : 0u) |
               (o->vertex_steps == 1 ? SAC_PRED_PLAN_VSTEP : 0u);
-    g->filter = o->temporal_filter ? SAC_POSTFILTER_PASSES : 0;
+    g->filter = sac__speed_filter_passes(o);
     size_t sec = sac__section_begin(&ps->w, SAC_SECTION_GRID);
     sac__pred_grid_write(&ps->w, g);
     sac__section_end(&ps->w, sec);
@@ -305,7 +306,7 @@ static sac_error code_predicted(pass_state *ps, const sac_gop_entry *e, pass_res
                        .alpha = e->kind == SAC_GOP_B ? (double)(f - e->ref_a) / (double)(e->ref_b - e->ref_a) : 0.0,
                        .fresh = sac__gop_fresh_models(e, period)};
     uint32_t more[SAC_PRED_MORE_MAX];
-    r.nmore = (unsigned)sac__gop_more_refs(ps->plan, ps->plan_pos, e, ps->o->mixed_refs, more);
+    r.nmore = (unsigned)sac__gop_more_refs(ps->plan, ps->plan_pos, e, ps->g.more, more);
     for (unsigned k = 0; k < r.nmore; k++) r.more[k] = recon + (size_t)more[k] * 3 * n;
     const double dz = e->kind != SAC_GOP_B ? 1.0 : sac__gop_is_leaf(e) ? tu->leaf_dead_zone_scale : tu->b_dead_zone_scale;
     sac_error err = code_inter(ps->p, j->msg, &r, j->frames + f * 3 * n, dz, ps->o->fits, ps->choose, j->fits + f,
@@ -328,7 +329,7 @@ static sac_error pass_frames(pass_state *ps, pass_result *res)
         err = e->kind == SAC_GOP_INTRA ? code_random_access(ps, e->frame, res) : code_predicted(ps, e, res);
         if (err == SAC_OK && ps->pf && (i + 1 == t || ps->plan[i + 1].seg_b != e->seg_b)) {
             const size_t before = ps->w.size;
-            filter_segment(ps->pf, &ps->w, e->seg_a, e->seg_b, sac__gop_is_intra(o->iframe_period, e->seg_b), n, j->frames,
+            filter_segment(ps->pf, &ps->w, ps->g.filter, e->seg_a, e->seg_b, sac__gop_is_intra(o->iframe_period, e->seg_b), n, j->frames,
                            j->recon, ps->fseg, ps->fanchor + ps->anchors_done++ * 3 * n);
             res->bytes_pframes += ps->w.size - before;
         }

@@ -1,0 +1,17 @@
+/* speed.h - the encoder's decode-speed levels (sac_encode_options.decode_speed): what each
+ * caps of the work the decoder does per vertex and frame. Encoder only; a stream says what it
+ * uses in its GRID section, so the decoder never sees the level. */
+#ifndef SAC_PREDICTIVE_SPEED_H
+#define SAC_PREDICTIVE_SPEED_H
+
+#include "sac.h"
+
+#define SAC_DECODE_SPEED_MAX 3
+
+/* The further references a frame's prediction mixes in under o (o->mixed_refs capped by
+ * o->decode_speed; o checked). */
+unsigned sac__speed_mixed_refs(const sac_encode_options *o);
+/* The post-filter's passes under o (GRID's filter byte: 0 with temporal_filter off). */
+unsigned sac__speed_filter_passes(const sac_encode_options *o);
+
+#endif

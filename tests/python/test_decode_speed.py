@@ -1,0 +1,45 @@
+"""decode_speed: each level caps what the decoder computes per vertex (the mixed references and
+the post-filter's passes, which the stream's GRID section records), and every level's stream
+decodes to the encoder's reconstruction."""
+import pathlib
+
+import numpy as np
+import pytest
+
+import sac
+
+SAMPLE = pathlib.Path(sac.__file__).parent / "data" / "cloth_vellum_drape.npz"
+
+
+@pytest.fixture(scope="module")
+def clip():
+    faces, frames = sac.load(SAMPLE)
+    return faces, frames[:20]
+
+
+@pytest.mark.parametrize("level, more, passes", [(0, 8, 2), (1, 4, 1), (2, 2, 1), (3, 0, 0)])
+def test_each_level_caps_mixes_and_filter_passes_and_round_trips(clip, level, more, passes):
+    faces, frames = clip
+    res = sac.encode_with_details(faces, frames, decode_speed=level, backend="cpu")
+    info = sac.info(res.data)
+    assert (info["mixed_refs"], info["temporal_filter"]) == (more, passes)
+    _, dec = sac.decode(res.data, backend="cpu")
+    assert np.array_equal(dec, res.reconstruction)
+
+
+def test_a_level_caps_but_never_raises_what_the_caller_set(clip):
+    faces, frames = clip
+    info = sac.info(sac.encode(faces, frames, decode_speed=1, mixed_refs=2, backend="cpu"))
+    assert info["mixed_refs"] == 2
+    info = sac.info(sac.encode(faces, frames, decode_speed=2, temporal_filter=False, backend="cpu"))
+    assert info["temporal_filter"] == 0
+    # level 0 is the default: the same bytes as no option
+    assert sac.encode(faces, frames, decode_speed=0, backend="cpu") == sac.encode(faces, frames, backend="cpu")
+
+
+def test_bad_levels_and_the_paper_mode_are_refused_by_name(clip):
+    faces, frames = clip
+    with pytest.raises(ValueError, match="decode_speed"):
+        sac.encode(faces, frames, decode_speed=4)
+    with pytest.raises(sac.InvalidArgumentError, match="decode_speed"):
+        sac.encode(faces, frames[:3], mode="paper", decode_speed=1)
