@@ -21,7 +21,8 @@ that carries its models, the vertex numbering of reorder="faces"), those named *
 libsac 0.6.1 (format 1.5: both orders kept as connectivity 3), those named *-v1.6-* by libsac
 0.7.1 (format 1.6: mixed references), those named *-v1.7-* by libsac 0.8.1 (format 1.7: the
 vertex order, the ring weights, the component links), those named *-v1.8-* by libsac 0.9.0
-(format 1.8: the temporal post-filter); all are frozen: this
+(format 1.8: the temporal post-filter), those named *-v1.9-* by libsac 0.10.0 (format 1.9:
+vertex steps; the paper mode's too); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -138,6 +139,11 @@ def valid_streams():
         # that the steps differ)
         f7, p7 = sheet(6, 9, grade=2)
         yield "predictive-vertex-steps", f7, p7, dict(mode="predictive", gop=4, vertex_steps=True)
+        # format 2.0: the local fits' arithmetic (Horn's rotation), on a clip long enough that
+        # its rounding reaches the decoded frames (main() checks that 1.x's arithmetic gives
+        # other frames)
+        f8, p8 = sheet(7, 33, components=2)
+        yield "predictive-arith", f8, p8, dict(mode="predictive", gop=8)
 
 
 def scrambled(faces, frames, seed=3):
@@ -152,12 +158,19 @@ def scrambled(faces, frames, seed=3):
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.8-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.9-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in ("-v1.0-", "-v1.1-", "-v1.2-", "-v1.3-", "-v1.4-", "-v1.5-", "-v1.6-", "-v1.7-", "-v1.8-"))]
+        return [ln.rstrip("\n") for ln in fh if any("-v1.%d-" % k in ln.split(" ")[0] for k in range(10))]
+
+
+def as_version(data, major, minor):
+    """data with its header saying format major.minor (the header's crc recomputed)."""
+    b = bytearray(data)
+    struct.pack_into("<HH", b, 8, major, minor)
+    return recrc(bytes(b))
 
 
 def damaged_predictive(base):
@@ -208,12 +221,10 @@ def damaged_links(base, frozen16, frozen17):
     b = bytearray(base)
     b[grid[2] + 38] |= 0x20
     yield "grid-plan-reserved-bit", recrc(bytes(b))
-    b = bytearray(frozen17)
-    struct.pack_into("<H", b, 10, 6)
-    yield "grid-of-format-1.7-in-format-1.6", recrc(bytes(b))
-    b = bytearray(frozen16)
-    struct.pack_into("<H", b, 10, 5)
-    yield "grid-of-format-1.6-in-format-1.5", recrc(bytes(b))
+    yield "grid-of-format-1.7-in-format-1.6", as_version(frozen17, 1, 6)
+    yield "grid-of-format-1.6-in-format-1.5", as_version(frozen16, 1, 5)
+    # format 2.0: GRID has every field (40 bytes)
+    yield "grid-of-format-1.7-in-format-2.0", as_version(frozen17, 2, 0)
 
 
 def damaged_filter(base):
@@ -233,23 +244,17 @@ def damaged_filter(base):
     b = bytearray(base)
     b[grid[2] + 39] = 4  # passes: 0..3
     yield "grid-filter-out-of-range", recrc(bytes(b))
-    b = bytearray(base)
-    struct.pack_into("<H", b, 10, 7)
-    yield "grid-of-format-1.8-in-format-1.7", recrc(bytes(b))
+    yield "grid-of-format-1.8-in-format-1.7", as_version(base, 1, 7)
 
 
 def damaged_vertex_steps(base):
     """Format 1.9: the plan byte's vertex steps (0x10) in a stream that says 1.8."""
-    b = bytearray(base)
-    struct.pack_into("<H", b, 10, 8)
-    yield "grid-vertex-steps-in-format-1.8", recrc(bytes(b))
+    yield "grid-vertex-steps-in-format-1.8", as_version(base, 1, 8)
 
 
 def damaged_keep_orders(base):
     """A valid connectivity-3 stream that says it is format 1.4, which has no connectivity 3."""
-    b = bytearray(base)
-    struct.pack_into("<H", b, 10, 4)
-    yield "connectivity-3-in-format-1.4", recrc(bytes(b))
+    yield "connectivity-3-in-format-1.4", as_version(base, 1, 4)
 
 
 def damaged(base):
@@ -260,9 +265,9 @@ def damaged(base):
     b = bytearray(base)
     b[1] ^= 0x20  # 'S' -> 's'
     yield "magic", bytes(b)
-    b = bytearray(base)
-    struct.pack_into("<H", b, 8, 2)
-    yield "newer-major-version", recrc(bytes(b))
+    yield "newer-major-version", as_version(base, 3, 0)
+    yield "newer-minor-version", as_version(base, 2, 1)
+    yield "minor-version-1.x-never-had", as_version(base, 1, 10)
     b = bytearray(base)
     b[12 + 8] ^= 0x01  # nframes, crc left as it was
     yield "header-crc", bytes(b)
@@ -348,11 +353,14 @@ def main():
             assert sac.info(res.data)["mixed_refs"] == 8, name
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
+        assert (sac.info(res.data)["version_major"], sac.info(res.data)["version_minor"]) == (2, 0), name
         if name.startswith("predictive-"):
-            assert sac.info(res.data)["temporal_filter"] == 2 and (sac.info(res.data)["version_minor"]) == 9, name
+            assert sac.info(res.data)["temporal_filter"] == 2, name
             assert sac.info(res.data)["vertex_steps"] == (name == "predictive-vertex-steps"), name
         if name == "predictive-vertex-steps":
             vsteps = res.data
+        if name == "predictive-arith":
+            assert outcome(as_version(res.data, 1, 9))[2] != got[2], "1.x's arithmetic decodes %s alike" % name
         if name == "predictive-linked":
             info = sac.info(res.data)
             assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1 and info["distance_weight"] == 1, name
