@@ -111,7 +111,14 @@ typedef struct sac_context_options {
     unsigned threads;
 } sac_context_options;
 
-SAC_API void sac_context_options_init(sac_context_options *options);
+/* Sets every field of *options to its default and struct_size to size, writing exactly size
+ * bytes (a program built against an older sac.h passes its smaller struct's size and gets
+ * that struct's fields). Call it as sac_context_options_init(&options). */
+SAC_API void sac_context_options_init_sized(sac_context_options *options, size_t size);
+static inline void sac_context_options_init(sac_context_options *options)
+{
+    sac_context_options_init_sized(options, sizeof *options);
+}
 
 /* Creates a context. options may be NULL (defaults). On failure *out is NULL. */
 SAC_API sac_error sac_context_create(const sac_context_options *options, sac_context **out);
@@ -274,7 +281,13 @@ typedef struct sac_encode_options {
     const struct sac_tuning *tuning;
 } sac_encode_options;
 
-SAC_API void sac_encode_options_init(sac_encode_options *options);
+/* As sac_context_options_init_sized: every default, writing exactly size bytes. Call it as
+ * sac_encode_options_init(&options). */
+SAC_API void sac_encode_options_init_sized(sac_encode_options *options, size_t size);
+static inline void sac_encode_options_init(sac_encode_options *options)
+{
+    sac_encode_options_init_sized(options, sizeof *options);
+}
 
 /* Where the encoder spent its time (seconds, summed over frames) and its bytes. The step
  * names follow the paper's outline (section 3.7). */

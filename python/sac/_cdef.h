@@ -43,7 +43,7 @@ typedef struct sac_context_options {
     unsigned threads;
 } sac_context_options;
 
-void sac_context_options_init(sac_context_options *options);
+void sac_context_options_init_sized(sac_context_options *options, size_t size);
 sac_error sac_context_create(const sac_context_options *options, sac_context **out);
 void sac_context_destroy(sac_context *ctx);
 size_t sac_context_last_error(sac_context *ctx, char *buf, size_t size);
@@ -109,7 +109,7 @@ typedef struct sac_encode_options {
     const struct sac_tuning *tuning;
 } sac_encode_options;
 
-void sac_encode_options_init(sac_encode_options *options);
+void sac_encode_options_init_sized(sac_encode_options *options, size_t size);
 
 typedef struct sac_tuning {
     size_t struct_size;

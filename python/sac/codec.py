@@ -65,7 +65,7 @@ def _options(mode, values, tuning=None, keep=None):
     """sac_encode_options from the library's defaults and the options the caller set (values:
     name -> value, None meaning unset). The C library refuses an option of the other mode."""
     opts = ffi.new("sac_encode_options *")
-    lib.sac_encode_options_init(opts)
+    lib.sac_encode_options_init_sized(opts, ffi.sizeof("sac_encode_options"))
     if mode not in _MODES:
         raise ValueError("mode must be one of %s, got %r" % (sorted(_MODES), mode))
     opts.mode = _MODES[mode]

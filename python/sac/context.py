@@ -32,7 +32,7 @@ class Context:
             raise TypeError("backend must be a str, got %r" % type(backend).__name__)
         threads = _threads(threads)
         opts = ffi.new("sac_context_options *")
-        lib.sac_context_options_init(opts)
+        lib.sac_context_options_init_sized(opts, ffi.sizeof("sac_context_options"))
         opts.threads = threads
         name = ffi.new("char[]", backend.encode())
         message = ffi.new("char[]", 4096)

@@ -1,6 +1,7 @@
 /* test_api.c - the C API conventions: version, error names, contexts, backends, and the
  * deformation-gradient stage on every backend against the C reference. */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,6 +38,50 @@ static void test_version_and_errors(void)
     for (int e = 0; e <= SAC_ERROR_INTERNAL; e++)
         CHECK(strncmp(sac_error_name((sac_error)e), "SAC_", 4) == 0 && strcmp(sac_error_name((sac_error)e), "SAC_ERROR_UNKNOWN") != 0,
               "error %d has no name", e);
+}
+
+/* An options struct of an older sac.h (a prefix of today's): the init writes exactly its size,
+ * and sac_encode takes the library's defaults for the fields it lacks; one from a newer sac.h
+ * (larger than the library's) is refused by name. */
+static void test_struct_sizes(void)
+{
+    const size_t older = offsetof(sac_encode_options, reorder);
+    unsigned char buf[sizeof(sac_encode_options) + 16];
+    memset(buf, 0xA5, sizeof buf);
+    sac_encode_options_init_sized((sac_encode_options *)(void *)buf, older);
+    size_t got;
+    memcpy(&got, buf, sizeof got);
+    CHECK(got == older, "struct_size %zu, expected %zu", got, older);
+    for (size_t i = older; i < sizeof buf; i++) CHECK(buf[i] == 0xA5, "byte %zu past the caller's struct written", i);
+    memset(buf, 0xA5, sizeof buf);
+    sac_context_options_init_sized((sac_context_options *)(void *)buf, sizeof(size_t) - 1);
+    for (size_t i = 0; i < sizeof buf; i++) CHECK(buf[i] == 0xA5, "a size below struct_size's wrote byte %zu", i);
+
+    sac_context *ctx = NULL;
+    CHECK(sac_context_create(NULL, &ctx) == SAC_OK, "context");
+    const uint32_t faces[3] = {0, 1, 2};
+    const float frames[18] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1.1f, 0};
+    sac_encode_options full;
+    sac_encode_options_init(&full);
+    void *a = NULL, *b = NULL;
+    size_t na = 0, nb = 0;
+    sac_encode_options_init_sized((sac_encode_options *)(void *)buf, older);
+    CHECK(sac_encode(ctx, (const sac_encode_options *)(const void *)buf, 3, 1, 2, faces, frames, &a, &na, NULL, NULL) == SAC_OK,
+          "an older options struct refused");
+    CHECK(sac_encode(ctx, &full, 3, 1, 2, faces, frames, &b, &nb, NULL, NULL) == SAC_OK, "encode");
+    CHECK(na == nb && memcmp(a, b, na) == 0, "an older struct's encode differs from the defaults'");
+    sac_free(ctx, a);
+    sac_free(ctx, b);
+    unsigned char big[sizeof(sac_encode_options) + 16];
+    memset(big, 0, sizeof big);
+    sac_encode_options_init_sized((sac_encode_options *)(void *)big, sizeof big);
+    CHECK(sac_encode(ctx, (const sac_encode_options *)(const void *)big, 3, 1, 2, faces, frames, &a, &na, NULL, NULL) ==
+              SAC_ERROR_INVALID_ARGUMENT,
+          "a struct larger than the library's accepted");
+    char msg[256];
+    sac_context_last_error(ctx, msg, sizeof msg);
+    CHECK(strstr(msg, "newer") != NULL, "message: %s", msg);
+    sac_context_destroy(ctx);
 }
 
 static void test_contexts(void)
@@ -158,6 +203,7 @@ static void test_gradients_backends(void)
 int main(void)
 {
     test_version_and_errors();
+    test_struct_sizes();
     test_contexts();
     test_gradients_backends();
     printf("%s\n", failures ? "FAILED" : "all API checks passed");

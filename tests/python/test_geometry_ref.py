@@ -20,7 +20,7 @@ DOUBLE = 0  # SAC_PRECISION_DOUBLE
 @pytest.fixture(scope="module")
 def ctx():
     opts = ffi.new("sac_context_options *")
-    lib.sac_context_options_init(opts)
+    lib.sac_context_options_init_sized(opts, ffi.sizeof("sac_context_options"))
     backend = ffi.new("char[]", b"cpu")
     opts.backend = backend
     ctxp = ffi.new("sac_context **")

@@ -22,10 +22,10 @@ def c_default_encode(faces, frames, mode):
     faces = np.ascontiguousarray(faces, dtype=np.uint32)
     frames = np.ascontiguousarray(frames, dtype=np.float32)
     opts = ffi.new("sac_encode_options *")
-    lib.sac_encode_options_init(opts)
+    lib.sac_encode_options_init_sized(opts, ffi.sizeof("sac_encode_options"))
     opts.mode = mode
     copts = ffi.new("sac_context_options *")
-    lib.sac_context_options_init(copts)
+    lib.sac_context_options_init_sized(copts, ffi.sizeof("sac_context_options"))
     copts.backend = backend = ffi.new("char[]", b"cpu")
     ctx = ffi.new("sac_context **")
     assert lib.sac_context_create(copts, ctx) == lib.SAC_OK
@@ -53,7 +53,7 @@ def test_c_and_python_defaults_give_the_same_bytes(mode):
 
 def test_the_c_defaults_are_the_documented_ones():
     o = ffi.new("sac_encode_options *")
-    lib.sac_encode_options_init(o)
+    lib.sac_encode_options_init_sized(o, ffi.sizeof("sac_encode_options"))
     assert o.mode == lib.SAC_MODE_PREDICTIVE
     assert (o.gop, o.fits, o.mixed_refs, o.component_links, o.temporal_filter) == (0, 4, 8, 1, 1)
     assert o.vertex_steps == -1 and o.drift_max == -1  # SAC_AUTO: the encoder chooses

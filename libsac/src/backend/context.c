@@ -1,5 +1,6 @@
 /* context.c - context lifetime, backend choice, version and backend listing. */
 #include "backend/context.h"
+#include "common/abi.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -18,11 +19,11 @@ const char *sac_version_string(void)
     return SAC_STR(SAC_VERSION_MAJOR) "." SAC_STR(SAC_VERSION_MINOR) "." SAC_STR(SAC_VERSION_PATCH);
 }
 
-void sac_context_options_init(sac_context_options *options)
+void sac_context_options_init_sized(sac_context_options *options, size_t size)
 {
-    if (!options) return;
-    memset(options, 0, sizeof *options);
-    options->struct_size = sizeof *options;
+    sac_context_options d;
+    memset(&d, 0, sizeof d);
+    sac__struct_init(options, size, &d, sizeof d);
 }
 
 unsigned sac__threads_online(void)

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "backend/context.h"
+#include "common/abi.h"
 #include "predictive/encode.h"
 #include "predictive/predictive.h"
 #include "paper/encode.h"
@@ -13,9 +14,8 @@
 #include "mesh/topology.h"
 #include "common/alloc.h"
 
-void sac_encode_options_init(sac_encode_options *o)
+static void defaults(sac_encode_options *o)
 {
-    if (!o) return;
     memset(o, 0, sizeof *o);
     o->struct_size = sizeof *o;
     o->mode = SAC_MODE_PREDICTIVE;
@@ -31,6 +31,13 @@ void sac_encode_options_init(sac_encode_options *o)
     o->polar = 1;
     o->entropy_coding = 1;
     o->error_bound = 10.0;
+}
+
+void sac_encode_options_init_sized(sac_encode_options *o, size_t size)
+{
+    sac_encode_options d;
+    defaults(&d);
+    sac__struct_init(o, size, &d, sizeof d);
 }
 
 /* An option of the other mode that differs from its default: the mode would ignore it, so it
@@ -157,7 +164,9 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
     sac_encode_options_init(&o);
     if (options) {
         if (options->struct_size < sizeof(size_t) || options->struct_size > sizeof o)
-            return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT, "sac_encode: options.struct_size is not set");
+            return sac__ctx_fail(ctx, SAC_ERROR_INVALID_ARGUMENT,
+                                 "sac_encode: options.struct_size %zu is not set (sac_encode_options_init) or is from a newer "
+                                 "sac.h than this library (%zu)", options->struct_size, sizeof o);
         memcpy(&o, options, options->struct_size);
     }
     if (stats && (stats->struct_size < sizeof(size_t) || stats->struct_size > sizeof *stats))
