@@ -4,6 +4,7 @@
                                   [--backend cpu] [--cache DIR] [--fresh] [--clock wall|cpu]
                                   [--large-size 464] [--large-frames 16] [--large-step 0.02]
                                   [--large-target] [--data DIR]
+                                  [--decode-speed 0,1,2,3] [--order free|kept]
     python3 bench/decode_speed.py --tables OUT.json [--clock cpu]
 
 For every clip it decodes the same frames with each method, in one process, and prints the
@@ -41,6 +42,16 @@ twist and travelling bend wave over --large-frames frames, which libsac codes at
 (--large-step, default the encoder's 0.02 mean edge lengths, order-free) since rate control
 would take many passes over 200k vertices (--large-target: at the target all the same); its
 row says which. Of each animation the first --frames frames are coded.
+
+--decode-speed LEVELS (e.g. 0,1,2,3) codes each clip once per listed level of the encoder's
+decode_speed option (0 is the default and is coded without the option, so that its stream and
+cache key are the default's) and times the levels' decodes and the peers' round by round
+(each round decodes every level and every peer once; the best of --repeat rounds is kept), so
+that the levels and Draco share the machine's state; each level is a row (its clip shown as
+"clip ds=k") and a further table gives each level's rate, error and times with Draco's time
+over libsac's. Without it, one stream per clip with the encoder's default, each method's
+repetitions in a row (as before). --order kept codes with reorder=False (the order kept)
+instead of order-free; grid keeps its own options.
 
 libsac's streams are cached (encoding at the target takes minutes): --cache (default
 ~/.cache/libsac-bench/decode_speed or $XDG_CACHE_HOME/libsac-bench/decode_speed), one file per
@@ -92,7 +103,8 @@ def grid_mesh(size):
 
 
 def load_clip(name, a):
-    """(faces, frames, encoder options) or None (with a message) where the clip is absent."""
+    """(faces, frames, encoder options) or None (with a message) where the clip is absent. The
+    animations' options: the target, with --order's reorder (decode_speed is added per level)."""
     if name == "grid":
         faces, verts = grid_mesh(a.large_size)
         options = dict(TARGET) if a.large_target else {"step": a.large_step, "reorder": True}
@@ -102,7 +114,7 @@ def load_clip(name, a):
         print("decode_speed: no %s in %s, skipped" % (name, folder), flush=True)
         return None
     faces, frames = rd.load_animation(name, folder, a.frames)
-    return faces, frames, dict(TARGET)
+    return faces, frames, dict(TARGET, reorder=getattr(a, "order", "free") == "free")
 
 
 # ---- libsac's stream, cached -------------------------------------------------------------------
@@ -161,6 +173,26 @@ def best_of(repeat, fn):
     return {"wall": min(walls), "cpu": min(cpus)}
 
 
+def rounds(repeat, jobs):
+    """{key: {"wall": s, "cpu": s}}: like best_of(), but round by round: each of `repeat` rounds
+    calls every job (a dict key -> fn) once, in order, so that all jobs see the same spells of a
+    shared machine's load."""
+    walls = {k: [] for k in jobs}
+    cpus = {k: [] for k in jobs}
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeat):
+            for k, fn in jobs.items():
+                t0, c0 = time.perf_counter(), time.process_time()
+                fn()
+                walls[k].append(time.perf_counter() - t0)
+                cpus[k].append(time.process_time() - c0)
+    finally:
+        gc.enable()
+    return {k: {"wall": min(walls[k]), "cpu": min(cpus[k])} for k in jobs}
+
+
 def takes(fn, name):
     """Whether fn (a function or a class) has a keyword parameter `name`."""
     return name in inspect.signature(fn).parameters
@@ -181,11 +213,11 @@ def thread_setups(backend, all_threads):
     return {"1": {"context": sac.Context(backend)}, "all": None, "how": NO_THREADS}
 
 
-def libsac_times(data, n, t, kw, repeat):
-    """{"decode", "player", "range": best_of() times or None} of one thread setting (kw: the
-    decode calls' keywords; None: no such setting). player: a Decoder, then next_frame into one
-    reused buffer; range: a Decoder, then decode_range(0, t) into one (t, n, 3) buffer, where
-    the binding has it; decode: sac.decode."""
+def libsac_calls(data, n, t, kw):
+    """{"decode", "player", "range": a function that decodes the whole stream once, or None} of
+    one thread setting (kw: the decode calls' keywords; None: no such setting, all None).
+    player: a Decoder, then next_frame into one reused buffer; range: a Decoder, then
+    decode_range(0, t) into one (t, n, 3) buffer, where the binding has it; decode: sac.decode."""
     if kw is None:
         return {"decode": None, "player": None, "range": None}
     frame, frames = np.empty((n, 3), dtype=np.float32), np.empty((t, n, 3), dtype=np.float32)
@@ -200,23 +232,31 @@ def libsac_times(data, n, t, kw, repeat):
         dec = sac.Decoder(data, **kw)
         dec.decode_range(0, t, frames)
         dec.close()
-    return {"decode": best_of(repeat, lambda: sac.decode(data, **kw)), "player": best_of(repeat, player),
-            "range": best_of(repeat, ranged) if hasattr(sac.Decoder, "decode_range") else None}
+    return {"decode": lambda: sac.decode(data, **kw), "player": player,
+            "range": ranged if hasattr(sac.Decoder, "decode_range") else None}
 
 
-def fastest(times):
-    """The faster of a thread setting's player loop and decode_range: (times, which) or (None, None)."""
+def libsac_times(data, n, t, kw, repeat):
+    """{"decode", "player", "range": best_of() times or None} of one thread setting (see
+    libsac_calls), each call's repetitions in a row."""
+    return {k: None if fn is None else best_of(repeat, fn) for k, fn in libsac_calls(data, n, t, kw).items()}
+
+
+def fastest(times, clock="wall"):
+    """The faster on `clock` of a thread setting's player loop and decode_range: (times, which)
+    or (None, None)."""
     ways = [(times[k], k) for k in ("player", "range") if times.get(k) is not None]
-    return min(ways, key=lambda w: w[0]["wall"]) if ways else (None, None)
+    return min(ways, key=lambda w: w[0][clock]) if ways else (None, None)
 
 
-def draco_time(data, repeat):
+def draco_call(data):
+    """A function that decodes every frame of a Draco stream once (DracoPy, and its positions)."""
     bufs = draco_frames._frames(data)
 
     def once():
         for b in bufs:
             pc.DracoPy.decode(b).points
-    return best_of(repeat, once)
+    return once
 
 
 def spans(reader, count):
@@ -228,9 +268,9 @@ def spans(reader, count):
     return out
 
 
-def meshopt_time(data, post, repeat):
-    """The codec's calls alone (see the module's doc): zstd, the index and the vertex decodes,
-    each frame's bytes cut from its buffer at offsets found beforehand."""
+def meshopt_call(data, post):
+    """A function that runs the codec's calls alone once (see the module's doc): zstd, the index
+    and the vertex decodes, each frame's bytes cut from its buffer at offsets found beforehand."""
     mo = pc.meshoptimizer
     r = pc.Reader(data)
     t, n, m, _bits = r.get_struct("IIIB")
@@ -247,7 +287,7 @@ def meshopt_time(data, post, repeat):
         mo.decode_index_buffer(m * 3, 4, ibuf)
         for lo, hi in at:
             mo.decode_vertex_buffer(n, 8, buf[lo:hi])
-    return best_of(repeat, once)
+    return once
 
 
 def quality(faces, frames, dec, perm):
@@ -264,41 +304,101 @@ def quality(faces, frames, dec, perm):
 
 # ---- one clip ----------------------------------------------------------------------------------
 
+def sac_entry(faces, frames, stream, setups):
+    """A libsac stream's rate and error (decoded on 1 thread), not its times. stream: (bytes,
+    vertex map, encode seconds or None), as libsac_stream()'s."""
+    data, vmap, enc_s = stream
+    t, n, _ = frames.shape
+    info = sac.info(data)
+    _, dec = sac.decode(data, **setups["1"])
+    kg, st = quality(faces, frames, dec, vmap)
+    return {"bytes": len(data), "bpvf": 8.0 * len(data) / (n * t), "kg": kg, "sted": st,
+            "grid_step": info["grid_step"], "vertex_steps": info["vertex_steps"], "encode_s": enc_s}
+
+
+PEER_CALLS = {"draco": (draco_frames, draco_call), "meshopt": (meshopt_delta, lambda d: meshopt_call(d, None)),
+              "meshopt_zstd": (meshopt_delta, lambda d: meshopt_call(d, "zstd"))}
+
+
+def peer_entry(key, faces, frames):
+    """(the peer's rate and error, its stream) or None (with a message) where it is unavailable."""
+    mod = PEER_CALLS[key][0]
+    ok, why = mod.available()
+    if not ok:
+        print("decode_speed: %s skipped (%s)" % (key, why), flush=True)
+        return None
+    t, n, _ = frames.shape
+    kw = {} if mod is draco_frames else {"post": "zstd" if key == "meshopt_zstd" else None}
+    d = mod.encode(faces, frames, bits=PEER_BITS, **kw)
+    _, pdec = mod.decode(d, **kw)
+    kg, st = quality(faces, frames, pdec, mod.match(faces, frames, d))
+    return {"bytes": len(d), "bpvf": 8.0 * len(d) / (n * t), "kg": kg, "sted": st, "version": mod.version()}, d
+
+
+def clip_row(name, faces, frames, options):
+    t, n, _ = frames.shape
+    return {"clip": name, "n": n, "m": len(faces), "t": t, "coding": "target" if "target_sted" in options
+            else "step %g" % options["step"], "options": rd.params_str(options)}
+
+
 def measure_clip(name, a, setups):
+    """One clip's row: the encoder's default stream, then each method's repetitions in a row."""
     clip = load_clip(name, a)
     if clip is None:
         return None
     faces, frames, options = clip
     t, n, _ = frames.shape
-    row = {"clip": name, "n": n, "m": len(faces), "t": t, "coding": "target" if "target_sted" in options
-           else "step %g" % options["step"], "options": rd.params_str(options)}
-    data, vmap, enc_s = libsac_stream(name, faces, frames, options, a)
-    info = sac.info(data)
-    _, dec = sac.decode(data, **setups["1"])
-    kg, st = quality(faces, frames, dec, vmap)
-    row["sac"] = {"bytes": len(data), "bpvf": 8.0 * len(data) / (n * t), "kg": kg, "sted": st,
-                  "grid_step": info["grid_step"], "vertex_steps": info["vertex_steps"], "encode_s": enc_s}
+    row = clip_row(name, faces, frames, options)
+    stream = libsac_stream(name, faces, frames, options, a)
+    row["sac"] = sac_entry(faces, frames, stream, setups)
     load = [os.getloadavg()[0]]
     for th in ("1", "all"):
-        row["sac"][th] = libsac_times(data, n, t, setups[th], a.repeat)
-    peers = {"draco": (draco_frames, lambda d: draco_time(d, a.repeat)),
-             "meshopt": (meshopt_delta, lambda d: meshopt_time(d, None, a.repeat)),
-             "meshopt_zstd": (meshopt_delta, lambda d: meshopt_time(d, "zstd", a.repeat))}
-    for key, (mod, timer) in peers.items():
-        ok, why = mod.available()
-        if not ok:
-            print("decode_speed: %s skipped (%s)" % (key, why), flush=True)
-            continue
-        post = "zstd" if key == "meshopt_zstd" else None
-        kw = {} if mod is draco_frames else {"post": post}
-        d = mod.encode(faces, frames, bits=PEER_BITS, **kw)
-        _, pdec = mod.decode(d, **kw)
-        kg, st = quality(faces, frames, pdec, mod.match(faces, frames, d))
-        row[key] = {"bytes": len(d), "bpvf": 8.0 * len(d) / (n * t), "kg": kg, "sted": st, "time": timer(d),
-                    "version": mod.version()}
+        row["sac"][th] = libsac_times(stream[0], n, t, setups[th], a.repeat)
+    for key, (_mod, call) in PEER_CALLS.items():
+        peer = peer_entry(key, faces, frames)
+        if peer is not None:
+            row[key] = dict(peer[0], time=best_of(a.repeat, call(peer[1])))
     load.append(os.getloadavg()[0])
     row["load"] = load
     return row
+
+
+def measure_levels(name, a, setups, levels):
+    """One row per decode_speed level of the clip (its "clip" "name ds=k", "decode_speed" k,
+    the peers' entries the same in each): every level's stream and the peers' timed round by
+    round (rounds())."""
+    clip = load_clip(name, a)
+    if clip is None:
+        return None
+    faces, frames, options = clip
+    t, n, _ = frames.shape
+    rows, jobs = {}, {}
+    for k in levels:
+        opts = dict(options, decode_speed=k) if k else dict(options)
+        stream = libsac_stream(name, faces, frames, opts, a)
+        row = dict(clip_row(name, faces, frames, opts), clip="%s ds=%d" % (name, k), decode_speed=k)
+        row["sac"] = sac_entry(faces, frames, stream, setups)
+        rows[k] = row
+        for th in ("1", "all"):
+            for mode, fn in libsac_calls(stream[0], n, t, setups[th]).items():
+                if fn is not None:
+                    jobs[(k, th, mode)] = fn
+    peers = {}
+    for key, (_mod, call) in PEER_CALLS.items():
+        peer = peer_entry(key, faces, frames)
+        if peer is not None:
+            peers[key] = peer[0]
+            jobs[key] = call(peer[1])
+    load = [os.getloadavg()[0]]
+    times = rounds(a.repeat, jobs)
+    load.append(os.getloadavg()[0])
+    for k, row in rows.items():
+        for th in ("1", "all"):
+            row["sac"][th] = {mode: times.get((k, th, mode)) for mode in ("decode", "player", "range")}
+        for key, entry in peers.items():
+            row[key] = dict(entry, time=times[key])
+        row["load"] = load
+    return [rows[k] for k in levels]
 
 
 # ---- report ------------------------------------------------------------------------------------
@@ -344,7 +444,41 @@ def tables(rows, clock):
         cells = ["%.3f (%.3f, %.4f)" % (r[k]["bpvf"], r[k]["kg"], r[k]["sted"]) if k in r else "-"
                  for k in ("sac",) + tuple(k for k, _ in PEERS)]
         lines.append("| %s | %s | %s |" % (r["clip"], r["coding"], " | ".join(cells)))
+    if any("decode_speed" in r for r in rows):
+        lines += ["", levels_table(rows, clock)]
     return "\n".join(lines)
+
+
+def levels_table(rows, clock):
+    """The decode_speed levels' rows as one markdown table: rate, error, libsac's time (the
+    faster of the player loop and decode_range on `clock`) on 1 and all threads, Draco's, and
+    Draco's time over libsac's (>= 1: libsac at least as fast)."""
+    what = "wall clock" if clock == "wall" else "CPU time of this process, all its threads"
+    lines = ["Decode-speed levels (%s, ms per frame, best of the rounds; Draco / libsac: >= 1, libsac at "
+             "least as fast):" % what, "",
+             "| clip | level | bpvf | KG % | STED | libsac 1 thread | libsac all threads | Draco | "
+             "Draco / libsac 1 thread | Draco / libsac all threads |", "|" + "---|" * 10]
+    for r in rows:
+        if "decode_speed" not in r:
+            continue
+        best = [fastest(r["sac"][th], clock)[0] for th in ("1", "all")]
+        ms = ["-" if b is None else "%.3f" % (1e3 * b[clock] / r["t"]) for b in best]
+        draco = r.get("draco", {}).get("time")
+        ratio = ["-" if b is None or draco is None else "%.3g" % (draco[clock] / b[clock]) for b in best]
+        lines.append("| %s | %d | %.3f | %.3f | %.4f | %s | %s | %s | %s | %s |" % (
+            r["clip"].split(" ds=")[0], r["decode_speed"], r["sac"]["bpvf"], r["sac"]["kg"], r["sac"]["sted"],
+            ms[0], ms[1], "-" if draco is None else "%.3f" % (1e3 * draco[clock] / r["t"]), ratio[0], ratio[1]))
+    return "\n".join(lines)
+
+
+def parse_levels(text):
+    """--decode-speed's comma-separated levels, each an int in 0..3, no repeats; [] for ''."""
+    levels = []
+    for part in filter(None, text.split(",")):
+        if not part.strip().isdigit() or int(part) > 3 or int(part) in levels:
+            raise ValueError("--decode-speed takes distinct levels in 0..3, comma-separated; got %r" % text)
+        levels.append(int(part))
+    return levels
 
 
 def main(argv=None):
@@ -363,27 +497,41 @@ def main(argv=None):
     ap.add_argument("--fresh", action="store_true", help="encode libsac's streams again (replacing the cache)")
     ap.add_argument("--clock", default="wall", choices=("wall", "cpu"), help="the tables' time (default wall)")
     ap.add_argument("--tables", default="", metavar="JSON", help="only print the tables of a --json file")
+    ap.add_argument("--decode-speed", default="", metavar="LEVELS",
+                    help="code and time each clip at these decode_speed levels, e.g. 0,1,2,3 (default: the "
+                         "encoder's default only)")
+    ap.add_argument("--order", default="free", choices=("free", "kept"),
+                    help="the animations' libsac coding: order-free (reorder=True, default) or the order kept")
     a = ap.parse_args(argv)
     if a.tables:
         print(tables(json.loads(pathlib.Path(a.tables).read_text())["rows"], a.clock))
         return
     if a.repeat < 1 or a.frames < 0 or a.large_size < 2 or a.large_frames < 1 or a.large_step <= 0:
         ap.error("--repeat, --large-size, --large-frames and --large-step must be positive, --frames >= 0")
+    try:
+        levels = parse_levels(a.decode_speed)
+    except ValueError as e:
+        ap.error(str(e))
+    if levels and "decode_speed" not in (sac.encode.__doc__ or ""):  # encode takes **options: its doc
+        ap.error("--decode-speed: this libsac (%s) has no decode_speed option" % sac.__version__)
     all_threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     setups = thread_setups(a.backend, all_threads)
     print("decode_speed: threads through %s; all threads = %d" % (setups["how"], all_threads), flush=True)
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     rows = []
     for name in filter(None, a.clips.split(",")):
-        r = measure_clip(name, a, setups)
-        if r is not None:
-            rows.append(r)
-            print("decode_speed: %s done (load %.1f-%.1f)" % (name, min(r["load"]), max(r["load"])), flush=True)
+        got = measure_levels(name, a, setups, levels) if levels else measure_clip(name, a, setups)
+        if got is not None:
+            got = got if levels else [got]
+            rows += got
+            print("decode_speed: %s done (load %.1f-%.1f)" % (name, min(got[0]["load"]), max(got[0]["load"])),
+                  flush=True)
     print(tables(rows, a.clock))
     if a.json:
         meta = {"command": " ".join(["python3", "bench/decode_speed.py"] + (argv or sys.argv[1:])),
                 "started": started, "ended": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
                 "sac_version": sac.__version__, "backend": a.backend, "repeat": a.repeat, "cpus": all_threads,
+                "decode_speed": levels, "order": a.order, "sac_library": os.environ.get("SAC_LIBRARY", ""),
                 "threads_option": setups["how"],
                 "units": "times: {wall, cpu} seconds per whole clip (t frames), the best of repeat"}
         pathlib.Path(a.json).write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
