@@ -1,5 +1,5 @@
-/* test_geometry.c - polar decomposition, rotation log/exp, field packing and the local fits
- * of the predictive mode (geometry stage).
+/* test_geometry.c - polar decomposition, Horn's rotation, rotation log/exp, field packing and
+ * the local fits of the predictive mode in both arithmetics (geometry stage).
  * References are independent of the code under test: rotations built from quaternions,
  * J = R1 diag(s) R2^T with a known polar factor, a Taylor-series matrix exponential, and the
  * closed-form eigenvalues of a symmetric 3x3. Fixed-seed PRNG, so every run is the same. */
@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "geometry/fields.h"
+#include "geometry/horn.h"
 #include "geometry/local_fit.h"
 #include "geometry/mix.h"
 #include "geometry/polar.h"
@@ -643,6 +644,322 @@ static void test_local_fit(rng *r)
            e_centroid, e_ref, e_affine, e_normal);
 }
 
+/* ------------------------------------------------------------ Horn's rotation (format 2.x) */
+
+/* kappa(U) = sigma_max / min over pairs (sigma_i + sigma_j), signed sigma (the smallest one
+ * negative where det J < 0): how much rounding in J the rotation factor amplifies. The signed
+ * singular values are the eigenvalues of polar's P. */
+static double rotation_condition(const double P[9])
+{
+    double e[3];
+    sym_eig3(P, e);
+    const double gap = e[0] + e[1]; /* the smallest pair sum */
+    return gap > 0 ? e[2] / gap : INFINITY;
+}
+
+/* How far Horn's U (or a fit built on it) may be from polar's: 16 eps max(1, kappa)^2, not
+ * eps kappa: Newton's root of the characteristic quartic is off by about eps / gap and its
+ * adjugate column by that over the gap again (the gap between Horn's two largest eigenvalues
+ * is 2 (sigma_2 + sigma_3), so 1 / gap ~ kappa). */
+static double horn_tolerance(double kappa)
+{
+    const double k = maxd(1.0, kappa);
+    return 16.0 * DBL_EPSILON * k * k;
+}
+
+/* sac__rotation_horn against sac__polar3's U: Gaussian H (either determinant sign, 1/10 scaled
+ * by 1e-150..1e150) with the eigenvalue bound exact, 1.5 times too loose or absent (0);
+ * closed-form H = R1 diag(s) R2^T of rank 2 or near it (U = R1 R2^T exactly); H with one row a
+ * multiple of another plus noise 1e-16..1e-6 (rank 2 to rounding). Tolerances (Frobenius):
+ * |U_horn - U_polar| <= horn_tolerance(kappa(U)) and <= 1e-10 on every H (kappa reaches a few
+ * hundred here); closed-form rank 2: <= 1e-11 against the exact U and polar's. */
+static void test_rotation_horn_random(rng *r)
+{
+    double e_gauss = 0, e_cond = 0, e_rank = 0, e_rows = 0, e_orth = 0, k_max = 0;
+    long n_gauss = 0, n_neg = 0, n_bits = 0, n_rank = 0, n_rows = 0;
+    for (int it = 0; it < 40000; it++) {
+        double J[9], U[9], P[9], V[9];
+        const double scale = it % 10 == 0 ? pow(10.0, -150 + 300 * uniform(r)) : 1.0;
+        for (int i = 0; i < 9; i++) J[i] = gauss(r) * scale;
+        sac__polar3(J, U, P);
+        double tr = 0; /* trace(U^T J): Horn's largest eigenvalue, an exact bound */
+        for (int i = 0; i < 9; i++) tr += U[i] * J[i];
+        const double bound = it % 3 == 0 ? 0.0 : it % 3 == 1 ? tr : 1.5 * tr;
+        const unsigned fl = sac__rotation_horn(J, bound, V);
+        CHECK(fl == 0, "horn flags %u on a Gaussian H (it %d)", fl, it);
+        const double e = diff_fro(U, V), kappa = rotation_condition(P);
+        CHECK(e <= 1e-10, "horn U differs from polar's by %g (it %d, kappa %g)", e, it, kappa);
+        CHECK(e <= horn_tolerance(kappa), "horn U differs from polar's by %g (kappa %g, it %d)", e, kappa, it);
+        double Vt[9], VtV[9];
+        transpose(V, Vt);
+        matmul(Vt, V, VtV);
+        for (int i = 0; i < 9; i++) e_orth = maxd(e_orth, fabs(VtV[i] - (i % 4 == 0 ? 1.0 : 0.0)));
+        CHECK(fabs(det3(V) - 1) < 1e-12, "horn det U = %.17g", det3(V));
+        e_gauss = maxd(e_gauss, e);
+        e_cond = maxd(e_cond, e / horn_tolerance(kappa));
+        k_max = maxd(k_max, kappa);
+        n_gauss++;
+        n_neg += det3(J) < 0;
+        n_bits += memcmp(U, V, sizeof U) == 0;
+    }
+    CHECK(e_orth <= 1e-14, "horn U^T U - I = %g", e_orth);
+    CHECK(n_neg > 15000 && n_neg < 25000, "%ld of 40000 Gaussian H have det < 0", n_neg);
+    /* the two methods round differently: polar's bits where Horn's are meant would be the fallback */
+    CHECK(n_bits < 400, "horn U is polar's bit for bit on %ld of 40000 Gaussian H", n_bits);
+    static const double tiny[] = {0.0, 1e-300, 1e-14, 1e-12, 1e-9, 1e-6};
+    for (int it = 0; it < 1200; it++) {
+        double R1[9], R2[9], R2t[9], S[9] = {0}, J[9], U[9], P[9], V[9], Ue[9];
+        random_rotation(r, R1);
+        random_rotation(r, R2);
+        transpose(R2, R2t);
+        S[0] = 1.0 + uniform(r);
+        S[4] = 0.5 + 0.4 * uniform(r);
+        S[8] = ((it / 6) % 2 ? -1.0 : 1.0) * tiny[it % 6];
+        matmul(R1, S, J);
+        matmul(J, R2t, J);
+        matmul(R1, R2t, Ue);
+        sac__polar3(J, U, P);
+        const unsigned fl = sac__rotation_horn(J, 0.0, V);
+        CHECK(fl == 0, "horn flags %u on a rank-2 H (s3 = %g)", fl, S[8]);
+        const double e = maxd(diff_fro(V, Ue), diff_fro(V, U));
+        CHECK(e <= 1e-11, "rank 2 (s3 = %g): horn U off by %g", S[8], e);
+        e_rank = maxd(e_rank, e);
+        n_rank++;
+    }
+    for (int it = 0; it < 4000; it++) {
+        double J[9], U[9], P[9], V[9];
+        for (int i = 0; i < 9; i++) J[i] = gauss(r);
+        const double eps = pow(10.0, -16 + 10 * uniform(r));
+        for (int c = 0; c < 3; c++) J[3 + c] = 0.3 * J[c] + eps * J[3 + c];
+        sac__polar3(J, U, P);
+        const unsigned fl = sac__rotation_horn(J, 0.0, V);
+        const double e = diff_fro(U, V), kappa = rotation_condition(P);
+        CHECK(fl == 0, "horn flags %u on a row-multiple H", fl);
+        CHECK(e <= horn_tolerance(kappa) && e <= 1e-10, "row-multiple H: horn U off by %g (kappa %g)", e, kappa);
+        e_cond = maxd(e_cond, e / horn_tolerance(kappa));
+        e_rows = maxd(e_rows, e);
+        n_rows++;
+    }
+    printf("horn rotation vs polar: %ld Gaussian H (%ld det<0, 1/10 scaled 1e-150..1e150; bound exact, loose, 0): "
+           "max |U_horn - U_polar| %.2e, max / horn_tolerance %.3f (kappa up to %.0f), |U^TU - I| %.2e, %ld bit-equal; "
+           "%ld closed-form rank 2: %.2e; %ld row-multiple: %.2e\n",
+           n_gauss, n_neg, e_gauss, e_cond, k_max, e_orth, n_bits, n_rank, e_rank, n_rows, e_rows);
+}
+
+/* kappa(U) (rotation_condition) of a ring's cross-covariance H = sum w (q - qc)(p - pc)^T. */
+static double ring_condition(size_t n, const double *p, const double *q, const double *w)
+{
+    double pc[3] = {0, 0, 0}, qc[3] = {0, 0, 0}, ws = 0, H[9] = {0}, U[9], P[9];
+    for (size_t i = 0; i < n; i++) {
+        ws += w[i];
+        for (int c = 0; c < 3; c++) pc[c] += w[i] * p[3 * i + c], qc[c] += w[i] * q[3 * i + c];
+    }
+    for (int c = 0; c < 3; c++) pc[c] /= ws, qc[c] /= ws;
+    for (size_t i = 0; i < n; i++)
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) H[3 * a + b] += w[i] * (q[3 * i + a] - qc[a]) * (p[3 * i + b] - pc[b]);
+    sac__polar3(H, U, P);
+    return rotation_condition(P);
+}
+
+/* The condition number of the ridge fit's P + lambda I (local_fit.h) for a ring; 1 for ridge 0
+ * (no solve). Both arithmetics invert it, each rounding its own way. */
+static double ridge_condition(size_t n, const double *p, const double *w, double ridge)
+{
+    if (!(ridge > 0)) return 1.0;
+    double pc[3] = {0, 0, 0}, ws = 0, P[9] = {0}, e[3];
+    for (size_t i = 0; i < n; i++) {
+        ws += w[i];
+        for (int c = 0; c < 3; c++) pc[c] += w[i] * p[3 * i + c];
+    }
+    for (int c = 0; c < 3; c++) pc[c] /= ws;
+    for (size_t i = 0; i < n; i++)
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) P[3 * a + b] += w[i] * (p[3 * i + a] - pc[a]) * (p[3 * i + b] - pc[b]);
+    const double lambda = ridge * (P[0] + P[4] + P[8]) / 3.0;
+    sym_eig3(P, e);
+    return (e[2] + lambda) / (maxd(e[0], 0.0) + lambda);
+}
+
+/* The points of one ring: p (n points, 3 each) moved rigidly by Q and t into q. */
+static void rigid_ring(size_t n, const double *p, const double Q[9], const double t[3], double *q)
+{
+    for (size_t i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++)
+            q[3 * i + c] = t[c] + Q[3 * c] * p[3 * i] + Q[3 * c + 1] * p[3 * i + 1] + Q[3 * c + 2] * p[3 * i + 2];
+}
+
+/* sac__rotation_horn's special cases: an exact rigid motion recovered (directly, with the
+ * bound of local_fit.c, and by sac__local_fit HORN) to horn_tolerance(kappa(U)) (a thin
+ * 3-point ring is ill-conditioned); H = 0 and non-finite H fall back to sac__polar3_rotation's identity and
+ * flag; collinear rings (H of rank 1: Horn's largest eigenvalue is double): U a rotation that
+ * maps the line as the motion does to 1e-7, and some of them (not all: the contract's "nearly
+ * double" test misses a root that Newton leaves about 1e-8 off) take sac__polar3_rotation's
+ * U and flags bit for bit. */
+static void test_rotation_horn_special(rng *r)
+{
+    enum { N = 12 };
+    static const double I3[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    double p[3 * N], q[3 * N], w[N], Q[9], k[3], t[3], V[9], U[9];
+    double e_rigid = 0, e_fit = 0, c_rigid = 0, e_line = 0, e_lorth = 0;
+    long n_fallback = 0;
+    for (int trial = 0; trial < 400; trial++) {
+        const size_t n = 3 + (size_t)(next_u64(r) % (N - 2));
+        random_axis(r, k);
+        quat_rotation(k, M_PI * (2 * uniform(r) - 1), Q);
+        for (int c = 0; c < 3; c++) t[c] = gauss(r);
+        for (size_t i = 0; i < n; i++) {
+            w[i] = 0.5 + uniform(r);
+            for (int c = 0; c < 3; c++) p[3 * i + c] = gauss(r);
+        }
+        if (trial % 4 == 0) /* flat ring: H of rank 2, the rotation still unique */
+            for (size_t i = 0; i < n; i++) p[3 * i + 2] = 0.25;
+        rigid_ring(n, p, Q, t, q);
+        /* H and the bound as local_fit_horn forms them */
+        double pc[3] = {0, 0, 0}, qc[3] = {0, 0, 0}, ws = 0, H[9] = {0}, ga = 0, gb = 0, J[9];
+        for (size_t i = 0; i < n; i++) {
+            ws += w[i];
+            for (int c = 0; c < 3; c++) pc[c] += w[i] * p[3 * i + c], qc[c] += w[i] * q[3 * i + c];
+        }
+        for (int c = 0; c < 3; c++) pc[c] /= ws, qc[c] /= ws;
+        for (size_t i = 0; i < n; i++)
+            for (int a = 0; a < 3; a++) {
+                ga += w[i] * (p[3 * i + a] - pc[a]) * (p[3 * i + a] - pc[a]);
+                gb += w[i] * (q[3 * i + a] - qc[a]) * (q[3 * i + a] - qc[a]);
+                for (int b = 0; b < 3; b++) H[3 * a + b] += w[i] * (q[3 * i + a] - qc[a]) * (p[3 * i + b] - pc[b]);
+            }
+        const unsigned fl = sac__rotation_horn(H, sqrt(ga * gb), V);
+        const double kappa = ring_condition(n, p, q, w);
+        CHECK(fl == 0, "rigid ring: horn flags %u", fl);
+        CHECK(diff_fro(V, Q) <= horn_tolerance(kappa), "rigid ring: |U_horn - Q| = %g (kappa %g)", diff_fro(V, Q), kappa);
+        e_rigid = maxd(e_rigid, diff_fro(V, Q));
+        c_rigid = maxd(c_rigid, diff_fro(V, Q) / horn_tolerance(kappa));
+        CHECK(sac__local_fit(SAC_FIT_ARITH_HORN, n, p, q, w, 0.0, pc, qc, J), "rigid ring: no horn fit (n %zu)", n);
+        CHECK(diff_fro(J, Q) <= horn_tolerance(kappa), "rigid ring: |J_horn - Q| = %g (kappa %g)", diff_fro(J, Q), kappa);
+        e_fit = maxd(e_fit, diff_fro(J, Q));
+        c_rigid = maxd(c_rigid, diff_fro(J, Q) / horn_tolerance(kappa));
+        /* collinear: every point on one line through the ring's centre */
+        double dir[3];
+        random_axis(r, dir);
+        for (size_t i = 0; i < n; i++) {
+            const double s = gauss(r);
+            for (int c = 0; c < 3; c++) p[3 * i + c] = 0.5 + s * dir[c];
+        }
+        rigid_ring(n, p, Q, t, q);
+        double Hl[9] = {0};
+        for (int c = 0; c < 3; c++) pc[c] = qc[c] = 0;
+        for (size_t i = 0; i < n; i++)
+            for (int c = 0; c < 3; c++) pc[c] += p[3 * i + c] / (double)n, qc[c] += q[3 * i + c] / (double)n;
+        for (size_t i = 0; i < n; i++)
+            for (int a = 0; a < 3; a++)
+                for (int b = 0; b < 3; b++) Hl[3 * a + b] += (q[3 * i + a] - qc[a]) * (p[3 * i + b] - pc[b]);
+        const unsigned fh = sac__rotation_horn(Hl, 0.0, V), fp = sac__polar3_rotation(Hl, U);
+        CHECK(fh == fp, "collinear ring: horn flags %u, polar's %u", fh, fp);
+        n_fallback += memcmp(U, V, sizeof U) == 0;
+        CHECK(fabs(det3(V) - 1) <= 1e-14, "collinear ring: det U_horn - 1 = %g", det3(V) - 1);
+        double Vt[9], VtV[9], Vd[3], Qd[3];
+        transpose(V, Vt);
+        matmul(Vt, V, VtV);
+        for (int i = 0; i < 9; i++) e_lorth = maxd(e_lorth, fabs(VtV[i] - (i % 4 == 0 ? 1.0 : 0.0)));
+        for (int c = 0; c < 3; c++) {
+            Vd[c] = V[3 * c] * dir[0] + V[3 * c + 1] * dir[1] + V[3 * c + 2] * dir[2];
+            Qd[c] = Q[3 * c] * dir[0] + Q[3 * c + 1] * dir[1] + Q[3 * c + 2] * dir[2];
+        }
+        e_line = maxd(e_line, sqrt((Vd[0] - Qd[0]) * (Vd[0] - Qd[0]) + (Vd[1] - Qd[1]) * (Vd[1] - Qd[1]) +
+                                   (Vd[2] - Qd[2]) * (Vd[2] - Qd[2])));
+    }
+    CHECK(e_line <= 1e-7, "collinear ring: the line maps %g off the motion's", e_line);
+    CHECK(e_lorth <= 1e-14, "collinear ring: U_horn^T U_horn - I = %g", e_lorth);
+    CHECK(n_fallback >= 40, "collinear ring: %ld of 400 take polar's U", n_fallback);
+    /* H = 0 and non-finite H: polar's identity and flag */
+    const double Z[9] = {0};
+    double Nn[9], Ni[9];
+    memcpy(Nn, I3, sizeof Nn);
+    memcpy(Ni, I3, sizeof Ni);
+    Nn[4] = NAN, Ni[2] = -INFINITY;
+    for (int i = 0; i < 9; i++) V[i] = 7.0;
+    CHECK(sac__rotation_horn(Z, 1.0, V) == SAC_POLAR_SINGULAR && memcmp(V, I3, sizeof I3) == 0, "horn H = 0");
+    for (int i = 0; i < 9; i++) V[i] = 7.0;
+    CHECK(sac__rotation_horn(Nn, 1.0, V) == SAC_POLAR_NONFINITE && memcmp(V, I3, sizeof I3) == 0, "horn H with NaN");
+    for (int i = 0; i < 9; i++) V[i] = 7.0;
+    CHECK(sac__rotation_horn(Ni, 1.0, V) == SAC_POLAR_NONFINITE && memcmp(V, I3, sizeof I3) == 0, "horn H with -inf");
+    /* a non-finite point: no fit; coincident points (H = 0): the identity */
+    double pc[3], qc[3], J[9];
+    for (int i = 0; i < 3 * N; i++) p[i] = gauss(r), q[i] = gauss(r);
+    for (int i = 0; i < N; i++) w[i] = 1.0;
+    q[4] = NAN;
+    CHECK(!sac__local_fit(SAC_FIT_ARITH_HORN, N, p, q, w, 0.0, pc, qc, J), "horn fit of a NaN point");
+    for (int i = 0; i < 3 * N; i++) p[i] = 1.0, q[i] = 2.0;
+    CHECK(sac__local_fit(SAC_FIT_ARITH_HORN, N, p, q, w, 0.03, pc, qc, J) && memcmp(J, I3, sizeof I3) == 0,
+          "horn fit of coincident points is not the identity");
+    /* reflections: diag(1, 1, -1) (U = I, a double eigenvalue) and -I (det -1, U a half turn) */
+    const double D[9] = {1, 0, 0, 0, 1, 0, 0, 0, -1}, M[9] = {-1, 0, 0, 0, -1, 0, 0, 0, -1};
+    double P[9];
+    sac__polar3(D, U, P), sac__rotation_horn(D, 0.0, V);
+    CHECK(diff_fro(U, V) <= 1e-15, "horn diag(1, 1, -1): %g from polar's", diff_fro(U, V));
+    sac__rotation_horn(M, 0.0, V);
+    CHECK(fabs(det3(V) - 1) <= 1e-15 && fabs(V[0] + V[4] + V[8] + 1) <= 1e-15, "horn -I: det %g, trace %g", det3(V),
+          V[0] + V[4] + V[8]);
+    printf("horn special cases: 400 exact rigid rings (1/4 flat): |U - Q| %.2e, |J_fit - Q| %.2e, max / horn_tolerance %.3f; "
+           "400 collinear rings: %ld take polar's U bit for bit, line off by %.2e, |U^TU - I| %.2e; 0, NaN, -inf: "
+           "identity with polar's flag; diag(1,1,-1), -I\n",
+           e_rigid, e_fit, c_rigid, n_fallback, e_line, e_lorth);
+}
+
+/* sac__local_fit HORN against POLAR on random rings (3 to 16 points; 1/3 flat; a rotation and
+ * a stretch with noise) for each ridge of predict.c's fit_ridge {0, 0.003, 0.03, 0.3}: the same
+ * return value, pc and qc bit for bit (one centroid arithmetic; H and P too), and
+ * |J_horn - J_polar|_F <= (horn_tolerance(kappa) + 8 eps cond(P + lambda I)) max(1, |J_polar|_F),
+ * kappa that of the ring's H (ring_condition): the ridge carries the rotations' difference
+ * into J (damped: lambda (P + lambda I)^-1 <= 1), and the two inverses round differently, by
+ * up to the solve's condition number (ridge_condition). */
+static void test_local_fit_arith(rng *r)
+{
+    enum { N = 16 };
+    static const double ridges[4] = {0.0, 0.003, 0.03, 0.3};
+    double p[3 * N], q[3 * N], w[N], Q[9], k[3], A[9], t[3], e_max[4] = {0, 0, 0, 0}, c_max = 0, k_max = 0;
+    long fits = 0, same = 0;
+    for (int trial = 0; trial < 3000; trial++) {
+        const size_t n = 3 + (size_t)(next_u64(r) % (N - 2));
+        random_axis(r, k);
+        quat_rotation(k, M_PI * (2 * uniform(r) - 1), Q);
+        for (int i = 0; i < 9; i++) A[i] = Q[i] + 0.2 * gauss(r);
+        for (int c = 0; c < 3; c++) t[c] = gauss(r);
+        for (size_t i = 0; i < n; i++) {
+            w[i] = 0.1 + uniform(r);
+            for (int c = 0; c < 3; c++) p[3 * i + c] = trial % 3 == 0 && c == 2 ? 0.5 : gauss(r);
+        }
+        for (size_t i = 0; i < n; i++)
+            for (int c = 0; c < 3; c++)
+                q[3 * i + c] = t[c] + A[3 * c] * p[3 * i] + A[3 * c + 1] * p[3 * i + 1] + A[3 * c + 2] * p[3 * i + 2] +
+                               0.05 * gauss(r);
+        const double kappa = ring_condition(n, p, q, w);
+        k_max = maxd(k_max, kappa);
+        for (int f = 0; f < 4; f++) {
+            double pc[3], qc[3], J[9], pc2[3], qc2[3], J2[9];
+            const int a = sac__local_fit(SAC_FIT_ARITH_POLAR, n, p, q, w, ridges[f], pc, qc, J);
+            const int b = sac__local_fit(SAC_FIT_ARITH_HORN, n, p, q, w, ridges[f], pc2, qc2, J2);
+            CHECK(a && b, "ridge %g: polar fit %d, horn fit %d (n %zu)", ridges[f], a, b, n);
+            if (!a || !b) continue;
+            CHECK(memcmp(pc, pc2, sizeof pc) == 0 && memcmp(qc, qc2, sizeof qc) == 0, "ridge %g: centroids differ",
+                  ridges[f]);
+            const double e = diff_fro(J, J2) / maxd(1.0, fro(J));
+            const double cond = ridge_condition(n, p, w, ridges[f]);
+            const double tol = horn_tolerance(kappa) + 8.0 * DBL_EPSILON * cond;
+            CHECK(e <= tol, "ridge %g: |J_horn - J_polar| = %g (kappa %g, cond %g, n %zu, trial %d)", ridges[f], e, kappa,
+                  cond, n, trial);
+            e_max[f] = maxd(e_max[f], e);
+            c_max = maxd(c_max, e / tol);
+            fits++;
+            same += memcmp(J, J2, sizeof J) == 0;
+        }
+    }
+    CHECK(same < fits / 10, "horn J is polar's bit for bit on %ld of %ld fits", same, fits);
+    printf("local fit horn vs polar: %ld fits on 3000 rings (1/3 flat; kappa up to %.2g), max |J_horn - J_polar| / "
+           "max(1, |J|): ridge 0 %.2e, 0.003 %.2e, 0.03 %.2e, 0.3 %.2e; max / tolerance %.3f; %ld bit-equal\n",
+           fits, k_max, e_max[0], e_max[1], e_max[2], e_max[3], c_max, same);
+}
+
 /* The mix weights (geometry/mix.c) against the same problem posed another way: minimize
  * beta^T G beta + mu sum_{j>=1} (beta_j - prior_j)^2 subject to sum beta = 1, by the KKT system
  * [2 (G + mu D), 1; 1^T, 0] [beta; lambda] = [2 mu D prior; 1] (D = diag(0, 1, ..., 1)),
@@ -739,6 +1056,9 @@ int main(void)
     test_fields(&r);
     test_local_fit(&r);
     test_mix_weights(&r);
+    test_rotation_horn_random(&r);
+    test_rotation_horn_special(&r);
+    test_local_fit_arith(&r);
     if (failures) {
         printf("test_geometry: %d FAILURES\n", failures);
         return 1;

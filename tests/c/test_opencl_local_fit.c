@@ -1,11 +1,15 @@
 /* test_opencl_local_fit.c - kernels/local_fit.cl (the predictive mode's local fit on the
- * device; not yet called by the decoder) against sac__local_fit on random rings: the rigid fit
- * and the three ridge fits of predict_fit (ridge 0, 0.003, 0.03, 0.3), rings of 0 to 16 points
- * that are ordinary (a rotated, stretched, noisy copy), collinear, coincident (every point at
- * one place), collapsed in the reference (a huge stretch) or non-finite.
+ * device; not yet called by the decoder) against sac__local_fit in both arithmetics
+ * (SAC_FIT_ARITH_POLAR of formats 1.x, SAC_FIT_ARITH_HORN of format 2.x) on random rings: the
+ * rigid fit and the three ridge fits of predict_fit (ridge 0, 0.003, 0.03, 0.3), rings of 0 to
+ * 16 points that are ordinary (a rotated, stretched, noisy copy), collinear, coincident (every
+ * point at one place), collapsed in the reference (a huge stretch), non-finite, an exact rigid
+ * motion or flat in the reference. An arith the kernel does not know fits no ring.
  *
  * Tolerance 0: the return value is the same for every ring and, where the fit exists, pc, qc
- * and J have the C path's bits (the fit is part of the bitstream's arithmetic).
+ * and J have the C path's bits (the fit is part of the bitstream's arithmetic). Each
+ * arithmetic's kernel output must also differ from the other arithmetic's C fit on some ring,
+ * so that the kernel's arith argument is seen to select.
  * Exits 77 (meson's "skipped") when there is no OpenCL device with cl_khr_fp64, or libsac has
  * no OpenCL. */
 #include <math.h>
@@ -29,29 +33,32 @@ static double uniform(unsigned long long *s)
     return (double)(*s >> 11) / 9007199254740992.0;
 }
 
-/* Ring i's points at p, q, w (count of them); its kind is i % 6. */
+/* Ring i's points at p, q, w (count of them); its kind is i % 8. */
 static void make_ring(unsigned long long *s, size_t i, uint32_t count, double *p, double *q, double *w)
 {
     double a[3], U[9];
     for (int r = 0; r < 3; r++) a[r] = (2.0 * uniform(s) - 1.0) * 2.0;
     sac__rotation_exp3(a, U);
-    const int kind = (int)(i % 6);
+    const int kind = (int)(i % 8);
+    const int rigid = kind == 6; /* q an exact rotation of p: Horn's Newton starts at its root */
     for (uint32_t j = 0; j < count; j++) {
         double x[3];
         for (int r = 0; r < 3; r++) x[r] = uniform(s) - 0.5;
-        if (kind == 1) x[1] = x[2] = 0.3 * x[0];       /* collinear */
+        if (kind == 1) x[1] = x[2] = 0.3 * x[0];       /* collinear: Horn's double eigenvalue */
         if (kind == 2) x[0] = x[1] = x[2] = 0.125;     /* coincident */
+        if (kind == 7) x[2] = 0.25;                    /* flat reference: a rank-2 H */
         for (int r = 0; r < 3; r++) {
             p[3 * j + (uint32_t)r] = kind == 3 ? 1e-9 * x[r] : x[r]; /* collapsed reference */
-            q[3 * j + (uint32_t)r] = 1.0 + U[3 * r] * x[0] * 1.1 + U[3 * r + 1] * x[1] + U[3 * r + 2] * x[2] * 0.9 +
-                                      0.01 * (uniform(s) - 0.5);
+            q[3 * j + (uint32_t)r] = rigid ? 1.0 + U[3 * r] * x[0] + U[3 * r + 1] * x[1] + U[3 * r + 2] * x[2]
+                                           : 1.0 + U[3 * r] * x[0] * 1.1 + U[3 * r + 1] * x[1] +
+                                                 U[3 * r + 2] * x[2] * 0.9 + 0.01 * (uniform(s) - 0.5);
         }
         w[j] = 0.1 + uniform(s);
     }
     if (kind == 4 && count > 0) q[0] = INFINITY;
 }
 
-static int run_kernel(sac_opencl *cl, sac_message *msg, double ridge, size_t nrings, const uint32_t *start,
+static int run_kernel(sac_opencl *cl, sac_message *msg, double ridge, cl_uint arith, size_t nrings, const uint32_t *start,
                       const double *p, const double *q, const double *w, double *out, int *ok)
 {
     const size_t npts = start[nrings];
@@ -73,7 +80,8 @@ static int run_kernel(sac_opencl *cl, sac_message *msg, double ridge, size_t nri
         cl_uint n = (cl_uint)nrings;
         if (err == CL_SUCCESS) err = clSetKernelArg(k, 0, sizeof n, &n);
         if (err == CL_SUCCESS) err = clSetKernelArg(k, 1, sizeof ridge, &ridge);
-        for (cl_uint a = 0; a < 6 && err == CL_SUCCESS; a++) err = clSetKernelArg(k, 2 + a, sizeof(cl_mem), &m[a]);
+        if (err == CL_SUCCESS) err = clSetKernelArg(k, 2, sizeof arith, &arith);
+        for (cl_uint a = 0; a < 6 && err == CL_SUCCESS; a++) err = clSetKernelArg(k, 3 + a, sizeof(cl_mem), &m[a]);
         size_t global = nrings;
         cl_command_queue queue = sac__opencl_queue(cl);
         if (err == CL_SUCCESS) err = clEnqueueNDRangeKernel(queue, k, 1, NULL, &global, NULL, 0, NULL, NULL);
@@ -124,29 +132,48 @@ int main(void)
     }
     start[NRINGS] = at;
     static const double ridges[4] = {0.0, 0.003, 0.03, 0.3}; /* predict.c's fit_ridge */
-    for (int f = 0; f < 4; f++) {
-        if (!run_kernel(cl, &msg, ridges[f], NRINGS, start, p, q, w, out, ok)) {
+    static const sac_fit_arith ariths[2] = {SAC_FIT_ARITH_POLAR, SAC_FIT_ARITH_HORN};
+    static const char *const names[2] = {"polar (1.x)", "horn (2.x)"};
+    for (int a = 0; a < 2 && !failures; a++)
+        for (int f = 0; f < 4; f++) {
+            if (!run_kernel(cl, &msg, ridges[f], (cl_uint)ariths[a], NRINGS, start, p, q, w, out, ok)) {
+                printf("FAIL running sac_local_fit: %s\n", msg.text);
+                failures++;
+                break;
+            }
+            size_t differ = 0, fits = 0, other = 0; /* other: rings where the other arithmetic's bits differ */
+            for (size_t i = 0; i < NRINGS; i++) {
+                const uint32_t j = start[i], count = start[i + 1] - j;
+                double pc[3], qc[3], J[9], pc2[3], qc2[3], J2[9];
+                int c_ok = sac__local_fit(ariths[a], count, p + 3 * j, q + 3 * j, w + j, ridges[f], pc, qc, J);
+                int c2_ok = sac__local_fit(ariths[1 - a], count, p + 3 * j, q + 3 * j, w + j, ridges[f], pc2, qc2, J2);
+                fits += c_ok != 0;
+                if (c_ok && c2_ok && ok[i] && memcmp(J2, out + 15 * i + 6, sizeof J2)) other++;
+                if (c_ok != ok[i]) {
+                    differ++;
+                    continue;
+                }
+                if (c_ok && (memcmp(pc, out + 15 * i, sizeof pc) || memcmp(qc, out + 15 * i + 3, sizeof qc) ||
+                             memcmp(J, out + 15 * i + 6, sizeof J)))
+                    differ++;
+            }
+            const int bad = differ != 0 || fits < NRINGS / 2 || other == 0;
+            printf("%s %s ridge %-5g: %zu of %d rings differ from sac__local_fit in any bit (%zu fits exist; "
+                   "tolerance 0); %zu differ from the other arithmetic's fit\n",
+                   bad ? "FAIL" : "ok  ", names[a], ridges[f], differ, NRINGS, fits, other);
+            failures += bad;
+        }
+    /* an arith the kernel does not know: no ring fits, rather than one of the two guessed */
+    if (!failures) {
+        size_t fitted = 0;
+        if (!run_kernel(cl, &msg, 0.0, 2u, NRINGS, start, p, q, w, out, ok)) {
             printf("FAIL running sac_local_fit: %s\n", msg.text);
             failures++;
-            break;
+        } else {
+            for (size_t i = 0; i < NRINGS; i++) fitted += ok[i] != 0;
+            printf("%s arith 2 (unknown): %zu of %d rings fit (0 expected)\n", fitted ? "FAIL" : "ok  ", fitted, NRINGS);
+            failures += fitted != 0;
         }
-        size_t differ = 0, fits = 0;
-        for (size_t i = 0; i < NRINGS; i++) {
-            const uint32_t j = start[i], count = start[i + 1] - j;
-            double pc[3], qc[3], J[9];
-            int c_ok = sac__local_fit(SAC_FIT_ARITH_POLAR, count, p + 3 * j, q + 3 * j, w + j, ridges[f], pc, qc, J);
-            fits += c_ok != 0;
-            if (c_ok != ok[i]) {
-                differ++;
-                continue;
-            }
-            if (c_ok && (memcmp(pc, out + 15 * i, sizeof pc) || memcmp(qc, out + 15 * i + 3, sizeof qc) ||
-                         memcmp(J, out + 15 * i + 6, sizeof J)))
-                differ++;
-        }
-        printf("%s ridge %-5g: %zu of %d rings differ from sac__local_fit in any bit (%zu fits exist; tolerance 0)\n",
-               differ ? "FAIL" : "ok  ", ridges[f], differ, NRINGS, fits);
-        failures += differ != 0 || fits < NRINGS / 2;
     }
     free(start);
     free(p);
