@@ -11,6 +11,7 @@ c_tests = {
   'gop': 'c/test_gop.c',
   'pool': 'c/test_pool.c',
   'decode_threads': 'c/test_decode_threads.c',
+  'encode_threads': 'c/test_encode_threads.c',
   'pred_order': 'c/test_pred_order.c',
   'input_checks': 'c/test_input_checks.c',
   'fuzz_decode_replay': '../fuzz/replay_decode.c',

@@ -95,7 +95,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     }
     pass_result best = {0};
     double s = o->step > 0 ? o->step : SAC_PRED_DEFAULT_STEP;
-    pass_job job = {.a = a, .msg = msg, .o = o, .tu = tu, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents,
+    pass_job job = {.ctx = ctx, .pool = ctx->pool, .a = a, .msg = msg, .o = o, .tu = tu, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents,
                     .faces = faces, .ids = ids, .trav = trav, .frames = frames, .unit = unit, .recon = recon, .fits = fits};
     if (!targets) {
         err = sac__encode_pass(&job, o, s * unit, sac__pass_gop(o, s), 1, &best);

@@ -22,11 +22,14 @@ typedef struct pass_result {
     size_t bytes_header, bytes_grid, bytes_mesh, bytes_pframes, bytes_iframes;
 } pass_result;
 
-/* What every pass of one encode shares: the options and constants, the input as it is coded
+/* What every pass of one encode shares: the context (its pool runs the passes' frames; ctx
+ * NULL, pool NULL: one thread), the options and constants, the input as it is coded
  * (frames: t x n x 3 doubles; ids, trav: as for sac__encode_predictive, or NULL), and the
  * scratch: recon (t x n x 3) receives a pass's decoded frames, fits (t) each inter-coded
  * frame's fit choice; t_frame0 and t_code add up the passes' times. */
 typedef struct pass_job {
+    sac_context *ctx;
+    struct sac_pool *pool;
     const sac_allocator *a;
     sac_message *msg;
     const sac_encode_options *o;

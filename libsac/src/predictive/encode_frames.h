@@ -1,0 +1,44 @@
+/* encode_frames.h - one pass of the predictive encoder (encoder only): its state, shared by
+ * encode_pass.c (the header, GRID, frame 0, the set-up) and encode_frames.c (every frame
+ * after frame 0, in coding order, on the context's pool). */
+#ifndef SAC_PREDICTIVE_ENCODE_FRAMES_H
+#define SAC_PREDICTIVE_ENCODE_FRAMES_H
+
+#include "predictive/encode_pass.h"
+#include "predictive/gop.h"
+#include "predictive/grid.h"
+#include "predictive/postfilter.h"
+#include "predictive/predictive.h"
+
+/* One pass's state: the job, the options of this pass, the stream being written (w), the
+ * predictor and post-filter, the frame plan (plan, plan_pos as from sac__gop_plan), every
+ * frame's residual sizes (rabs, t x n: the contexts), whether the pass chooses its fits, and
+ * the post-filter's filtered anchors and one segment's frames. All of it is encode_pass.c's
+ * (pass_setup, pass_free). */
+typedef struct pass_state {
+    pass_job *j;
+    const sac_encode_options *o;
+    sac_writer w;
+    sac_pred_grid g;
+    double intra_step;
+    int choose;
+    sac_pred *p;
+    sac_postfilter *pf;
+    sac_gop_entry *plan;
+    uint32_t *plan_pos, *rabs;
+    double *alt; /* n x 3: a random-access frame coded from frame 0 */
+    double *fanchor, *fseg;
+    size_t anchors_done;
+} pass_state;
+
+/* Every frame after frame 0 (decoded in j->recon) in coding order, into ps->w, each
+ * segment's FILTER section after its last frame, then the filtered anchors into j->recon;
+ * the sections' sizes added to res. Inter-coded frames are predicted and quantized (phase 1,
+ * encode_frame.h) several at once on j->pool, a frame's candidate fits side by side, and
+ * range-coded (phase 2, choosing the smallest candidate) on the caller's thread in coding
+ * order: the stream and j->recon are the same for every pool size. Allocates its own
+ * scratch through j->a on the caller's thread only. Errors: a frame's (into j->msg), the
+ * progress callback's SAC_ERROR_CANCELLED, SAC_ERROR_OUT_OF_MEMORY. */
+sac_error sac__pass_frames(pass_state *ps, pass_result *res);
+
+#endif

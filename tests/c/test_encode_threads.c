@@ -1,0 +1,190 @@
+/* test_encode_threads.c - the predictive encoder on the context's pool: with 1, 2 and 7
+ * threads it writes the same bytes, the same reconstruction and the same statistics, for a
+ * fixed step with B-frames, mixed references, the temporal filter and I-frames; P-frames
+ * only; the rate control with both error targets (its every search: caps, vertex steps);
+ * and a rate target with the vertex steps. Each stream decodes to the encoder's
+ * reconstruction. A progress callback's cancel at a given frame stops every thread count
+ * there, with the same message; an encode starts no thread. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "sac.h"
+
+#define SIDE 14
+#define FRAMES 33
+
+/* A bumpy sheet under a travelling wave, twisting: SIDE x SIDE vertices. */
+static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
+{
+    const size_t n = SIDE * SIDE, m = 2 * (SIDE - 1) * (SIDE - 1);
+    uint32_t *F = malloc(3 * m * sizeof *F);
+    float *X = malloc(FRAMES * 3 * n * sizeof *X);
+    size_t j = 0;
+    for (uint32_t y = 0; y + 1 < SIDE; y++)
+        for (uint32_t x = 0; x + 1 < SIDE; x++) {
+            const uint32_t v = y * SIDE + x;
+            F[3 * j] = v, F[3 * j + 1] = v + 1, F[3 * j + 2] = v + SIDE, j++;
+            F[3 * j] = v + 1, F[3 * j + 1] = v + SIDE + 1, F[3 * j + 2] = v + SIDE, j++;
+        }
+    for (size_t f = 0; f < FRAMES; f++)
+        for (size_t v = 0; v < n; v++) {
+            const double u = (double)(v % SIDE) / SIDE, w = (double)(v / SIDE) / SIDE, t = 0.07 * (double)f;
+            const double c = cos(0.8 * t * u), s = sin(0.8 * t * u);
+            const double z = 0.15 * sin(6.0 * u - 2.0 * t) + 0.05 * cos(9.0 * w + t) + 0.02 * sin(31.0 * u * w);
+            float *p = X + 3 * (f * n + v);
+            p[0] = (float)u, p[1] = (float)(c * w - s * z), p[2] = (float)(s * w + c * z);
+        }
+    *faces_out = F, *ntris = m, *frames_out = X;
+}
+
+static sac_context *context(unsigned threads)
+{
+    sac_context_options o;
+    sac_context_options_init(&o);
+    o.backend = "cpu";
+    o.threads = threads;
+    sac_context *ctx = NULL;
+    CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a cpu context of %u threads", threads);
+    return ctx;
+}
+
+/* The process's threads (Linux: /proc/self/status), 0 where unknown. */
+static unsigned process_threads(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    unsigned t = 0;
+    while (f && fgets(line, sizeof line, f))
+        if (sscanf(line, "Threads: %u", &t) == 1) break;
+    if (f) fclose(f);
+    return t;
+}
+
+typedef struct result {
+    sac_error err;
+    void *data;
+    size_t size;
+    float *recon;
+    sac_encode_stats st;
+    char msg[256];
+} result;
+
+static size_t cancel_at = 0; /* the progress callback cancels once this many frames are done (0: never) */
+static int progress(void *user, size_t done, size_t total)
+{
+    (void)user, (void)total;
+    return cancel_at && done >= cancel_at;
+}
+
+static result encode(sac_context *ctx, const sac_encode_options *o, size_t n, size_t m, const uint32_t *F, const float *X)
+{
+    result r;
+    memset(&r, 0, sizeof r);
+    r.recon = malloc(FRAMES * 3 * n * sizeof *r.recon);
+    memset(&r.st, 0, sizeof r.st);
+    r.st.struct_size = sizeof r.st;
+    const unsigned before = process_threads();
+    r.err = sac_encode(ctx, o, n, m, FRAMES, F, X, &r.data, &r.size, r.recon, &r.st);
+    CHECK(process_threads() == before, "the encode left %u threads running, %u before", process_threads(), before);
+    if (r.err != SAC_OK) sac_context_last_error(ctx, r.msg, sizeof r.msg);
+    return r;
+}
+
+/* Encodes with o on 1, 2 and 7 threads; every output must be the 1-thread one's. */
+static void check_case(const char *what, const sac_encode_options *o, size_t n, size_t m, const uint32_t *F,
+                       const float *X, sac_context *const ctx[3], const unsigned threads[3])
+{
+    result ref = encode(ctx[0], o, n, m, F, X);
+    CHECK(ref.err == SAC_OK, "%s: encode on 1 thread (%s)", what, ref.msg);
+    if (ref.err != SAC_OK) return;
+    printf("%s: %zu bytes, %u passes, step %g\n", what, ref.size, ref.st.rate_iterations, ref.st.step);
+    /* the stream decodes to the encoder's reconstruction */
+    float *dec = malloc(FRAMES * 3 * n * sizeof *dec);
+    const sac_error de = sac_decode(ctx[0], ref.data, ref.size, dec, FRAMES * 3 * n, NULL, 0);
+    CHECK(de == SAC_OK, "%s: decode (%d)", what, de);
+    if (de == SAC_OK)
+        CHECK(memcmp(dec, ref.recon, FRAMES * 3 * n * sizeof *dec) == 0, "%s: the decoded frames are not the reconstruction", what);
+    free(dec);
+    for (int k = 1; k < 3; k++) {
+        result r = encode(ctx[k], o, n, m, F, X);
+        CHECK(r.err == SAC_OK, "%s: encode on %u threads (%s)", what, threads[k], r.msg);
+        if (r.err == SAC_OK) {
+            CHECK(r.size == ref.size && memcmp(r.data, ref.data, r.size) == 0, "%s, %u threads: %zu bytes, not the 1-thread stream (%zu)",
+                  what, threads[k], r.size, ref.size);
+            CHECK(memcmp(r.recon, ref.recon, FRAMES * 3 * n * sizeof *r.recon) == 0, "%s, %u threads: another reconstruction", what,
+                  threads[k]);
+            CHECK(r.st.rate_iterations == ref.st.rate_iterations && r.st.step == ref.st.step && r.st.kg == ref.st.kg &&
+                      r.st.sted == ref.st.sted && r.st.bytes_pframes == ref.st.bytes_pframes &&
+                      r.st.bytes_iframes == ref.st.bytes_iframes,
+                  "%s, %u threads: other statistics (%u passes, step %g; 1 thread: %u, %g)", what, threads[k],
+                  r.st.rate_iterations, r.st.step, ref.st.rate_iterations, ref.st.step);
+        }
+        sac_free(ctx[k], r.data);
+        free(r.recon);
+    }
+    sac_free(ctx[0], ref.data);
+    free(ref.recon);
+}
+
+int main(void)
+{
+    uint32_t *F;
+    size_t m;
+    float *X;
+    make_sheet(&F, &m, &X);
+    const size_t n = SIDE * SIDE;
+    const unsigned threads[3] = {1, 2, 7};
+    sac_context *ctx[3] = {context(1), context(2), context(7)};
+    if (!ctx[0] || !ctx[1] || !ctx[2]) return 1;
+
+    sac_encode_options o;
+    sac_encode_options_init(&o);
+    o.step = 0.05;
+    o.gop = 8;
+    o.iframe_period = 16;
+    o.temporal_filter = 1;
+    check_case("step 0.05: B-frames, 8 mixed references, the filter, I-frames every 16", &o, n, m, F, X, ctx, threads);
+
+    sac_encode_options_init(&o);
+    o.step = 0.03;
+    o.gop = 1;
+    o.mixed_refs = 0;
+    check_case("step 0.03: P-frames only, no mix", &o, n, m, F, X, ctx, threads);
+
+    sac_encode_options_init(&o);
+    o.target_sted = 0.02;
+    o.target_kg = 0.5;
+    o.reorder = 1;
+    check_case("target_sted 0.02 and target_kg 0.5 (every search), reordered", &o, n, m, F, X, ctx, threads);
+
+    sac_encode_options_init(&o);
+    o.target_bpvf = 6;
+    o.vertex_steps = 1;
+    o.gop = 4;
+    check_case("target_bpvf 6, vertex steps, groups of 4", &o, n, m, F, X, ctx, threads);
+
+    /* a cancel stops every thread count at the same frame, with the same message, and
+     * writes nothing */
+    sac_encode_options_init(&o);
+    o.step = 0.05;
+    o.progress = progress;
+    cancel_at = 11;
+    char first[256] = "";
+    for (int k = 0; k < 3; k++) {
+        result r = encode(ctx[k], &o, n, m, F, X);
+        CHECK(r.err == SAC_ERROR_CANCELLED && r.data == NULL, "cancel on %u threads: %d", threads[k], r.err);
+        CHECK(strstr(r.msg, "cancelled") != NULL, "cancel on %u threads: message '%s'", threads[k], r.msg);
+        if (k == 0) memcpy(first, r.msg, sizeof first);
+        else CHECK(strcmp(first, r.msg) == 0, "cancel on %u threads: '%s', on 1: '%s'", threads[k], r.msg, first);
+        sac_free(ctx[k], r.data);
+        free(r.recon);
+    }
+    cancel_at = 0;
+
+    for (int k = 0; k < 3; k++) sac_context_destroy(ctx[k]);
+    free(F);
+    free(X);
+    return failures != 0;
+}
