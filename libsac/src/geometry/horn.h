@@ -7,15 +7,19 @@
  * bound is the root itself, so the loop ends early (this is a guard). */
 #define SAC_HORN_MAX_NEWTON 30
 
-/* U (row-major, det +1): the rotation that maximizes trace(U^T H), as sac__polar3's U of H to
- * rounding. The largest eigenvalue of Horn's symmetric 4x4 matrix N(H) is found by Newton
+/* U (row-major, det +1): the rotation that maximizes trace(U^T H), sac__polar3's U of H to
+ * about eps kappa^2 (kappa: H's largest singular value over the smallest sum of two, signed;
+ * polar's error grows as eps kappa), so the two differ on thin rings and must never be mixed
+ * within one stream. The largest eigenvalue of Horn's symmetric 4x4 matrix N(H) is found by Newton
  * steps on its characteristic polynomial lambda^4 - 2 |H|^2 lambda^2 - 8 det(H) lambda +
  * det N, from bound (an upper bound on it, such as sqrt(sum w |p - pc|^2 sum w |q - qc|^2); a
  * bound that is not positive or exceeds sqrt(3) |H|_F is replaced by the latter); the
  * eigenvector is the column of largest diagonal of the adjugate of N - lambda I. Only
  * + - * / and comparisons, in a fixed order, so every IEEE double device gives the same U.
  * Where H is zero or not finite, or the largest eigenvalue is (nearly) double (collinear
- * points), U comes from sac__polar3_rotation and its flags are returned; else 0. */
+ * points: Newton stalls about sqrt(eps) from a double root, so about half of exactly collinear
+ * rings pass this test and keep Horn's U, which maps their line to about 1e-7), U comes from
+ * sac__polar3_rotation and its flags are returned; else 0. */
 unsigned sac__rotation_horn(const double H[9], double bound, double U[9]);
 
 #endif

@@ -70,38 +70,64 @@ static void ridge_solve(int horn, double ridge, double H[9], double P[9], double
     for (int i = 0; i < 9; i++) J[i] = A[i];
 }
 
-/* SAC_FIT_ARITH_HORN: one pass over the points for H, the scatter P (6 sums: it is symmetric)
- * and the bound of Horn's eigenvalue. */
-static int local_fit_horn(size_t count, const double *p, const double *q, const double *w, double ridge,
-                          const double pc[3], const double qc[3], double J[9])
+void sac__local_fit_prepare(size_t count, const double *q, const double *w, sac_fit_ring *ring)
 {
-    double H[9] = {0}, S[6] = {0}, gb = 0; /* S: P's xx yy zz xy xz yz */
+    ring->count = count;
+    ring->q = q;
+    ring->w = w;
+    if (count < 3 || count > SAC_LOCAL_FIT_MAX_POINTS) return;
+    /* the same operations, in the same order, as centroids() and local_fit_horn's loop did on q */
+    double wsum = 0, qc[3] = {0, 0, 0};
     for (size_t i = 0; i < count; i++) {
-        const double *a = p + 3 * i, *b = q + 3 * i;
+        wsum += w[i];
+        for (int r = 0; r < 3; r++) qc[r] += w[i] * q[3 * i + (size_t)r];
+    }
+    ring->inv = 1.0 / wsum;
+    for (int r = 0; r < 3; r++) ring->qc[r] = qc[r] * ring->inv;
+    double gb = 0;
+    for (size_t i = 0; i < count; i++) {
+        const double *b = q + 3 * i;
+        const double db[3] = {b[0] - ring->qc[0], b[1] - ring->qc[1], b[2] - ring->qc[2]};
+        double *wb = ring->wb + 3 * i;
+        for (int r = 0; r < 3; r++) wb[r] = w[i] * db[r];
+        gb += wb[0] * db[0] + wb[1] * db[1] + wb[2] * db[2];
+    }
+    ring->gb = gb;
+}
+
+/* SAC_FIT_ARITH_HORN: one pass over the reference points for H, the scatter P (6 sums: it is
+ * symmetric); the bound of Horn's eigenvalue from P's trace and the ring's gb. */
+static int local_fit_horn(const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double J[9])
+{
+    const size_t count = ring->count;
+    const double *w = ring->w;
+    for (int r = 0; r < 3; r++) pc[r] = 0;
+    for (size_t i = 0; i < count; i++)
+        for (int r = 0; r < 3; r++) pc[r] += w[i] * p[3 * i + (size_t)r];
+    for (int r = 0; r < 3; r++) pc[r] *= ring->inv;
+    double H[9] = {0}, S[6] = {0}; /* S: P's xx yy zz xy xz yz */
+    for (size_t i = 0; i < count; i++) {
+        const double *a = p + 3 * i, *wb = ring->wb + 3 * i;
         const double da[3] = {a[0] - pc[0], a[1] - pc[1], a[2] - pc[2]};
-        const double db[3] = {b[0] - qc[0], b[1] - qc[1], b[2] - qc[2]};
-        const double wb[3] = {w[i] * db[0], w[i] * db[1], w[i] * db[2]};
         const double wa[3] = {w[i] * da[0], w[i] * da[1], w[i] * da[2]};
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++) H[3 * r + c] += wb[r] * da[c];
         S[0] += wa[0] * da[0], S[1] += wa[1] * da[1], S[2] += wa[2] * da[2];
         S[3] += wa[0] * da[1], S[4] += wa[0] * da[2], S[5] += wa[1] * da[2];
-        gb += wb[0] * db[0] + wb[1] * db[1] + wb[2] * db[2];
     }
     const double ga = S[0] + S[1] + S[2]; /* sqrt(ga gb) bounds Horn's eigenvalue (Cauchy-Schwarz) */
-    if (sac__rotation_horn(H, sqrt(ga * gb), J) & SAC_POLAR_NONFINITE) return 0;
+    if (sac__rotation_horn(H, sqrt(ga * ring->gb), J) & SAC_POLAR_NONFINITE) return 0;
     if (!(ridge > 0)) return 1;
     double P[9] = {S[0], S[3], S[4], S[3], S[1], S[5], S[4], S[5], S[2]};
     ridge_solve(1, ridge, H, P, J);
     return 1;
 }
 
-int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const double *q, const double *w, double ridge,
-                   double pc[3], double qc[3], double J[9])
+/* SAC_FIT_ARITH_POLAR (formats 1.x): H in one pass and P in a second, the rotation by sac__polar3. */
+static int local_fit_polar(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
+                           double qc[3], double J[9])
 {
-    if (count < 3) return 0;
     centroids(count, p, q, w, pc, qc);
-    if (arith == SAC_FIT_ARITH_HORN) return local_fit_horn(count, p, q, w, ridge, pc, qc, J);
     double H[9] = {0}; /* sum w (q - qc)(p - pc)^T: its rotation factor maps p-offsets to q-offsets */
     for (size_t i = 0; i < count; i++) {
         const double *a = p + 3 * i, *b = q + 3 * i;
@@ -120,4 +146,26 @@ int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const dou
     }
     ridge_solve(0, ridge, H, P, J);
     return 1;
+}
+
+int sac__local_fit_from(sac_fit_arith arith, const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double qc[3],
+                        double J[9])
+{
+    if (ring->count < 3) return 0;
+    if (arith != SAC_FIT_ARITH_HORN) return local_fit_polar(ring->count, p, ring->q, ring->w, ridge, pc, qc, J);
+    for (int r = 0; r < 3; r++) qc[r] = ring->qc[r];
+    return local_fit_horn(ring, p, ridge, pc, J);
+}
+
+int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const double *q, const double *w, double ridge,
+                   double pc[3], double qc[3], double J[9])
+{
+    if (count < 3) return 0;
+    if (arith != SAC_FIT_ARITH_HORN || count > SAC_LOCAL_FIT_MAX_POINTS) {
+        if (arith == SAC_FIT_ARITH_HORN) return 0; /* the format's rings hold at most 16 points */
+        return local_fit_polar(count, p, q, w, ridge, pc, qc, J);
+    }
+    sac_fit_ring ring;
+    sac__local_fit_prepare(count, q, w, &ring);
+    return sac__local_fit_from(arith, &ring, p, ridge, pc, qc, J);
 }

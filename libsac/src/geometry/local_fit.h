@@ -17,16 +17,32 @@ typedef enum sac_fit_arith {
 /* count points p[i] (reference frame) and q[i] (this frame), 3 doubles each, weights w[i] > 0:
  * the weighted centroids pc and qc and the 3x3 map J (row-major) with q - qc ~ J (p - pc).
  * ridge = 0: J = R, the rotation factor of the polar decomposition of
- * H = sum w (q - qc)(p - pc)^T (in arith's arithmetic: both give R to about 1e-12). ridge = k > 0: J = (H + lambda R)(P + lambda I)^-1 with
+ * H = sum w (q - qc)(p - pc)^T (in arith's arithmetic: the two agree to about eps kappa^2, geometry/horn.h). ridge = k > 0: J = (H + lambda R)(P + lambda I)^-1 with
  * P = sum w (p - pc)(p - pc)^T and lambda = k trace(P) / 3, the least-squares affine map
  * with a ridge toward R; J = R where P + lambda I is singular, or where that map's Frobenius
  * norm is not at most sqrt(3) SAC_LOCAL_FIT_MAX_STRETCH (a collapsed reference ring; or
- * non-finite). Returns 0 (J unset) with fewer than 3 points or a non-finite H. */
+ * non-finite). Returns 0 (J unset) with fewer than 3 points or a non-finite H, and in the HORN
+ * arithmetic with more than SAC_LOCAL_FIT_MAX_POINTS. */
 #define SAC_LOCAL_FIT_MAX_STRETCH 4.0
 /* M = A^-1 for a symmetric 3 x 3 A by cofactors (row-major; M[i] = cofactor / det, det by
  * the first row); 0 (M unset) where det is not positive and finite. */
 int sac__inverse3(const double A[9], double M[9]);
 int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
                    double qc[3], double J[9]);
+
+/* The part of sac__local_fit that depends on the points q and weights w alone, for fits of one
+ * ring from several reference frames (a B-frame's two, a mix's up to 18): prepared once, each
+ * sac__local_fit_from then gives exactly sac__local_fit's pc, qc, J and result. q and w must
+ * outlive the ring's use; count <= SAC_LOCAL_FIT_MAX_POINTS. */
+#define SAC_LOCAL_FIT_MAX_POINTS 16
+typedef struct sac_fit_ring {
+    size_t count;
+    const double *q, *w;
+    double inv, qc[3], gb;                         /* 1 / sum w; the centroid; sum w |q - qc|^2 */
+    double wb[3 * SAC_LOCAL_FIT_MAX_POINTS];       /* w_i (q_i - qc) */
+} sac_fit_ring;
+void sac__local_fit_prepare(size_t count, const double *q, const double *w, sac_fit_ring *ring);
+int sac__local_fit_from(sac_fit_arith arith, const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double qc[3],
+                        double J[9]);
 
 #endif

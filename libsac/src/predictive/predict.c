@@ -66,17 +66,20 @@ static void fit_apply(const double pc[3], const double qc[3], const double J[9],
  * 16 decoded vertices averages out their quantization noise, which a single triangle's
  * deformation gradient amplifies. Fits 1..3: an affine map with a ridge toward the rigid one,
  * which follows the stretch and shear of skin over joints that a rigid fit cannot, while the
- * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. count,
- * b, w: the ring in this frame (ring_current, computed once for both of a B-frame's
- * references). Returns 0 with fewer than 3 points. */
-static int predict_fit(const sac_pred *p, size_t k, const double *ref, size_t count, const double b[3 * MAX_RING],
-                       const double w[MAX_RING], double pred[3])
+ * ridge keeps the direction the (nearly flat) ring does not span, its normal, rigid. ring:
+ * the ring in this frame (ring_current, prepared once for both of a B-frame's references).
+ * Returns 0 with fewer than 3 points. */
+#if MAX_RING > SAC_LOCAL_FIT_MAX_POINTS
+#error "a ring holds more points than a prepared fit"
+#endif
+
+static int predict_fit(const sac_pred *p, size_t k, const double *ref, const sac_fit_ring *ring, double pred[3])
 {
     double a[3 * MAX_RING], pc[3], qc[3], J[9];
-    if (count < 3) return 0;
+    if (ring->count < 3) return 0;
     ring_ref(p, k, ref, a);
     const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
-    if (!sac__local_fit(p->arith, count, a, b, w, fit_ridge[fit], pc, qc, J)) return 0;
+    if (!sac__local_fit_from(p->arith, ring, a, fit_ridge[fit], pc, qc, J)) return 0;
     fit_apply(pc, qc, J, ref + 3 * (size_t)p->order[k], pred);
     return 1;
 }
@@ -118,6 +121,8 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
     double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], sw[MAX_RING];
     ring_current(p, k, b, w);
     for (size_t i = 0; i < count; i++) sw[i] = sqrt(w[i]);
+    sac_fit_ring ring;
+    sac__local_fit_prepare(count, b, w, &ring);
     const unsigned fit = rf->fit < SAC_PRED_FITS ? rf->fit : 0;
     const uint32_t v = p->order[k];
     double P[MIX_REFS][3], E[MIX_REFS][3 * MAX_RING], pr[MIX_REFS];
@@ -126,7 +131,7 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
         const double *ref = refs[j];
         ring_ref(p, k, ref, a);
         double pc[3], qc[3], J[9];
-        if (!sac__local_fit(p->arith, count, a, b, w, fit_ridge[fit], pc, qc, J)) {
+        if (!sac__local_fit_from(p->arith, &ring, a, fit_ridge[fit], pc, qc, J)) {
             if (j < fixed) return 0;
             continue;
         }
@@ -171,8 +176,9 @@ void sac__pred_predict(const sac_pred *p, size_t k, double pred[3])
     const uint32_t v = p->order[k];
     double pa[3], pb[3];
     double b[3 * MAX_RING], w[MAX_RING]; /* the ring in this frame, once for both references */
-    const size_t count = ring_current(p, k, b, w);
-    if (predict_fit(p, k, rf->a, count, b, w, pa) && predict_fit(p, k, rf->b, count, b, w, pb)) {
+    sac_fit_ring ring;
+    sac__local_fit_prepare(ring_current(p, k, b, w), b, w, &ring);
+    if (predict_fit(p, k, rf->a, &ring, pa) && predict_fit(p, k, rf->b, &ring, pb)) {
         for (int r = 0; r < 3; r++) pred[r] = (1 - rf->alpha) * pa[r] + rf->alpha * pb[r];
         return;
     }
@@ -186,8 +192,9 @@ static void predict_from(const sac_pred *p, size_t k, const double *ref, const d
     const uint32_t v = p->order[k];
     const double *pv = ref + 3 * (size_t)v;
     double b[3 * MAX_RING], w[MAX_RING];
-    const size_t count = ring_current(p, k, b, w);
-    if (predict_fit(p, k, ref, count, b, w, pred)) return;
+    sac_fit_ring ring;
+    sac__local_fit_prepare(ring_current(p, k, b, w), b, w, &ring);
+    if (predict_fit(p, k, ref, &ring, pred)) return;
     double acc[3] = {0, 0, 0};
     int cnt = 0;
     for (uint32_t i = p->cand_start[k]; i < p->cand_start[k + 1]; i++) {
