@@ -5,7 +5,7 @@
                                   [--large-size 464] [--large-frames 16] [--large-step 0.02]
                                   [--large-target] [--data DIR]
                                   [--decode-speed 0,1,2,3] [--order free|kept]
-    python3 bench/decode_speed.py --tables OUT.json [--clock cpu]
+    python3 bench/decode_speed.py --tables OUT.json [--clock cpu] [--against BASE.json]
 
 For every clip it decodes the same frames with each method, in one process, and prints the
 time per frame (ms) and per vertex and frame (ns), the best of --repeat whole-clip decodes,
@@ -52,6 +52,10 @@ that the levels and Draco share the machine's state; each level is a row (its cl
 over libsac's. Without it, one stream per clip with the encoder's default, each method's
 repetitions in a row (as before). --order kept codes with reorder=False (the order kept)
 instead of order-free; grid keeps its own options.
+
+--tables OUT.json --against BASE.json prints, for the clips (and levels) of OUT's rows that
+BASE's rows have too, libsac's rate and error in each and OUT's bpvf over BASE's (e.g. one
+library version against another, each run with its own SAC_LIBRARY).
 
 libsac's streams are cached (encoding at the target takes minutes): --cache (default
 ~/.cache/libsac-bench/decode_speed or $XDG_CACHE_HOME/libsac-bench/decode_speed), one file per
@@ -148,10 +152,12 @@ def libsac_stream(name, faces, frames, options, a):
     seconds = time.perf_counter() - t0
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, data=np.frombuffer(res.data, np.uint8), vertex_map=res.stats["vertex_map"])
+    vmap = res.stats.get("vertex_map")  # absent where the order is kept: the input's own
+    vmap = np.arange(frames.shape[1], dtype=np.uint32) if vmap is None else vmap
+    np.savez(tmp, data=np.frombuffer(res.data, np.uint8), vertex_map=vmap)
     os.replace(tmp, path)
     print("decode_speed: %s: encoded in %.0f s, cached as %s" % (name, seconds, path), flush=True)
-    return res.data, res.stats["vertex_map"], seconds
+    return res.data, vmap, seconds
 
 
 # ---- timing ------------------------------------------------------------------------------------
@@ -471,6 +477,25 @@ def levels_table(rows, clock):
     return "\n".join(lines)
 
 
+def against_table(rows, base_rows, names):
+    """libsac's rate and error in `rows` against `base_rows` (names: their two labels), matched
+    by clip and decode_speed level (a row without one: level 0, the default), with the bpvf
+    ratio rows / base; clips in only one are left out."""
+    def key(r):
+        return r["clip"].split(" ds=")[0], r.get("decode_speed", 0)
+    base = {key(r): r for r in base_rows}
+    lines = ["libsac's rate, %s against %s: bpvf (STED, KG %%) and the bpvf ratio:" % (names[0], names[1]), "",
+             "| clip | options | %s | %s | bpvf ratio |" % (names[1], names[0]), "|---|---|---|---|---|"]
+    for r in rows:
+        b = base.get(key(r))
+        if b is None:
+            continue
+        cells = ["%.4f (%.4f, %.3f)" % (x["sac"]["bpvf"], x["sac"]["sted"], x["sac"]["kg"]) for x in (b, r)]
+        lines.append("| %s | %s | %s | %s | %.4f |" % (r["clip"], r["options"], cells[0], cells[1],
+                                                      r["sac"]["bpvf"] / b["sac"]["bpvf"]))
+    return "\n".join(lines)
+
+
 def parse_levels(text):
     """--decode-speed's comma-separated levels, each an int in 0..3, no repeats; [] for ''."""
     levels = []
@@ -497,14 +522,26 @@ def main(argv=None):
     ap.add_argument("--fresh", action="store_true", help="encode libsac's streams again (replacing the cache)")
     ap.add_argument("--clock", default="wall", choices=("wall", "cpu"), help="the tables' time (default wall)")
     ap.add_argument("--tables", default="", metavar="JSON", help="only print the tables of a --json file")
+    ap.add_argument("--against", default="", metavar="BASE_JSON",
+                    help="with --tables: libsac's bpvf in that run against this saved run's, clip by clip")
     ap.add_argument("--decode-speed", default="", metavar="LEVELS",
                     help="code and time each clip at these decode_speed levels, e.g. 0,1,2,3 (default: the "
                          "encoder's default only)")
     ap.add_argument("--order", default="free", choices=("free", "kept"),
                     help="the animations' libsac coding: order-free (reorder=True, default) or the order kept")
     a = ap.parse_args(argv)
+    if a.against and not a.tables:
+        ap.error("--against goes with --tables")
     if a.tables:
-        print(tables(json.loads(pathlib.Path(a.tables).read_text())["rows"], a.clock))
+        run = json.loads(pathlib.Path(a.tables).read_text())
+        if not a.against:
+            print(tables(run["rows"], a.clock))
+            return
+        base = json.loads(pathlib.Path(a.against).read_text())
+        names = ["%s (libsac %s%s)" % (path, r["meta"].get("sac_version", "?"),
+                                       ", " + r["meta"]["sac_library"] if r["meta"].get("sac_library") else "")
+                 for r, path in ((run, a.tables), (base, a.against))]
+        print(against_table(run["rows"], base["rows"], names))
         return
     if a.repeat < 1 or a.frames < 0 or a.large_size < 2 or a.large_frames < 1 or a.large_step <= 0:
         ap.error("--repeat, --large-size, --large-frames and --large-step must be positive, --frames >= 0")
