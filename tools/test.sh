@@ -40,20 +40,23 @@ LD_PRELOAD="$(clang -print-file-name=libclang_rt.asan-x86_64.so)" ASAN_OPTIONS=d
   tests/python/test_input_checks.py tests/python/test_gop.py tests/python/test_fits.py tests/python/test_reorder.py \
   tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py tests/python/test_vertex_steps.py tests/python/test_threads.py \
   -k "not rate_control and not error_targets and not papers_own_sted and not cost_fewer_bits_at_the_same_sted and not chooses_the_group_size"
-echo "== sanitizers: ThreadSanitizer (clang, build-tsan): the pool's and the threaded decoder's C tests"
-# Only their two targets are built (the internal library and them); about 2 minutes with the build.
+echo "== sanitizers: ThreadSanitizer (clang, build-tsan): the pool's, the threaded decoder's and the threaded encoder's C tests"
+# Only their three targets are built (the internal library and them); about 2 minutes with the build
+# (test_encode_threads: 8 s under TSan on the 2-core machine).
 if [ ! -f build-tsan/build.ninja ]; then
   CC=clang meson setup build-tsan -Db_sanitize=thread -Db_lundef=false --buildtype=debugoptimized >/dev/null
 fi
-ninja -C build-tsan tests/test_pool tests/test_decode_threads >/dev/null
+ninja -C build-tsan tests/test_pool tests/test_decode_threads tests/test_encode_threads >/dev/null
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/test_pool
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/test_decode_threads
+TSAN_OPTIONS=halt_on_error=1 timeout 300 build-tsan/tests/test_encode_threads
 echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the three slowest under valgrind; --fair-sched for the pool's threads)"
 # Excluded: codec (its every-prefix loop, ~7 min under valgrind; test_golden decodes every
 # prefix of two streams instead), spectral (~3 min of eigen solves), opencl_* (PoCL compiles
 # kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp), decode_threads
-# (four encodes; it runs under ASan above, and the pool's own test, pool, runs here).
-vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads')
+# (four encodes; it runs under ASan above, and the pool's own test, pool, runs here), encode_threads
+# (three rate-control searches on three thread counts; it runs under ASan and TSan above).
+vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads|encode_threads')
 OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
   --wrap="valgrind --fair-sched=yes --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tools/valgrind-pocl.supp" \
   $vg_tests
