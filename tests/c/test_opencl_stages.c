@@ -226,7 +226,7 @@ static void test_postfilter(int *failures, sac_context *cl_ctx)
             for (int r = 0; r < 3; r++) x[3 * n + 3 * (size_t)ring[i] + (size_t)r] = 0.25;
     const double *cur = x, *ncur = x + 7 * 3 * n, *refs[6], *nrefs[6];
     for (int j = 0; j < 6; j++) refs[j] = x + (size_t)(1 + j) * 3 * n, nrefs[j] = x + (size_t)(8 + j) * 3 * n;
-    const sac_backend_filter_mesh mesh = {n, start, ring};
+    const sac_backend_filter_mesh mesh = {n, start, ring, 2};
     sac_context *c1 = NULL, *c2 = NULL;
     sac_context_options o;
     sac_context_options_init(&o);

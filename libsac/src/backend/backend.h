@@ -46,7 +46,20 @@ typedef struct sac_backend_paper_stats {
 typedef struct sac_backend_filter_mesh {
     size_t n;
     const uint32_t *start, *ring;
+    size_t frames; /* the most frames of a segment (its gop + 1), for a whole pass's scratch */
 } sac_backend_filter_mesh;
+
+/* One decoder pass of the post-filter over a segment (predictive/postfilter.c): targets
+ * t = 1 .. len (the segment's frame a + t), each from the nw[t - 1] frames src[win[t - 1][j]]
+ * of its window; kappa[t - 1] its strength (0: dst[t - 1] = src[t] as it is). */
+typedef struct sac_backend_filter_pass {
+    size_t len;
+    const double *const *src, *const *nsrc; /* len + 1 frames (n x 3) and their normals */
+    const unsigned *kappa;
+    const size_t *nw;
+    const uint8_t (*win)[6];
+    double *const *dst; /* len outputs, none of them a src */
+} sac_backend_filter_pass;
 
 typedef struct sac_backend_paper sac_backend_paper;
 typedef struct sac_backend_filter sac_backend_filter;
@@ -87,6 +100,9 @@ typedef struct sac_backend {
      * (normals nrefs), all n x 3. */
     sac_error (*postfilter_estimate)(sac_backend_filter *st, sac_message *msg, const double *cur, const double *ncur,
                                      const double *const *refs, const double *const *nrefs, size_t k, double *est);
+    /* Optional (NULL: postfilter.c runs postfilter_estimate per target): a whole decoder pass,
+     * the same bits as postfilter_estimate per target followed by the strength's blend. */
+    void (*postfilter_pass)(sac_backend_filter *st, const sac_backend_filter_pass *pass);
     void (*filter_destroy)(sac_backend_filter *st);
 } sac_backend;
 

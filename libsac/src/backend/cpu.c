@@ -128,6 +128,7 @@ struct sac_backend_filter {
     const sac_allocator *a;
     struct sac_pool *pool;
     sac_backend_filter_mesh mesh;
+    unsigned char *scratch; /* sac__postfilter_pass_scratch(mesh.frames) bytes per worker of pool */
 };
 
 sac_error sac__cpu_filter_create(const sac_allocator *a, sac_message *msg, struct sac_pool *pool,
@@ -139,6 +140,12 @@ sac_error sac__cpu_filter_create(const sac_allocator *a, sac_message *msg, struc
     st->a = a;
     st->pool = pool;
     st->mesh = *mesh;
+    st->scratch = sac__alloc(a, sac__pool_threads(pool), sac__postfilter_pass_scratch(mesh->frames));
+    if (!st->scratch) {
+        sac__free(a, st);
+        *out = NULL;
+        return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+    }
     return SAC_OK;
 }
 
@@ -178,9 +185,29 @@ static sac_error cpu_postfilter_estimate(sac_backend_filter *st, sac_message *ms
     return SAC_OK;
 }
 
+typedef struct pass_job {
+    sac_backend_filter *st;
+    const sac_backend_filter_pass *pass;
+} pass_job;
+
+static void pass_chunk(void *arg, size_t i, unsigned worker)
+{
+    const pass_job *j = arg;
+    const size_t n = j->st->mesh.n, v0 = i * FILTER_CHUNK, v1 = v0 + FILTER_CHUNK < n ? v0 + FILTER_CHUNK : n;
+    sac__postfilter_pass_range(&j->st->mesh, v0, v1, j->pass, j->st->scratch + (size_t)worker * sac__postfilter_pass_scratch(j->st->mesh.frames));
+}
+
+static void cpu_postfilter_pass(sac_backend_filter *st, const sac_backend_filter_pass *pass)
+{
+    pass_job job = {st, pass};
+    sac__pool_for(st->pool, (st->mesh.n + FILTER_CHUNK - 1) / FILTER_CHUNK, pass_chunk, &job);
+}
+
 static void cpu_filter_destroy(sac_backend_filter *st)
 {
-    if (st) sac__free(st->a, st);
+    if (!st) return;
+    sac__free(st->a, st->scratch);
+    sac__free(st->a, st);
 }
 
 const sac_backend sac__backend_cpu = {
@@ -197,5 +224,6 @@ const sac_backend sac__backend_cpu = {
 #endif
     .filter_create = cpu_filter_create,
     .postfilter_estimate = cpu_postfilter_estimate,
+    .postfilter_pass = cpu_postfilter_pass,
     .filter_destroy = cpu_filter_destroy,
 };

@@ -617,6 +617,8 @@ size_t sac_decoder_estimate_memory(const sac_stream_info *info, unsigned threads
     bytes += n * (slots * (24 + 4) + hist * 24 + 4 * hist / n); /* the slots and the history */
     bytes += (double)sac__pred_bytes(info->nverts, info->ntris);                     /* the plan */
     bytes += filter * n * (4 + 4 * SAC_POSTFILTER_RING + (gop + 1) * 24 + gop * 24 + 24 + gop * 24); /* the filter */
+    /* its passes' scratch per thread (and the creation's own while bound to the context's) */
+    bytes += filter * (double)(threads + 1) * (double)sac__postfilter_pass_scratch((size_t)gop + 1);
     bytes += (double)sac__dec_pred_alloc_bytes(info->nverts, (unsigned)gop, threads);
     bytes += 96 * n + 16 * m + 32 * t + 160 * 1024;   /* temporaries and structs */
     return bytes >= (double)SIZE_MAX ? SIZE_MAX : (size_t)bytes;

@@ -91,7 +91,7 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     pf->be = &sac__backend_cpu;
     pf->be_state = pf->cpu_state = NULL;
     pf->fallback.text[0] = 0;
-    const sac_backend_filter_mesh mesh = {n, pf->start, pf->ring};
+    const sac_backend_filter_mesh mesh = {n, pf->start, pf->ring, (size_t)gop + 1};
     sac_error err = sac__cpu_filter_create(a, msg, NULL, &mesh, &pf->be_state);
     if (err != SAC_OK) {
         sac__postfilter_destroy(pf);
@@ -103,10 +103,11 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
 
 sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message *msg)
 {
-    const sac_backend_filter_mesh mesh = {pf->n, pf->start, pf->ring};
+    const sac_backend_filter_mesh mesh = {pf->n, pf->start, pf->ring, (size_t)pf->gop + 1};
     sac_backend_filter *st = NULL, *cpu = NULL;
     sac_error err = ctx->be->filter_create(ctx, msg, &mesh, &st);
-    if (err == SAC_OK) err = sac__backend_cpu.filter_create(ctx, msg, &mesh, &cpu);
+    /* another table falls back to the C reference, which then needs a state of its own */
+    if (err == SAC_OK && ctx->be != &sac__backend_cpu) err = sac__backend_cpu.filter_create(ctx, msg, &mesh, &cpu);
     if (err != SAC_OK) {
         if (st) ctx->be->filter_destroy(st);
         return err;
@@ -116,10 +117,6 @@ sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message
     pf->be = ctx->be;
     pf->be_state = st;
     pf->cpu_state = cpu;
-    if (pf->be == &sac__backend_cpu) { /* the C reference needs no fallback */
-        sac__backend_cpu.filter_destroy(cpu);
-        pf->cpu_state = NULL;
-    }
     return SAC_OK;
 }
 
@@ -218,6 +215,106 @@ static int ring_fit(const sac_backend_filter_mesh *pf, size_t v, const double *p
     return 1;
 }
 
+/* The half of ring_fit that the ring in frame p (normal np at v) alone decides, kept for every
+ * target frame it serves: the offsets da_i = p_i - pc, p_v - pc, lambda and
+ * M = (P + lambda np np^T)^-1, each by ring_fit's operations in ring_fit's order. */
+typedef struct ring_source {
+    int ok; /* 0: no fit from this frame (fewer than 3 neighbours, a singular system) */
+    double dx[3], lambda, M[9], da[3 * SAC_POSTFILTER_RING];
+} ring_source;
+
+static void source_prepare(const sac_backend_filter_mesh *pf, size_t v, const double *p, const double np[3], ring_source *s)
+{
+    const uint32_t r0 = pf->start[v], count = pf->start[v + 1] - r0;
+    s->ok = 0;
+    if (count < 3) return;
+    double a[3 * SAC_POSTFILTER_RING], pc[3] = {0, 0, 0};
+    for (uint32_t i = 0; i < count; i++)
+        for (int r = 0; r < 3; r++) {
+            a[3 * i + (uint32_t)r] = p[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
+            pc[r] += a[3 * i + (uint32_t)r];
+        }
+    for (int r = 0; r < 3; r++) pc[r] /= (double)count;
+    double P[9] = {0};
+    for (uint32_t i = 0; i < count; i++) {
+        double *da = s->da + 3 * i;
+        for (int r = 0; r < 3; r++) da[r] = a[3 * i + (uint32_t)r] - pc[r];
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) P[3 * r + c] += da[r] * da[c];
+    }
+    s->lambda = SAC_POSTFILTER_RIDGE * (P[0] + P[4] + P[8]) / 3.0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) P[3 * r + c] += s->lambda * np[r] * np[c];
+    if (!sac__inverse3(P, s->M)) return;
+    const double *x = p + 3 * v;
+    for (int r = 0; r < 3; r++) s->dx[r] = x[r] - pc[r];
+    s->ok = 1;
+}
+
+/* The other half: ring_fit's out from a prepared source s to the ring t (normal nq). */
+static int source_fit(const ring_source *s, const ring_target *t, const double np[3], const double nq[3], double out[3])
+{
+    double H[9] = {0};
+    for (uint32_t i = 0; i < t->count; i++) {
+        const double *db = t->d + 3 * i, *da = s->da + 3 * i;
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) H[3 * r + c] += db[r] * da[c];
+    }
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) H[3 * r + c] += s->lambda * nq[r] * np[c];
+    double J[9], norm2 = 0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+            J[3 * r + c] = H[3 * r] * s->M[c] + H[3 * r + 1] * s->M[3 + c] + H[3 * r + 2] * s->M[6 + c];
+            norm2 += J[3 * r + c] * J[3 * r + c];
+        }
+    if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return 0;
+    const double *d = s->dx;
+    for (int r = 0; r < 3; r++) out[r] = t->qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
+    return 1;
+}
+
+size_t sac__postfilter_pass_scratch(size_t frames) { return frames * sizeof(ring_source); }
+
+void sac__postfilter_pass_range(const sac_backend_filter_mesh *mesh, size_t v0, size_t v1, const sac_backend_filter_pass *pass,
+                                void *scratch)
+{
+    ring_source *src = scratch; /* mesh->frames of them: len + 1 <= gop + 1 */
+    uint8_t need[SAC_GOP_MAX + 1] = {0};
+    for (size_t i = 0; i < pass->len; i++)
+        if (pass->kappa[i])
+            for (size_t j = 0; j < pass->nw[i]; j++) need[pass->win[i][j]] = 1;
+    ring_target t;
+    for (size_t v = v0; v < v1; v++) {
+        for (size_t s = 0; s <= pass->len; s++)
+            if (need[s]) source_prepare(mesh, v, pass->src[s], pass->nsrc[s] + 3 * v, src + s);
+        for (size_t i = 0; i < pass->len; i++) {
+            const double *cur = pass->src[i + 1] + 3 * v;
+            double *dst = pass->dst[i] + 3 * v;
+            if (!pass->kappa[i]) {
+                for (int r = 0; r < 3; r++) dst[r] = cur[r];
+                continue;
+            }
+            /* sac__postfilter_estimate_range's estimate of v, then the segment's apply */
+            double acc[3] = {0, 0, 0}, o[3];
+            unsigned used = 0;
+            ring_gather(mesh, v, pass->src[i + 1], &t);
+            for (size_t j = 0; j < pass->nw[i] && t.count >= 3; j++) {
+                const size_t s = pass->win[i][j];
+                if (!src[s].ok || !source_fit(src + s, &t, pass->nsrc[s] + 3 * v, pass->nsrc[i + 1] + 3 * v, o)) continue;
+                for (int r = 0; r < 3; r++) acc[r] += o[r];
+                used++;
+            }
+            const double k = (double)pass->kappa[i] / SAC_POSTFILTER_ONE;
+            for (int r = 0; r < 3; r++) {
+                const double e = used ? acc[r] / (double)used : cur[r];
+                const double est = isfinite(e) ? e : cur[r];
+                dst[r] = cur[r] + k * (est - cur[r]);
+            }
+        }
+    }
+}
+
 void sac__postfilter_estimate_range(const sac_backend_filter_mesh *pf, size_t v0, size_t v1, const double *cur,
                                     const double *ncur, const double *const *refs, const double *const *nrefs,
                                     size_t k, double *est)
@@ -284,6 +381,7 @@ void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra
 {
     const size_t n3 = 3 * pf->n, len = b - a;
     const double *src[SAC_GOP_MAX + 1], *nsrc[SAC_GOP_MAX + 1];
+    const int whole = !target && pf->be->postfilter_pass;
     for (unsigned p = 0; p < passes; p++) {
         /* the last pass writes out; the others alternate with the scratch so that a pass reads
          * the last one's output whole (frame a: as decoded) */
@@ -292,6 +390,22 @@ void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra
             src[s] = p == 0 || s == 0 ? in[s] : to_out ? pf->pass + (s - 1) * n3 : out[s - 1];
             nsrc[s] = pf->nrm + s * n3;
             if (p == 0 || s > 0) normals(pf, src[s], pf->nrm + s * n3); /* frame a's stay */
+        }
+        if (whole) { /* the decoder: the table's whole pass, which gives the loop's bits below */
+            double *dst[SAC_GOP_MAX];
+            unsigned kap[SAC_GOP_MAX];
+            size_t nw[SAC_GOP_MAX], win[SAC_POSTFILTER_WINDOW];
+            uint8_t widx[SAC_GOP_MAX][SAC_POSTFILTER_WINDOW];
+            for (size_t i = 0; i < len; i++) {
+                const size_t f = a + 1 + i;
+                dst[i] = to_out ? out[i] : pf->pass + i * n3;
+                kap[i] = f == b && b_intra ? 0 : kappa[p * len + i];
+                nw[i] = window(a, b, f, win);
+                for (size_t j = 0; j < nw[i]; j++) widx[i][j] = (uint8_t)(win[j] - a);
+            }
+            const sac_backend_filter_pass ps = {len, src, nsrc, kap, nw, (const uint8_t(*)[SAC_POSTFILTER_WINDOW])widx, dst};
+            pf->be->postfilter_pass(pf->be_state, &ps);
+            continue;
         }
         for (size_t f = a + 1; f <= b; f++) {
             const size_t i = f - a - 1;

@@ -50,6 +50,20 @@ void sac__postfilter_estimate_range(const sac_backend_filter_mesh *mesh, size_t 
                                     const double *ncur, const double *const *refs, const double *const *nrefs,
                                     size_t k, double *est);
 
+/* The C reference's decoder pass (backend.h) for vertices v0 <= v < v1: each vertex's fits
+ * from every frame of the segment computed once for all the targets whose window holds it,
+ * which gives exactly sac__postfilter_estimate_range's estimates, blended as the segment's
+ * apply does. scratch: sac__postfilter_pass_scratch(mesh->frames) bytes of the caller's,
+ * aligned for a double; pass->len < mesh->frames. */
+void sac__postfilter_pass_range(const sac_backend_filter_mesh *mesh, size_t v0, size_t v1,
+                                const sac_backend_filter_pass *pass, void *scratch);
+/* The bytes of scratch one sac__postfilter_pass_range call at a time needs, for segments of up
+ * to frames frames (the mesh's frames). */
+size_t sac__postfilter_pass_scratch(size_t frames);
+#if SAC_POSTFILTER_WINDOW != 6
+#error "sac_backend_filter_pass holds windows of 6"
+#endif
+
 /* Segment (a, b] (b - a <= gop), passes times over: in[i] (i = 0 .. b - a) frame a + i as
  * decoded; out[i - 1] (i = 1 .. b - a) receives frame a + i's output. Each pass filters every
  * frame of the segment by one strength each, kappa[p (b - a) + i - 1], its estimate made from
