@@ -30,7 +30,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 bl_info = {
     "name": "libsac (.sac mesh animations)",
     "author": "libsac",
-    "version": (0, 10, 0),
+    "version": (1, 0, 0),
     "blender": (4, 2, 0),
     "location": "File > Import > libsac (.sac), File > Export > libsac (.sac)",
     "description": "Compress the evaluated mesh of an object into a .sac clip, and play .sac clips",
