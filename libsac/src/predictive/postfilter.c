@@ -166,58 +166,9 @@ static void ring_gather(const sac_backend_filter_mesh *pf, size_t v, const doubl
         for (int r = 0; r < 3; r++) t->d[3 * i + (uint32_t)r] = q[3 * (size_t)pf->ring[r0 + i] + (size_t)r] - t->qc[r];
 }
 
-/* v's 1-ring fit from frame p (normal np at v) to the ring t (normal nq): with the ring's
- * centroids pc, qc, P = sum (p_i - pc)(p_i - pc)^T, H = sum (q_i - qc)(p_i - pc)^T and
- * lambda = SAC_POSTFILTER_RIDGE trace(P) / 3, J = (H + lambda nq np^T)(P + lambda np np^T)^-1:
- * the affine map of the ring, which does not span its normal, told to carry p's normal onto
- * q's (no polar decomposition: 6 fits per vertex and frame). Writes J's image of p_v into
- * out; 0 where there is no fit (fewer than 3 neighbours, a singular system, or a map whose
- * squared Frobenius norm is not at most 3 SAC_LOCAL_FIT_MAX_STRETCH^2). */
-static int ring_fit(const sac_backend_filter_mesh *pf, size_t v, const double *p, const ring_target *t, const double np[3],
-                    const double nq[3], double out[3])
-{
-    const uint32_t r0 = pf->start[v], count = t->count;
-    if (count < 3) return 0;
-    double a[3 * SAC_POSTFILTER_RING], pc[3] = {0, 0, 0};
-    for (uint32_t i = 0; i < count; i++)
-        for (int r = 0; r < 3; r++) {
-            a[3 * i + (uint32_t)r] = p[3 * (size_t)pf->ring[r0 + i] + (size_t)r];
-            pc[r] += a[3 * i + (uint32_t)r];
-        }
-    for (int r = 0; r < 3; r++) pc[r] /= (double)count;
-    double P[9] = {0}, H[9] = {0};
-    for (uint32_t i = 0; i < count; i++) {
-        const double *ai = a + 3 * i, *db = t->d + 3 * i;
-        const double da[3] = {ai[0] - pc[0], ai[1] - pc[1], ai[2] - pc[2]};
-        for (int r = 0; r < 3; r++)
-            for (int c = 0; c < 3; c++) {
-                P[3 * r + c] += da[r] * da[c];
-                H[3 * r + c] += db[r] * da[c];
-            }
-    }
-    const double lambda = SAC_POSTFILTER_RIDGE * (P[0] + P[4] + P[8]) / 3.0;
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++) {
-            P[3 * r + c] += lambda * np[r] * np[c];
-            H[3 * r + c] += lambda * nq[r] * np[c];
-        }
-    double M[9], J[9], norm2 = 0;
-    if (!sac__inverse3(P, M)) return 0;
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++) {
-            J[3 * r + c] = H[3 * r] * M[c] + H[3 * r + 1] * M[3 + c] + H[3 * r + 2] * M[6 + c];
-            norm2 += J[3 * r + c] * J[3 * r + c];
-        }
-    if (!(norm2 <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) return 0;
-    const double *x = p + 3 * v;
-    const double d[3] = {x[0] - pc[0], x[1] - pc[1], x[2] - pc[2]};
-    for (int r = 0; r < 3; r++) out[r] = t->qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
-    return 1;
-}
-
-/* The half of ring_fit that the ring in frame p (normal np at v) alone decides, kept for every
- * target frame it serves: the offsets da_i = p_i - pc, p_v - pc, lambda and
- * M = (P + lambda np np^T)^-1, each by ring_fit's operations in ring_fit's order. */
+/* The half of a ring fit that the ring in frame p (normal np at v) alone decides, kept for
+ * every target frame it serves: the offsets da_i = p_i - pc, p_v - pc, lambda and
+ * M = (P + lambda np np^T)^-1. */
 typedef struct ring_source {
     int ok; /* 0: no fit from this frame (fewer than 3 neighbours, a singular system) */
     double dx[3], lambda, M[9], da[3 * SAC_POSTFILTER_RING];
@@ -251,7 +202,7 @@ static void source_prepare(const sac_backend_filter_mesh *pf, size_t v, const do
     s->ok = 1;
 }
 
-/* The other half: ring_fit's out from a prepared source s to the ring t (normal nq). */
+/* The other half: the fit's out from a prepared source s to the ring t (normal nq). */
 static int source_fit(const ring_source *s, const ring_target *t, const double np[3], const double nq[3], double out[3])
 {
     double H[9] = {0};
@@ -272,6 +223,21 @@ static int source_fit(const ring_source *s, const ring_target *t, const double n
     const double *d = s->dx;
     for (int r = 0; r < 3; r++) out[r] = t->qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
     return 1;
+}
+
+/* v's 1-ring fit from frame p (normal np at v) to the ring t (normal nq): with the ring's
+ * centroids pc, qc, P = sum (p_i - pc)(p_i - pc)^T, H = sum (q_i - qc)(p_i - pc)^T and
+ * lambda = SAC_POSTFILTER_RIDGE trace(P) / 3, J = (H + lambda nq np^T)(P + lambda np np^T)^-1:
+ * the affine map of the ring, which does not span its normal, told to carry p's normal onto
+ * q's (no polar decomposition: 6 fits per vertex and frame). Writes J's image of p_v into
+ * out; 0 where there is no fit (fewer than 3 neighbours, a singular system, or a map whose
+ * squared Frobenius norm is not at most 3 SAC_LOCAL_FIT_MAX_STRETCH^2). */
+static int ring_fit(const sac_backend_filter_mesh *pf, size_t v, const double *p, const ring_target *t, const double np[3],
+                    const double nq[3], double out[3])
+{
+    ring_source s;
+    source_prepare(pf, v, p, np, &s);
+    return s.ok && source_fit(&s, t, np, nq, out);
 }
 
 size_t sac__postfilter_pass_scratch(size_t frames) { return frames * sizeof(ring_source); }
