@@ -6,6 +6,9 @@ project('libsac', 'c',
   default_options: ['c_std=c99', 'warning_level=2', 'buildtype=release', 'b_ndebug=if-release'])
 
 cc = meson.get_compiler('c')
+# Every decoded bit is part of the format, so no multiply and add may fuse into one rounding:
+# clang contracts by default, GCC outside ISO mode, wherever the target has FMA (aarch64).
+add_project_arguments(cc.get_supported_arguments('-ffp-contract=off'), language: 'c')
 python3 = find_program('python3')
 
 m_dep = cc.find_library('m', required: false)
