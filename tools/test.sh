@@ -54,9 +54,9 @@ echo "== valgrind: the C tests of build (C path; without the OpenCL tests and th
 # Excluded: codec (its every-prefix loop, ~7 min under valgrind; test_golden decodes every
 # prefix of two streams instead), spectral (~3 min of eigen solves), opencl_* (PoCL compiles
 # kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp), decode_threads
-# (four encodes; it runs under ASan above, and the pool's own test, pool, runs here), encode_threads
-# (three rate-control searches on three thread counts; it runs under ASan and TSan above).
-vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads|encode_threads')
+# (four encodes; it runs under ASan above, and the pool's own test, pool, runs here). encode_threads
+# stays (85 s under valgrind): its phase-1 arrays start uninitialized, which only valgrind checks.
+vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads')
 OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
   --wrap="valgrind --fair-sched=yes --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tools/valgrind-pocl.supp" \
   $vg_tests
