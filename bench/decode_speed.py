@@ -456,24 +456,42 @@ def tables(rows, clock):
 
 
 def levels_table(rows, clock):
-    """The decode_speed levels' rows as one markdown table: rate, error, libsac's time (the
-    faster of the player loop and decode_range on `clock`) on 1 and all threads, Draco's, and
-    Draco's time over libsac's (>= 1: libsac at least as fast)."""
-    what = "wall clock" if clock == "wall" else "CPU time of this process, all its threads"
-    lines = ["Decode-speed levels (%s, ms per frame, best of the rounds; Draco / libsac: >= 1, libsac at "
-             "least as fast):" % what, "",
-             "| clip | level | bpvf | KG % | STED | libsac 1 thread | libsac all threads | Draco | "
-             "Draco / libsac 1 thread | Draco / libsac all threads |", "|" + "---|" * 10]
+    """The decode_speed levels' rows as one markdown table: rate (and over the clip's level 0),
+    error, libsac's time (the faster of the player loop and decode_range) on 1 and all threads,
+    Draco's, libsac's speed-up over level 0 on 1 thread, and Draco's time over libsac's (>= 1:
+    libsac at least as fast). On the CPU clock the all-threads time is every thread's work, not
+    the time a player waits: the table then adds the all-threads wall clock, and the
+    all-threads ratio is on the wall clock."""
+    cpu = clock == "cpu"
+    what = "CPU time of this process, all its threads" if cpu else "wall clock"
+    head = ["clip", "level", "bpvf (over level 0)", "STED", "KG %", "libsac 1 thread", "libsac all threads"]
+    head += ["libsac all threads, wall"] if cpu else []
+    head += ["Draco", "speed-up over level 0, 1 thread", "Draco / libsac 1 thread",
+             "Draco / libsac all threads" + (", wall" if cpu else "")]
+    lines = ["Decode-speed levels (%s, ms per frame, best of the rounds):" % what, "",
+             "| %s |" % " | ".join(head), "|" + "---|" * len(head)]
+    level0 = {r["clip"].split(" ds=")[0]: r for r in rows if r.get("decode_speed") == 0}
+
+    def ms(r, times, clk):
+        return "-" if times is None else "%.3f" % (1e3 * times[clk] / r["t"])
+
+    def ratio(num, den, clk):
+        return "-" if num is None or den is None else "%.3g" % (num[clk] / den[clk])
     for r in rows:
         if "decode_speed" not in r:
             continue
-        best = [fastest(r["sac"][th], clock)[0] for th in ("1", "all")]
-        ms = ["-" if b is None else "%.3f" % (1e3 * b[clock] / r["t"]) for b in best]
+        one, every = (fastest(r["sac"][th], clock)[0] for th in ("1", "all"))
+        every_wall = fastest(r["sac"]["all"], "wall")[0]
+        base = level0.get(r["clip"].split(" ds=")[0])
+        one0 = fastest(base["sac"]["1"], clock)[0] if base else None
         draco = r.get("draco", {}).get("time")
-        ratio = ["-" if b is None or draco is None else "%.3g" % (draco[clock] / b[clock]) for b in best]
-        lines.append("| %s | %d | %.3f | %.3f | %.4f | %s | %s | %s | %s | %s |" % (
-            r["clip"].split(" ds=")[0], r["decode_speed"], r["sac"]["bpvf"], r["sac"]["kg"], r["sac"]["sted"],
-            ms[0], ms[1], "-" if draco is None else "%.3f" % (1e3 * draco[clock] / r["t"]), ratio[0], ratio[1]))
+        bpvf = "%.4f" % r["sac"]["bpvf"] + (" (%.4f)" % (r["sac"]["bpvf"] / base["sac"]["bpvf"]) if base else "")
+        cells = [r["clip"].split(" ds=")[0], "%d" % r["decode_speed"], bpvf, "%.4f" % r["sac"]["sted"],
+                 "%.3f" % r["sac"]["kg"], ms(r, one, clock), ms(r, every, clock)]
+        cells += [ms(r, every_wall, "wall")] if cpu else []
+        cells += [ms(r, draco, clock), ratio(one0, one, clock), ratio(draco, one, clock),
+                  ratio(draco, every_wall, "wall")]
+        lines.append("| %s |" % " | ".join(cells))
     return "\n".join(lines)
 
 
