@@ -19,9 +19,10 @@ def backends():
 class Context:
     """A libsac context on one backend: "cpu", "opencl", "auto" (default) or "opencl:<name>".
 
-    threads: the threads its decoders run on, the caller's included (0, the default: one per
-    online core; 1: no thread started; at most 256). They start with the context and stop
-    with it; every thread count decodes the same bits.
+    threads: the threads its decoders and the predictive mode's encoder run on, the caller's
+    included (0, the default: one per online core; 1: no thread started; at most 256). They
+    start with the context and stop with it; every thread count decodes the same bits and
+    encodes the same bytes.
 
     A context may be shared between threads. It is released when garbage-collected, or at
     once with close() / a with-block.

@@ -25,8 +25,12 @@
  * segment's frames. */
 #define LOOKAHEAD (2 * (size_t)SAC_GOP_MAX + 2)
 /* The phase-1 tasks frames ahead of the one being coded may hold, per thread of the pool
- * beyond the caller's (none on one thread: nothing is computed early). */
+ * beyond the caller's (none on one thread: nothing is computed early), and at most: each
+ * holds about 55 bytes per vertex. */
 #define AHEAD_PER_THREAD 4
+#define AHEAD_MAX 56
+/* frame_state's slot indices are bytes */
+typedef char sac__slot_index_fits[MAX_TRIALS + AHEAD_MAX <= 255 ? 1 : -1];
 
 /* One phase-1 task: a frame's candidate, on a view of the pass's predictor. */
 typedef struct slot {
@@ -349,7 +353,7 @@ static sac_error run_alloc(frames_run *R)
     const size_t n = j->n;
     const unsigned threads = sac__pool_threads(j->pool);
     R->ahead = threads > 1 ? AHEAD_PER_THREAD * (threads - 1) : 0;
-    if (R->ahead > SAC_GOP_MAX * MAX_TRIALS) R->ahead = SAC_GOP_MAX * MAX_TRIALS;
+    if (R->ahead > AHEAD_MAX) R->ahead = AHEAD_MAX;
     /* the entry at the cursor always finds its slots: the others hold at most ahead */
     R->nslot = MAX_TRIALS + R->ahead;
     R->slots = sac__calloc(a, R->nslot, sizeof *R->slots);
