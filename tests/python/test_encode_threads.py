@@ -1,0 +1,46 @@
+"""Encoding on the context's threads (sac.Context(threads=), the predictive mode): the bundled
+sample's stream, reconstruction and statistics are the same with 1, 2 and 3 threads (the rate
+control's searches: 1 and 2), on the C backend and on the default one (OpenCL where a device
+is present, whose post-filter runs on C), at a fixed step (B-frames, mixed references, the
+temporal filter, I-frames) and at both error targets; the stream decodes to the
+reconstruction."""
+import pathlib
+
+import numpy as np
+import pytest
+
+import sac
+
+SAMPLE = pathlib.Path(sac.__file__).resolve().parent / "data" / "cloth_vellum_drape.npz"
+
+
+@pytest.fixture(scope="module")
+def cloth():
+    with np.load(SAMPLE) as z:
+        return (np.ascontiguousarray(z["faces"], dtype=np.int32), np.ascontiguousarray(z["frames"][:12], dtype=np.float32))
+
+
+def _encode(cloth, backend, threads, options):
+    faces, frames = cloth
+    with sac.Context(backend, threads=threads) as ctx:
+        return sac.encode_with_details(faces, frames, context=ctx, **options)
+
+
+CASES = {
+    "step": dict(step=0.04, gop=8, iframe_period=12, mixed_refs=8, temporal_filter=True),
+    "error_targets": dict(target_sted=0.02, target_kg=0.5, reorder=True),
+}
+
+
+@pytest.mark.parametrize("backend", ["cpu", "auto"])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_thread_count_encodes_the_same_bytes(cloth, backend, case):
+    ref = _encode(cloth, backend, 1, CASES[case])
+    _, decoded = sac.decode(ref.data, backend="cpu")
+    assert np.array_equal(decoded.view(np.uint32), np.ascontiguousarray(ref.reconstruction).view(np.uint32))
+    for threads in (2, 3) if case == "step" else (2,):
+        r = _encode(cloth, backend, threads, CASES[case])
+        assert r.data == ref.data, "%d threads: %d bytes, 1 thread: %d" % (threads, len(r.data), len(ref.data))
+        assert np.array_equal(r.reconstruction.view(np.uint32), ref.reconstruction.view(np.uint32))
+        for key in ("step", "rate_iterations", "kg", "sted", "bytes_pframes", "bytes_iframes"):
+            assert r.stats.get(key) == ref.stats.get(key), key
