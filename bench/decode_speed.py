@@ -318,7 +318,9 @@ def sac_entry(faces, frames, stream, setups):
     info = sac.info(data)
     _, dec = sac.decode(data, **setups["1"])
     kg, st = quality(faces, frames, dec, vmap)
-    return {"bytes": len(data), "bpvf": 8.0 * len(data) / (n * t), "kg": kg, "sted": st,
+    # the stream's format version: the cache keys on sac.__version__, which a format change may keep
+    fmt = "%s.%s" % (info.get("version_major", "?"), info.get("version_minor", "?"))
+    return {"bytes": len(data), "bpvf": 8.0 * len(data) / (n * t), "kg": kg, "sted": st, "format": fmt,
             "grid_step": info["grid_step"], "vertex_steps": info["vertex_steps"], "encode_s": enc_s}
 
 
@@ -449,7 +451,8 @@ def tables(rows, clock):
     for r in rows:
         cells = ["%.3f (%.3f, %.4f)" % (r[k]["bpvf"], r[k]["kg"], r[k]["sted"]) if k in r else "-"
                  for k in ("sac",) + tuple(k for k, _ in PEERS)]
-        lines.append("| %s | %s | %s |" % (r["clip"], r["coding"], " | ".join(cells)))
+        coding = r["coding"] + (" (format %s)" % r["sac"]["format"] if "format" in r["sac"] else "")
+        lines.append("| %s | %s | %s |" % (r["clip"], coding, " | ".join(cells)))
     if any("decode_speed" in r for r in rows):
         lines += ["", levels_table(rows, clock)]
     return "\n".join(lines)
