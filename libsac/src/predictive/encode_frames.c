@@ -27,7 +27,7 @@
 /* The phase-1 tasks frames ahead of the one being coded may hold, per thread of the pool
  * beyond the caller's (none on one thread: nothing is computed early), and at most: each
  * holds about 55 bytes per vertex. */
-#define AHEAD_PER_THREAD 4
+#define AHEAD_PER_THREAD 16
 #define AHEAD_MAX 56
 /* frame_state's slot indices are bytes */
 typedef char sac__slot_index_fits[MAX_TRIALS + AHEAD_MAX <= 255 ? 1 : -1];
