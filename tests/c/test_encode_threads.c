@@ -4,8 +4,10 @@
  * only; the rate control with both error targets (its every search: caps, vertex steps);
  * and a rate target with the vertex steps. Each stream decodes to the encoder's
  * reconstruction. A progress callback's cancel at a given frame stops every thread count
- * there, with the same message; an encode starts no thread. */
+ * there, with the same message; an encode starts no thread, and allocates only on the
+ * calling thread (the allocator hooks need not be thread-safe). */
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -39,12 +41,30 @@ static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
     *faces_out = F, *ntris = m, *frames_out = X;
 }
 
+/* Allocator hooks that count the calls made on a thread other than the test's. */
+static pthread_t main_thread;
+static size_t foreign_allocs = 0;
+static void *hook_alloc(void *user, size_t size)
+{
+    (void)user;
+    if (!pthread_equal(pthread_self(), main_thread)) __atomic_add_fetch(&foreign_allocs, 1, __ATOMIC_RELAXED);
+    return malloc(size);
+}
+static void hook_free(void *user, void *ptr)
+{
+    (void)user;
+    if (ptr && !pthread_equal(pthread_self(), main_thread)) __atomic_add_fetch(&foreign_allocs, 1, __ATOMIC_RELAXED);
+    free(ptr);
+}
+static const sac_allocator hooks = {hook_alloc, hook_free, NULL};
+
 static sac_context *context(unsigned threads)
 {
     sac_context_options o;
     sac_context_options_init(&o);
     o.backend = "cpu";
     o.threads = threads;
+    o.allocator = &hooks;
     sac_context *ctx = NULL;
     CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a cpu context of %u threads", threads);
     return ctx;
@@ -135,6 +155,7 @@ int main(void)
     float *X;
     make_sheet(&F, &m, &X);
     const size_t n = SIDE * SIDE;
+    main_thread = pthread_self();
     const unsigned threads[3] = {1, 2, 7};
     sac_context *ctx[3] = {context(1), context(2), context(7)};
     if (!ctx[0] || !ctx[1] || !ctx[2]) return 1;
@@ -182,6 +203,7 @@ int main(void)
         free(r.recon);
     }
     cancel_at = 0;
+    CHECK(foreign_allocs == 0, "%zu allocator calls on the pool's threads", foreign_allocs);
 
     for (int k = 0; k < 3; k++) sac_context_destroy(ctx[k]);
     free(F);
