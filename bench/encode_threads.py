@@ -2,12 +2,13 @@
 build of libsac (e.g. the one before the encoder took threads), in one run.
 
     python3 bench/encode_threads.py [--clips cloth,pdance,horse_collapse] [--frames 48]
-                                    [--threads 1,2] [--repeat 3] [--compare TREE]
+                                    [--threads 1,2] [--repeat 3] [--backend cpu] [--compare TREE]
 
 Every clip (cloth: the bundled sample, the others from ../shared/data) is encoded, its first
 --frames frames, at the target (sac.encode(..., target_sted=0.02, target_kg=0.5,
-reorder=True), backend "cpu") on each thread count, the thread counts alternating within
-each of --repeat rounds so that all see the same load on a shared machine; the table gives
+reorder=True), on a context of --backend: "cpu", or "auto", OpenCL where present) on each
+thread count, the thread counts alternating within each of --repeat rounds so that all see
+the same load on a shared machine; the table gives
 the best round's wall-clock and process CPU seconds, the pool share (the part of the CPU time
 on threads other than the caller's, Linux) and the speed-up against the first thread count.
 Every thread count must write the same bytes (the script stops otherwise). --compare TREE
@@ -54,11 +55,11 @@ def thread_cpu():
     return out
 
 
-def time_once(name, frames, threads):
+def time_once(name, frames, threads, backend):
     """(wall s, CPU s, pool share, sha1 of the stream, bytes, passes) of one encode at the target."""
     import sac
     faces, x = clip(name, frames)
-    ctx = sac.Context("cpu", threads=threads)
+    ctx = sac.Context(backend, threads=threads)
     me = str(threading.get_native_id())
     cpu0 = thread_cpu()
     w0, c0 = time.perf_counter(), time.process_time()
@@ -72,10 +73,10 @@ def time_once(name, frames, threads):
 
 
 def child():
-    """--child: reads one JSON job per line ({"clip", "frames", "threads"}), answers time_once's tuple."""
+    """--child: reads one JSON job per line ({"clip", "frames", "threads", "backend"}), answers time_once's tuple."""
     for line in sys.stdin:
         job = json.loads(line)
-        print(json.dumps(time_once(job["clip"], job["frames"], job["threads"])), flush=True)
+        print(json.dumps(time_once(job["clip"], job["frames"], job["threads"], job["backend"])), flush=True)
 
 
 def main():
@@ -84,6 +85,7 @@ def main():
     ap.add_argument("--frames", type=int, default=48)
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--backend", default="cpu", help='the contexts\' backend: "cpu" (default), "auto", "opencl"')
     ap.add_argument("--compare", default="", help="another source tree, built (its python/ and build/libsac/libsac.so)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -110,12 +112,12 @@ def main():
         best, digest = {}, set()
         for _ in range(a.repeat):
             for k in threads:
-                r = time_once(name, a.frames, k)
+                r = time_once(name, a.frames, k, a.backend)
                 digest.add(r[3])
                 if ("this", k) not in best or r[0] < best[("this", k)][0]:
                     best[("this", k)] = r
             if other:
-                other.stdin.write(json.dumps({"clip": name, "frames": a.frames, "threads": threads[0]}) + "\n")
+                other.stdin.write(json.dumps({"clip": name, "frames": a.frames, "threads": threads[0], "backend": a.backend}) + "\n")
                 other.stdin.flush()
                 r = tuple(json.loads(other.stdout.readline()))
                 if ("other", threads[0]) not in best or r[0] < best[("other", threads[0])][0]:
