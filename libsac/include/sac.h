@@ -103,11 +103,12 @@ typedef struct sac_context_options {
      * then no context to ask). NUL-terminated, truncated to error_message_size. */
     char *error_message;
     size_t error_message_size;
-    /* Threads the context's decoders may run on, the calling thread included: 0 (the
-     * default) = one per online core, 1 = none started (everything on the caller's thread);
-     * at most 256 (larger values are capped). They are started by sac_context_create and
-     * stopped by sac_context_destroy, never elsewhere: nothing a stream says can start a
-     * thread. Every thread count decodes the same bits. */
+    /* Threads the context's decoders and predictive-mode encodes may run on, the calling
+     * thread included: 0 (the default) = one per online core, 1 = none started (everything on
+     * the caller's thread); at most 256 (larger values are capped). They are started by
+     * sac_context_create and stopped by sac_context_destroy, never elsewhere: nothing a
+     * stream says can start a thread. Every thread count decodes the same bits and encodes
+     * the same bytes. */
     unsigned threads;
 } sac_context_options;
 

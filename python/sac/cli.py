@@ -81,6 +81,7 @@ def _encode_args(p):
     g.add_argument("--error-iframes", action="store_true", default=None,
                    help="code a frame whose error passes --error-bound again as an I-frame")
     p.add_argument("--backend", default="auto", help="cpu, opencl, auto or opencl:<device> (default auto)")
+    p.add_argument("--threads", type=int, default=0, help="encoding threads (default 0: one per core; 1: none started)")
 
 
 def _encode_kwargs(a):
@@ -90,7 +91,7 @@ def _encode_kwargs(a):
     kw = {k: getattr(a, k) for k in names if getattr(a, k) is not None}
     if a.vertex_steps != "auto":
         kw["vertex_steps"] = a.vertex_steps == "on"
-    return dict(kw, mode=a.mode, backend=a.backend, reorder="faces" if a.reorder_faces else a.reorder)
+    return dict(kw, mode=a.mode, backend=a.backend, threads=a.threads, reorder="faces" if a.reorder_faces else a.reorder)
 
 
 def cmd_encode(a):
@@ -169,7 +170,7 @@ def cmd_demo(a):
     data = sac.encode(faces, frames, progress=_Progress("encode", a.quiet), **_encode_kwargs(a))
     t_enc = time.perf_counter() - start
     start = time.perf_counter()
-    _, dec = sac.decode(data, backend=a.backend)
+    _, dec = sac.decode(data, backend=a.backend, threads=a.threads)
     t_dec = time.perf_counter() - start
     info = sac.info(data)
     raw = frames.nbytes + faces.astype(np.int32).nbytes

@@ -105,7 +105,7 @@ def _options(mode, values, tuning=None, keep=None):
 
 
 def encode_with_details(faces, frames, *, mode="predictive", reorder=False, progress=None, context=None,
-                        backend="auto", tuning=None, **options):
+                        backend="auto", tuning=None, threads=None, **options):
     """Like encode(), and also returns what a decoder will output and the encoder's statistics.
 
     Returns EncodeResult(data: bytes, reconstruction: (t, n, 3) float32, stats: dict). With
@@ -141,7 +141,7 @@ def encode_with_details(faces, frames, *, mode="predictive", reorder=False, prog
             return 1 if progress(int(done), int(total)) is True else 0
         opts.progress = _cb
         keep.append(_cb)
-    ctx = as_context(context, backend)
+    ctx = as_context(context, backend, threads)
     recon = np.empty_like(frames)
     stats = ffi.new("sac_encode_stats *")
     stats.struct_size = ffi.sizeof("sac_encode_stats")

@@ -44,3 +44,19 @@ def test_every_thread_count_encodes_the_same_bytes(cloth, backend, case):
         assert np.array_equal(r.reconstruction.view(np.uint32), ref.reconstruction.view(np.uint32))
         for key in ("step", "rate_iterations", "kg", "sted", "bytes_pframes", "bytes_iframes"):
             assert r.stats.get(key) == ref.stats.get(key), key
+
+
+def test_threads_argument_of_encode_and_the_command_line(cloth, tmp_path):
+    faces, frames = cloth
+    one = sac.encode(faces, frames, step=0.04, threads=1, backend="cpu")
+    assert sac.encode(faces, frames, step=0.04, threads=2, backend="cpu") == one
+    with sac.Context("cpu", threads=1) as ctx, pytest.raises(ValueError, match="threads belong to the context"):
+        sac.encode(faces, frames, context=ctx, threads=2)
+    import subprocess
+    import sys
+    src, out = tmp_path / "in.npz", tmp_path / "out.sac"
+    sac.save(src, faces, frames)
+    run = subprocess.run([sys.executable, "-m", "sac", "-q", "encode", str(src), str(out), "--step", "0.04", "--threads", "2",
+                          "--backend", "cpu"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes() == one
