@@ -59,7 +59,10 @@ def time_once(name, frames, threads, backend):
     """(wall s, CPU s, pool share, sha1 of the stream, bytes, passes) of one encode at the target."""
     import sac
     faces, x = clip(name, frames)
-    ctx = sac.Context(backend, threads=threads)
+    try:
+        ctx = sac.Context(backend, threads=threads)
+    except TypeError:  # a build before contexts had threads (libsac 0.10.0): one thread
+        ctx = sac.Context(backend)
     me = str(threading.get_native_id())
     cpu0 = thread_cpu()
     w0, c0 = time.perf_counter(), time.process_time()
