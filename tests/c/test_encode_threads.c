@@ -12,33 +12,16 @@
 #include <string.h>
 
 #include "check.h"
+#include "sheet.h"
 #include "sac.h"
 
 #define SIDE 14
 #define FRAMES 33
 
-/* A bumpy sheet under a travelling wave, twisting: SIDE x SIDE vertices. */
+/* The sheet (sheet.h): SIDE x SIDE vertices, FRAMES frames. */
 static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
 {
-    const size_t n = SIDE * SIDE, m = 2 * (SIDE - 1) * (SIDE - 1);
-    uint32_t *F = malloc(3 * m * sizeof *F);
-    float *X = malloc(FRAMES * 3 * n * sizeof *X);
-    size_t j = 0;
-    for (uint32_t y = 0; y + 1 < SIDE; y++)
-        for (uint32_t x = 0; x + 1 < SIDE; x++) {
-            const uint32_t v = y * SIDE + x;
-            F[3 * j] = v, F[3 * j + 1] = v + 1, F[3 * j + 2] = v + SIDE, j++;
-            F[3 * j] = v + 1, F[3 * j + 1] = v + SIDE + 1, F[3 * j + 2] = v + SIDE, j++;
-        }
-    for (size_t f = 0; f < FRAMES; f++)
-        for (size_t v = 0; v < n; v++) {
-            const double u = (double)(v % SIDE) / SIDE, w = (double)(v / SIDE) / SIDE, t = 0.07 * (double)f;
-            const double c = cos(0.8 * t * u), s = sin(0.8 * t * u);
-            const double z = 0.15 * sin(6.0 * u - 2.0 * t) + 0.05 * cos(9.0 * w + t) + 0.02 * sin(31.0 * u * w);
-            float *p = X + 3 * (f * n + v);
-            p[0] = (float)u, p[1] = (float)(c * w - s * z), p[2] = (float)(s * w + c * z);
-        }
-    *faces_out = F, *ntris = m, *frames_out = X;
+    make_sheet_of(SIDE, FRAMES, faces_out, ntris, frames_out);
 }
 
 /* Allocator hooks that count the calls made on a thread other than the test's. */
