@@ -22,12 +22,13 @@ import inspect
 import json
 import os
 import pathlib
-import subprocess
 import sys
 import threading
 import time
 
 import numpy as np
+
+from threads_common import compare_child, thread_cpu
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -41,19 +42,6 @@ def stream(name, frames, cache):
     with np.load(ROOT.parent / "shared" / "data" / (name + ".npz")) as z:
         faces, x = z["faces"], z["frames"][:frames]
     return sac.encode(faces, np.ascontiguousarray(x, dtype=np.float32), reorder=True, backend="cpu"), "encoded here at step 0.02"
-
-
-def thread_cpu():
-    """{thread id: CPU seconds} of this process's threads (Linux /proc; {} elsewhere)."""
-    out = {}
-    tick = os.sysconf("SC_CLK_TCK")
-    for t in pathlib.Path("/proc/self/task").glob("*"):
-        try:
-            f = (t / "stat").read_text().rsplit(")", 1)[1].split()
-            out[t.name] = (int(f[11]) + int(f[12])) / tick
-        except (OSError, IndexError, ValueError):
-            pass
-    return out
 
 
 def time_once(data, threads, how):
@@ -104,12 +92,7 @@ def main():
         return child()
     sys.path.insert(0, str(ROOT / "python"))
     threads = [int(x) for x in a.threads.split(",")]
-    other = None
-    if a.compare:
-        env = dict(os.environ, PYTHONPATH=str(pathlib.Path(a.compare) / "python"),
-                   SAC_LIBRARY=str(pathlib.Path(a.compare) / "build" / "libsac" / "libsac.so"))
-        other = subprocess.Popen([sys.executable, __file__, "--child"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                 text=True, env=env, cwd="/")
+    other = compare_child(__file__, a.compare)
     tmp = pathlib.Path(os.environ.get("TMPDIR", "/tmp")) / "sac-decode-threads"
     tmp.mkdir(exist_ok=True)
     print("| clip | vertices | build | call | " + " | ".join("%d thread%s ms/frame (CPU) [pool share]" % (k, "s" if k > 1 else "")

@@ -20,14 +20,14 @@ checks that its stream is this tree's.
 import argparse
 import hashlib
 import json
-import os
 import pathlib
-import subprocess
 import sys
 import threading
 import time
 
 import numpy as np
+
+from threads_common import compare_child, thread_cpu
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -40,19 +40,6 @@ def clip(name, frames):
         return None
     with np.load(path, allow_pickle=True) as z:
         return np.asarray(z["faces"]), np.ascontiguousarray(z["frames"][:frames], dtype=np.float32)
-
-
-def thread_cpu():
-    """{thread id: CPU seconds} of this process's threads (Linux /proc; {} elsewhere)."""
-    out = {}
-    tick = os.sysconf("SC_CLK_TCK")
-    for t in pathlib.Path("/proc/self/task").glob("*"):
-        try:
-            f = (t / "stat").read_text().rsplit(")", 1)[1].split()
-            out[t.name] = (int(f[11]) + int(f[12])) / tick
-        except (OSError, IndexError, ValueError):
-            pass
-    return out
 
 
 def time_once(name, frames, threads, backend):
@@ -96,12 +83,7 @@ def main():
         return child()
     sys.path.insert(0, str(ROOT / "python"))
     threads = [int(x) for x in a.threads.split(",")]
-    other = None
-    if a.compare:
-        env = dict(os.environ, PYTHONPATH=str(pathlib.Path(a.compare) / "python"),
-                   SAC_LIBRARY=str(pathlib.Path(a.compare) / "build" / "libsac" / "libsac.so"))
-        other = subprocess.Popen([sys.executable, __file__, "--child"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                 text=True, env=env, cwd="/")
+    other = compare_child(__file__, a.compare)
     print("| clip | vertices | frames | build | " +
           " | ".join("%d thread%s: wall s (CPU s) [pool share]" % (k, "s" if k > 1 else "") for k in threads) +
           " | speed-up 1 -> %d | bytes | passes |" % threads[-1])
