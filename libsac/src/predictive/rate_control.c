@@ -22,6 +22,11 @@
 #define SAC_RATE_AIM 0.993
 #define SAC_RATE_SLOPE_ERROR 1.0
 #define SAC_RATE_SLOPE_BPVF (-1.5)
+/* A search that has kept a pass inside the window ends once its bracket is this narrow:
+ * closer, the error's noise (dead zones, fit choices: several percent within a tenth of a
+ * percent of step) outweighs its slope, and a pass learns nothing (bench/README.md,
+ * "Threads", the encoder against 0.10.0). */
+#define SAC_RATE_BRACKET 1.02
 /* A search moves by at most a factor 4 per pass until it brackets the target; one that starts
  * from a nearby search's step (another drift cap) by at most this factor. */
 #define SAC_RATE_WARM_SPREAD 1.25
@@ -150,7 +155,10 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, d
         if (meets) s_ok = s, r_ok = r;
         else s_bad = s, r_bad = r;
         if (s_ok > 0 && s_bad > 0) {
-            if (fabs(log(s_bad / s_ok)) < 1e-3) break; /* the bracket is as tight as the error's noise */
+            const double width = fabs(log(s_bad / s_ok));
+            if (width < 1e-3) break; /* as tight as a step can usefully be */
+            /* narrow, with a pass kept inside the window: only the error's noise is left to chase */
+            if (width < log(SAC_RATE_BRACKET) && best->data && ratio(o, best, n, t) >= SAC_RATE_WINDOW) break;
             s = next_step_bracketed(s_ok, r_ok, s_bad, r_bad, err_target);
         } else {
             s = next_step_open(s, r, s_prev, r_prev, err_target, spread);
