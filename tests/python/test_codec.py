@@ -328,8 +328,9 @@ def test_rate_control_meets_its_target_within_ten_percent(sample, target):
         got = sac.info(res.data)["bpvf"]
     assert 0.9 * value <= got <= value, (name, value, got, res.stats["rate_iterations"])
     # the secant search stops at a pass within 1.5 %; where it finds none in 10 passes (of a
-    # search: error targets search once per drift cap) it keeps the smallest stream within 10 %
-    # (rate_control.c)
+    # search: error targets search once per drift cap), or its bracket narrows below 2 % of the
+    # step, it keeps the smallest stream within 10 % (rate_control.c); on this clip the first
+    # or the second holds
     assert got >= 0.985 * value or res.stats["rate_iterations"] >= 10, (name, value, got, res.stats["rate_iterations"])
 
 
