@@ -28,7 +28,7 @@ ninja -C build-asan >/dev/null
 ubsan=halt_on_error=1:print_stacktrace=1
 UBSAN_OPTIONS=$ubsan LSAN_OPTIONS="suppressions=$PWD/tools/lsan-pocl.supp" \
   ASAN_OPTIONS=halt_on_error=1:abort_on_error=1:detect_leaks=1 meson test -C build-asan --print-errorlogs -t 3
-echo "== sanitizers: pytest (binding, codec, command-line files, mutation, input checks, B-frames, local fits, reorder, both orders kept, intra grid and drift cap, mixed references, temporal filter, vertex steps, threads; no rate-control searches) on the ASan+UBSan library"
+echo "== sanitizers: pytest (binding, codec, command-line files, mutation, input checks, B-frames, local fits, reorder, both orders kept, intra grid and drift cap, mixed references, temporal filter, vertex steps, threads, format 2.0, decode-speed levels; no rate-control searches) on the ASan+UBSan library"
 # The Python process is not instrumented: the ASan runtime must be loaded first, and CPython's
 # deliberate leaks at exit are not reported. Left out here (they run in both pytest runs
 # below): the rate-control searches, a dozen encodes each of the same code paths. With them
@@ -39,6 +39,7 @@ LD_PRELOAD="$(clang -print-file-name=libclang_rt.asan-x86_64.so)" ASAN_OPTIONS=d
   tests/python/test_binding.py tests/python/test_codec.py tests/python/test_cli_files.py tests/python/test_mutation.py \
   tests/python/test_input_checks.py tests/python/test_gop.py tests/python/test_fits.py tests/python/test_reorder.py \
   tests/python/test_keep_orders.py tests/python/test_intra_drift.py tests/python/test_mixed_refs.py tests/python/test_temporal_filter.py tests/python/test_vertex_steps.py tests/python/test_threads.py \
+  tests/python/test_format2.py tests/python/test_decode_speed.py \
   -k "not rate_control and not error_targets and not papers_own_sted and not cost_fewer_bits_at_the_same_sted and not chooses_the_group_size"
 echo "== sanitizers: ThreadSanitizer (clang, build-tsan): the pool's, the threaded decoder's and the threaded encoder's C tests"
 # Only their three targets are built (the internal library and them); about 2 minutes with the build
