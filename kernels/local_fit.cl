@@ -1,8 +1,8 @@
 /* local_fit.cl - the predictive mode's local fit (geometry/local_fit.c, sac__local_fit), one
  * work-item per ring: the rigid fit (ridge 0) and the ridge fits of predict_fit
- * (predictive/predict.c), in either arithmetic of sac_fit_arith: SAC_FIT_ARITH_POLAR (formats
- * 1.x: the rotation by geometry/polar.c's sac__polar3, two passes over the ring, the inverse
- * by 9 divisions) or SAC_FIT_ARITH_HORN (format 2.x: the rotation by geometry/horn.c's
+ * (predictive/predict.c), in either arithmetic of sac_fit_arith: SAC_FIT_ARITH_POLAR (major
+ * 1: the rotation by geometry/polar.c's sac__polar3, two passes over the ring, the inverse
+ * by 9 divisions) or SAC_FIT_ARITH_HORN (major 2: the rotation by geometry/horn.c's
  * sac__rotation_horn, one pass over the ring, the inverse by one division and 9 products).
  *
  * Part of the bitstream's arithmetic, so this is the C reference operation for operation:

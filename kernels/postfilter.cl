@@ -1,4 +1,4 @@
-/* postfilter.cl - the estimate of format 1.8's temporal post-filter (predictive/postfilter.c,
+/* postfilter.cl - the estimate of the temporal post-filter (predictive/postfilter.c,
  * sac__postfilter_estimate_range), one work-item per vertex.
  *
  * The estimate is part of the bitstream's arithmetic, so this kernel repeats the C

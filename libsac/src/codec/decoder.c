@@ -30,13 +30,13 @@ typedef struct scan_result {
     sac_message damage_msg;
     size_t bytes[6];    /* header, mesh, basis (GRID in the predictive mode), pframes, iframes, total */
     sac_pred_grid grid; /* predictive mode: the GRID section */
-    int v11;            /* predictive mode: a format 1.1 stream or later */
+    int v11;            /* predictive mode: GRID has its gop byte, so random-access frames may be RFRAMEs */
     size_t intact;      /* sections (in coding order, frame 0's included) that read correctly */
 } scan_result;
 
 /* Checks the header and every section's framing; records frame offsets if offset != NULL
  * (sized after the header is read: the caller passes a callback-free two-pass instead):
- * offset[f] frame f's section, offset[nframes + b] (format 1.8) the FILTER section of the
+ * offset[f] frame f's section, offset[nframes + b] the FILTER section of the
  * segment that ends at anchor b. a: the
  * allocator for the predictive mode's coding plan (NULL: malloc). */
 /* The header and the sections before the frames (GRID and MESH, or MESH and BASIS), from r
@@ -65,7 +65,7 @@ static sac_error scan_head(sac_reader *rp, const uint8_t *data, size_t size, sac
         sac_pred_grid g;
         if ((err = sac__pred_grid_read(&payload, res->h.version_major, res->h.version_minor, msg, &g)) != SAC_OK) return err;
         res->grid = g;
-        res->v11 = res->basis_len >= 33; /* format 1.1 on: random-access frames may be RFRAMEs */
+        res->v11 = res->basis_len >= 33; /* the gop byte is there (doc/format-1.x.md) */
         at = r.pos;
     }
     if ((err = sac__section_read(&r, msg, &type, &payload)) != SAC_OK) return err;
@@ -104,7 +104,7 @@ static sac_error scan_frames(const sac_allocator *a, sac_reader *rp, size_t size
     uint8_t type;
     size_t at;
     sac_error err;
-    /* Sections come in coding order (predictive/gop.h: in the paper mode and in format 1.0 that is
+    /* Sections come in coding order (predictive/gop.h: in the paper mode and with G = 1 that is
      * frame order); frames 0 .. available-1 are those whose sections, and all they depend on,
      * come before the first damage. */
     res->available = 1;
@@ -130,7 +130,7 @@ static sac_error scan_frames(const sac_allocator *a, sac_reader *rp, size_t size
             int iframe = h->iframe_period && f % h->iframe_period == 0;
             uint8_t want = want_end ? SAC_SECTION_END : iframe ? SAC_SECTION_IFRAME
                            : plan && plan[i].kind == SAC_GOP_B ? SAC_SECTION_BFRAME : SAC_SECTION_PFRAME;
-            /* format 1.1: a random-access frame may be predicted from frame 0 instead */
+            /* a random-access frame may be predicted from frame 0 instead (an RFRAME) */
             if (iframe && !want_end && predictive && res->v11 && type == SAC_SECTION_RFRAME) want = SAC_SECTION_RFRAME;
             /* the paper mode's encoder may code any frame as an I-frame (error_iframes) */
             if (!predictive && !want_end && want == SAC_SECTION_PFRAME && type == SAC_SECTION_IFRAME) want = SAC_SECTION_IFRAME;
@@ -147,7 +147,7 @@ static sac_error scan_frames(const sac_allocator *a, sac_reader *rp, size_t size
         if (i == h->nframes) break;
         if (offset && f < offset_count) offset[f] = at;
         res->bytes[type == SAC_SECTION_IFRAME || type == SAC_SECTION_RFRAME ? 4 : 3] += r.pos - at;
-        /* format 1.8: the segment's last section is followed by its FILTER section; where that
+        /* with the filter on, the segment's last section is followed by its FILTER section; where that
          * is damaged, so is the whole segment (every frame's output needs it) */
         if (res->grid.filter && plan && (i + 1 == h->nframes || plan[i + 1].seg_b != plan[i].seg_b)) {
             const size_t sa = plan[i].seg_a, sb = plan[i].seg_b, fat = r.pos;

@@ -191,7 +191,7 @@ sac_error sac_encode(sac_context *ctx, const sac_encode_options *options, size_t
     else if (o.mode == SAC_MODE_PREDICTIVE) err = traversal_coder_order(a, &msg, nverts, ntris, faces, faces2, newid);
     else err = sac__mesh_traversal_order(a, &msg, nverts, ntris, faces, faces2, newid);
     if (err == SAC_OK && !o.reorder) {
-        /* the predictive mode keeping both orders: the triangle list, or (format 1.5) the
+        /* the predictive mode keeping both orders: the triangle list, or the
          * traversal's faces, the numbering and the face order, whichever is smaller; the
          * stream is otherwise the same */
         int keep_list = 1;

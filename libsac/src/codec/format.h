@@ -26,9 +26,9 @@ enum {
     SAC_SECTION_PFRAME = 3,
     SAC_SECTION_IFRAME = 4,
     SAC_SECTION_GRID = 5, /* predictive mode: the position grid, before MESH */
-    SAC_SECTION_BFRAME = 6, /* predictive mode (format 1.1): a B-frame */
-    SAC_SECTION_RFRAME = 7, /* predictive mode (format 1.1): a random-access frame predicted from frame 0 */
-    SAC_SECTION_FILTER = 8, /* predictive mode (format 1.8): a segment's post-filter strengths */
+    SAC_SECTION_BFRAME = 6, /* predictive mode: a B-frame */
+    SAC_SECTION_RFRAME = 7, /* predictive mode: a random-access frame predicted from frame 0 */
+    SAC_SECTION_FILTER = 8, /* predictive mode: a segment's post-filter strengths */
     SAC_SECTION_END = 255
 };
 

@@ -286,8 +286,8 @@ sac_error sac__dec_pred_frame(sac_decoder *d, size_t f, const double **out)
         d->seg_valid = 0;
         return err;
     }
-    /* the segment's entries are contiguous in coding order, its anchor first; format 1.8's
-     * filter needs them all, and so do the pool's threads to share them */
+    /* the segment's entries are contiguous in coding order, its anchor first; the post-filter
+     * needs them all, and so do the pool's threads to share them */
     const int whole = d->pf || d->threads > 1;
     const size_t from = d->plan_pos[e->seg_b], last = whole ? from + (e->seg_b - e->seg_a) - 1 : d->plan_pos[f];
     if (d->threads > 1) {

@@ -1,4 +1,4 @@
-/* face_order.c - the input's face order and rotation, given the faces (format 1.5).
+/* face_order.c - the input's face order and rotation, given the faces (GRID connectivity 3).
  *
  * Meshes list their faces in an order that mostly follows the surface (strips, fans, quads
  * split in two, rows of a grid), so each face is coded through a vertex it shares with

@@ -1,8 +1,8 @@
 /* face_order.h - lossless coding of the input's face order and corner rotation, given the
- * faces as the decoder already holds them (format 1.5, connectivity 3: the traversal coder's
+ * faces as the decoder already holds them (GRID connectivity 3: the traversal coder's
  * faces, renumbered to the input's vertex indices). With it a stream keeps the triangle list
- * exactly as given, for 15 to 38 % fewer bits than the triangle-list coder on meshes whose
- * vertex numbering does not follow the face order (see face_order.c). */
+ * exactly as given, for fewer bits than the triangle-list coder on meshes whose vertex
+ * numbering does not follow the face order (see face_order.c; bench/README.md measures it). */
 #ifndef SAC_CODING_FACE_ORDER_H
 #define SAC_CODING_FACE_ORDER_H
 

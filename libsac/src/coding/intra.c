@@ -169,7 +169,7 @@ sac_error sac__pred_intra_encode(const sac_allocator *a, sac_message *msg, size_
     sac__rc_enc_init(&e, w);
     sac_error err = conn_encode(a, msg, &e, nverts, ntris, faces, conn, ids, trav);
     if (err == SAC_OK) err = sac__grid_positions_encode(a, msg, &e, nverts, ntris, faces, bits, q);
-    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) ids_encode(&e, nverts, ids); /* format 1.4: after the positions */
+    if (err == SAC_OK && conn == SAC_PRED_CONN_TRAVERSAL_IDS) ids_encode(&e, nverts, ids); /* after the positions */
     sac__rc_enc_finish(&e);
     sac__free(a, q);
     if (err == SAC_OK && sac__writer_error(w) != SAC_OK) err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");

@@ -22,7 +22,7 @@ typedef enum sac_pred_conn {
                                          (coding/face_order.c): both orders kept */
 } sac_pred_conn;
 
-/* Frame 0 and I-frames: positions on the grid (origin, step: the intra step, format 1.3's
+/* Frame 0 and I-frames: positions on the grid (origin, step: the intra step,
  * GRID step / 2^intra_shift), coded spatially with the mesh coder's predictor; with conn
  * other than SAC_PRED_CONN_NONE frame 0's payload also holds the faces (decoded into faces,
  * which must hold ntris x 3; else faces is input). out: decoded positions. */

@@ -1,5 +1,5 @@
 /* horn.h - the rotation factor of a 3x3 cross-covariance by Horn's unit quaternion (J. Opt.
- * Soc. Am. A 4(4), 1987): the local fits of format 2.0 (geometry/local_fit.h). */
+ * Soc. Am. A 4(4), 1987): the local fits of streams of major 2 (geometry/local_fit.h). */
 #ifndef SAC_GEOMETRY_HORN_H
 #define SAC_GEOMETRY_HORN_H
 

@@ -123,7 +123,7 @@ static int local_fit_horn(const sac_fit_ring *ring, const double *p, double ridg
     return 1;
 }
 
-/* SAC_FIT_ARITH_POLAR (formats 1.x): H in one pass and P in a second, the rotation by sac__polar3. */
+/* SAC_FIT_ARITH_POLAR: H in one pass and P in a second, the rotation by sac__polar3. */
 static int local_fit_polar(size_t count, const double *p, const double *q, const double *w, double ridge, double pc[3],
                            double qc[3], double J[9])
 {

@@ -10,8 +10,8 @@
 
 /* The arithmetic of a stream's local fits. */
 typedef enum sac_fit_arith {
-    SAC_FIT_ARITH_POLAR = 0, /* formats 1.x: the rotation by sac__polar3, M = A^-1 by 9 divisions */
-    SAC_FIT_ARITH_HORN = 1   /* format 2.x: by sac__rotation_horn, M by one division and 9 products */
+    SAC_FIT_ARITH_POLAR = 0, /* streams of major 1: the rotation by sac__polar3, M = A^-1 by 9 divisions */
+    SAC_FIT_ARITH_HORN = 1   /* major 2: by sac__rotation_horn, M by one division and 9 products */
 } sac_fit_arith;
 
 /* count points p[i] (reference frame) and q[i] (this frame), 3 doubles each, weights w[i] > 0:

@@ -1,5 +1,5 @@
 /* normals.h - area-weighted vertex normals of a triangle mesh. The predictive mode's local
- * frames (predictive/predict.c) and format 1.8's filter (predictive/postfilter.c) use them, so the
+ * frames (predictive/predict.c) and the post-filter (predictive/postfilter.c) use them, so the
  * arithmetic is part of the bitstream: its order is fixed. */
 #ifndef SAC_GEOMETRY_NORMALS_H
 #define SAC_GEOMETRY_NORMALS_H

@@ -77,7 +77,7 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     double *frames = sac__alloc(a, t * 3 * n, sizeof(double)), *recon = sac__alloc(a, t * 3 * n, sizeof(double));
     double *best_recon = targets ? sac__alloc(a, t * 3 * n, sizeof(double)) : NULL;
     uint8_t *fits = sac__calloc(a, t, 1);
-    /* reorder 2 (format 1.4): the stream carries each coded vertex's input index */
+    /* reorder 2: the stream carries each coded vertex's input index */
     uint32_t *ids = newid ? sac__alloc(a, n + 1, sizeof *ids) : NULL;
     sac_topology *topo = NULL;
     if (ids)

@@ -6,7 +6,7 @@
  * (a P-frame) or coded on its own (frame 0 and I-frames). The frames between two anchors are
  * B-frames, coded after the later anchor in bisection order: the middle frame from the two
  * anchors, then each half in turn (left first), so every B-frame has both of its references
- * decoded, one before it and one after. G = 1 is the P-only structure of format 1.0. The
+ * decoded, one before it and one after. G = 1 is the P-only structure. The
  * encoder and the decoder both derive the plan from (t, G, K): the stream never stores it. */
 #ifndef SAC_CODEC_GOP_H
 #define SAC_CODEC_GOP_H

@@ -23,9 +23,8 @@ void sac__pred_grid_write(sac_writer *w, const sac_pred_grid *g)
     sac__put_u8(w, (uint8_t)g->filter);
 }
 
-/* The payload's length in each format: 40 bytes in 2.x; in 1.x: 32 bytes in 1.0; 33 from 1.1 (+ gop); 34 from 1.2
- * (+ fits); 36 from 1.3 (+ intra shift, connectivity); 37 from 1.4 (+ coder); 38 from 1.6
- * (+ further references); 39 from 1.7 (+ plan); 40 from 1.8 (+ filter). */
+/* A major-1 GRID payload is 32 to 40 bytes but never 35, each later minor appending fields
+ * (doc/format-1.x.md); the minors that may have each length are checked below. */
 static int length_ok(size_t len) { return len >= 32 && len <= 40 && len != 35; }
 
 sac_error sac__pred_grid_read(sac_reader *r, unsigned major, unsigned minor, sac_message *msg, sac_pred_grid *g)
@@ -35,7 +34,7 @@ sac_error sac__pred_grid_read(sac_reader *r, unsigned major, unsigned minor, sac
     if (!length_ok(len) || (major >= 2 && len != 40))
         return sac__fail(msg, SAC_ERROR_CORRUPT_STREAM, "the GRID section has the wrong length (%zu bytes%s)", len,
                          major >= 2 ? "; 40 in format 2" : "");
-    if (major >= 2) minor = 100; /* every field of 1.x is there (the checks below are 1.x's) */
+    if (major >= 2) minor = 100; /* every field is there (the checks below are major 1's) */
     static const struct { size_t len; unsigned minor; } since[] = {{38, 6}, {39, 7}, {40, 8}};
     for (size_t i = 0; i < sizeof since / sizeof since[0]; i++)
         if (len >= since[i].len && minor < since[i].minor)
@@ -43,7 +42,7 @@ sac_error sac__pred_grid_read(sac_reader *r, unsigned major, unsigned minor, sac
                              len, minor, since[i].len, since[i].minor);
     for (int k = 0; k < 3; k++) g->origin[k] = sac__get_f64(r);
     g->step = sac__get_f64(r);
-    g->gop = len >= 33 ? sac__get_u8(r) : 1; /* format 1.0: P-frames only */
+    g->gop = len >= 33 ? sac__get_u8(r) : 1; /* no gop byte: P-frames only */
     g->fits = len >= 34 ? sac__get_u8(r) : 0;
     g->intra_shift = len >= 36 ? sac__get_u8(r) : 0;
     g->conn = len >= 36 ? sac__get_u8(r) : SAC_PRED_CONN_LIST;

@@ -9,10 +9,10 @@
 #include "common/alloc.h"
 #include "common/error.h"
 
-/* The vertex orders GRID's plan byte names (format 1.7: bit SAC_PRED_PLAN_ORDER). */
+/* The vertex orders GRID's plan byte names (bit SAC_PRED_PLAN_ORDER). */
 typedef enum sac_pred_order_rule {
-    SAC_PRED_ORDER_BREADTH_FIRST = 0, /* formats 1.0 to 1.6 */
-    SAC_PRED_ORDER_MOST_DECODED = 1   /* format 1.7 */
+    SAC_PRED_ORDER_BREADTH_FIRST = 0, /* the bit clear */
+    SAC_PRED_ORDER_MOST_DECODED = 1   /* the bit set */
 } sac_pred_order_rule;
 
 /* Both rules go one connected component at a time, each started from its lowest-numbered

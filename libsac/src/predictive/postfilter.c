@@ -1,4 +1,4 @@
-/* postfilter.c - format 1.8's temporal post-filter (postfilter.h). */
+/* postfilter.c - the temporal post-filter (postfilter.h). */
 #include <math.h>
 #include <string.h>
 

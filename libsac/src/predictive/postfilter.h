@@ -1,4 +1,4 @@
-/* postfilter.h - format 1.8's temporal post-filter (doc/format.md, "FILTER"): after a
+/* postfilter.h - the temporal post-filter (doc/format.md, "FILTER"): after a
  * segment (anchor a, exclusive, to anchor b) is decoded, each of its frames is pulled toward
  * an estimate made from the segment's other decoded frames, each carried onto it by the local
  * fit of the vertex's 1-ring. The residual coder leaves white, frame-to-frame independent

@@ -89,7 +89,7 @@ void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double 
  * afresh (predictive/gop.h); and each residual's sign has a context of its own, the decoded
  * neighbours' residuals on its axis (predictive.c). */
 void sac__pred_set_coder(sac_pred *p, int coder);
-/* The local fits' arithmetic of a stream of format major (geometry/local_fit.h): 1.x's
+/* The local fits' arithmetic of a stream of version major (geometry/local_fit.h): major 1's
  * until this is called; the encoder calls it with SAC_FORMAT_MAJOR. */
 void sac__pred_set_arith(sac_pred *p, unsigned major);
 #define SAC_PRED_CODER_MAX 1

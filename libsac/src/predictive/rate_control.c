@@ -25,7 +25,7 @@
 /* A search that has kept a pass inside the window ends once its bracket is this narrow:
  * closer, the error's noise (dead zones, fit choices: several percent within a tenth of a
  * percent of step) outweighs its slope, and a pass learns nothing (bench/README.md,
- * "Threads", the encoder against 0.10.0). */
+ * "Threads", the encoder's passes). */
 #define SAC_RATE_BRACKET 1.02
 /* A search moves by at most a factor 4 per pass until it brackets the target; one that starts
  * from a nearby search's step (another drift cap) by at most this factor. */

@@ -26,8 +26,8 @@ typedef enum sac_projection_kind {
      * triangle. U is the graph Laplacian of the triangle edges (edge weights = number of
      * triangles holding the edge) plus 1 on the diagonal of a vertex in no triangle, and
      * eps = SAC_PROJECTION_REG: it damps exactly those oscillating null fields, and changes
-     * smooth fields by about eps * lambda h^2 (relative), and leaves Pm R = I to ~1e-10 (measured:
-     * icosphere 6e-11, the singular grid 8e-10). */
+     * smooth fields by about eps * lambda h^2 (relative), and leaves Pm R = I to within 1e-8
+     * (tests/c/test_spectral.c). */
     SAC_PROJECTION_VERTEX = 0,
     /* Least squares in the span of C H: descriptors d = argmin ||C H d - f_t||_2, i.e.
      * Pm = (R^T R)^-1 R^T with R = C H (the alternative of the method notes). */
