@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "sheet.h"
+#include "threaded.h"
 #include "sac.h"
 
 #ifndef SIDE
@@ -18,7 +18,7 @@
 #endif
 #define FRAMES 37
 
-/* The sheet (sheet.h): SIDE x SIDE vertices, FRAMES frames. */
+/* The sheet (threaded.h): SIDE x SIDE vertices, FRAMES frames. */
 static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
 {
     make_sheet_of(SIDE, FRAMES, faces_out, ntris, frames_out);
@@ -34,18 +34,6 @@ static sac_context *context(unsigned threads, const sac_allocator *a)
     sac_context *ctx = NULL;
     CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a cpu context of %u threads", threads);
     return ctx;
-}
-
-/* The process's threads (Linux: /proc/self/status), 0 where unknown. */
-static unsigned process_threads(void)
-{
-    FILE *f = fopen("/proc/self/status", "r");
-    char line[256];
-    unsigned t = 0;
-    while (f && fgets(line, sizeof line, f))
-        if (sscanf(line, "Threads: %u", &t) == 1) break;
-    if (f) fclose(f);
-    return t;
 }
 
 static uint32_t rng_state = 12345;

@@ -12,13 +12,13 @@
 #include <string.h>
 
 #include "check.h"
-#include "sheet.h"
+#include "threaded.h"
 #include "sac.h"
 
 #define SIDE 14
 #define FRAMES 33
 
-/* The sheet (sheet.h): SIDE x SIDE vertices, FRAMES frames. */
+/* The sheet (threaded.h): SIDE x SIDE vertices, FRAMES frames. */
 static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
 {
     make_sheet_of(SIDE, FRAMES, faces_out, ntris, frames_out);
@@ -51,18 +51,6 @@ static sac_context *context(unsigned threads)
     sac_context *ctx = NULL;
     CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a cpu context of %u threads", threads);
     return ctx;
-}
-
-/* The process's threads (Linux: /proc/self/status), 0 where unknown. */
-static unsigned process_threads(void)
-{
-    FILE *f = fopen("/proc/self/status", "r");
-    char line[256];
-    unsigned t = 0;
-    while (f && fgets(line, sizeof line, f))
-        if (sscanf(line, "Threads: %u", &t) == 1) break;
-    if (f) fclose(f);
-    return t;
 }
 
 typedef struct result {

@@ -1,12 +1,26 @@
-/* sheet.h - the threaded tests' animation: a bumpy side x side sheet under a travelling wave,
- * twisting, over nframes frames. The arrays are malloc'ed; the caller frees them. */
-#ifndef SAC_TESTS_SHEET_H
-#define SAC_TESTS_SHEET_H
+/* threaded.h - what the threaded tests (test_decode_threads.c, test_encode_threads.c) share. */
+#ifndef SAC_TESTS_THREADED_H
+#define SAC_TESTS_THREADED_H
 
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 
+/* The process's threads (Linux: /proc/self/status), 0 where unknown. */
+static unsigned process_threads(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    unsigned t = 0;
+    while (f && fgets(line, sizeof line, f))
+        if (sscanf(line, "Threads: %u", &t) == 1) break;
+    if (f) fclose(f);
+    return t;
+}
+
+/* A bumpy side x side sheet under a travelling wave, twisting, over nframes frames. The arrays
+ * are malloc'ed; the caller frees them. */
 static void make_sheet_of(uint32_t side, size_t nframes, uint32_t **faces_out, size_t *ntris, float **frames_out)
 {
     const size_t n = (size_t)side * side, m = 2 * (size_t)(side - 1) * (side - 1);
