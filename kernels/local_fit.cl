@@ -146,30 +146,26 @@ static unsigned lf_polar_u(const double J[9], double U[9])
     return 0u;
 }
 
-/* sac__inverse3 */
-static int lf_inverse3(const double A[9], double M[9])
+/* local_fit.c's inverse3: cofactors divided by det (one_division 0: sac__inverse3) or times
+ * 1 / det (1: SAC_FIT_ARITH_HORN) */
+static int lf_inverse3_by(const double A[9], int one_division, double M[9])
 {
     double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
                    A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
                    A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
     double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
     if (!(det > 0) || !isfinite(det)) return 0;
-    for (int i = 0; i < 9; i++) M[i] = c[i] / det;
+    if (one_division) {
+        const double id = 1.0 / det;
+        for (int i = 0; i < 9; i++) M[i] = c[i] * id;
+    } else {
+        for (int i = 0; i < 9; i++) M[i] = c[i] / det;
+    }
     return 1;
 }
 
-/* inverse3_scaled of local_fit.c: sac__inverse3 with one division (SAC_FIT_ARITH_HORN) */
-static int lf_inverse3_scaled(const double A[9], double M[9])
-{
-    double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
-                   A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
-                   A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
-    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
-    if (!(det > 0) || !isfinite(det)) return 0;
-    const double id = 1.0 / det;
-    for (int i = 0; i < 9; i++) M[i] = c[i] * id;
-    return 1;
-}
+/* sac__inverse3 */
+static int lf_inverse3(const double A[9], double M[9]) { return lf_inverse3_by(A, 0, M); }
 
 /* horn.c's minors_of: the 2x2 minors of rows 0-1 (s) and rows 2-3 (k) of the symmetric 4x4 a */
 static void lf_horn_minors(const double a[16], double s[6], double k[6])
@@ -291,7 +287,7 @@ static void lf_ridge_solve(int horn, double ridge, double H[9], double P[9], dou
     for (int k = 0; k < 9; k++) H[k] += lambda * J[k];
     for (int k = 0; k < 3; k++) P[4 * k] += lambda;
     double M[9];
-    if (!(horn ? lf_inverse3_scaled(P, M) : lf_inverse3(P, M))) return;
+    if (!lf_inverse3_by(P, horn, M)) return;
     double A[9], norm2 = 0;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++) {

@@ -6,29 +6,25 @@
 #include "geometry/horn.h"
 #include "geometry/polar.h"
 
-int sac__inverse3(const double A[9], double M[9])
+/* M = A^-1 by cofactors, each divided by det (one_division 0) or times 1 / det (1, major 2's
+ * ridge solve); 0 where det is not positive and finite. */
+static int inverse3(const double A[9], int one_division, double M[9])
 {
     double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
                    A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
                    A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
     double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
     if (!(det > 0) || !isfinite(det)) return 0;
-    for (int i = 0; i < 9; i++) M[i] = c[i] / det;
+    if (one_division) {
+        const double id = 1.0 / det;
+        for (int i = 0; i < 9; i++) M[i] = c[i] * id;
+    } else {
+        for (int i = 0; i < 9; i++) M[i] = c[i] / det;
+    }
     return 1;
 }
 
-/* sac__inverse3 with one division (SAC_FIT_ARITH_HORN). */
-static int inverse3_scaled(const double A[9], double M[9])
-{
-    double c[9] = {A[4] * A[8] - A[5] * A[7], A[2] * A[7] - A[1] * A[8], A[1] * A[5] - A[2] * A[4],
-                   A[5] * A[6] - A[3] * A[8], A[0] * A[8] - A[2] * A[6], A[2] * A[3] - A[0] * A[5],
-                   A[3] * A[7] - A[4] * A[6], A[1] * A[6] - A[0] * A[7], A[0] * A[4] - A[1] * A[3]};
-    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
-    if (!(det > 0) || !isfinite(det)) return 0;
-    const double id = 1.0 / det;
-    for (int i = 0; i < 9; i++) M[i] = c[i] * id;
-    return 1;
-}
+int sac__inverse3(const double A[9], double M[9]) { return inverse3(A, 0, M); }
 
 /* The weighted centroids (the same arithmetic in both formats). */
 static void centroids(size_t count, const double *p, const double *q, const double *w, double pc[3], double qc[3])
@@ -57,7 +53,7 @@ static void ridge_solve(int horn, double ridge, double H[9], double P[9], double
     for (int i = 0; i < 9; i++) H[i] += lambda * J[i];
     for (int i = 0; i < 3; i++) P[4 * i] += lambda;
     double M[9];
-    if (!(horn ? inverse3_scaled(P, M) : sac__inverse3(P, M))) return; /* all points at one place: the rigid fit stands */
+    if (!inverse3(P, horn, M)) return; /* all points at one place: the rigid fit stands */
     double A[9], norm2 = 0;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++) {

@@ -10,15 +10,10 @@ static const struct {
     unsigned mixed_refs, passes;
 } caps[SAC_DECODE_SPEED_MAX + 1] = {{16, SAC_POSTFILTER_PASSES}, {4, 1}, {2, 1}, {0, 0}};
 
-static unsigned level(const sac_encode_options *o)
-{
-    return o->decode_speed <= SAC_DECODE_SPEED_MAX ? o->decode_speed : SAC_DECODE_SPEED_MAX;
-}
-
 unsigned sac__speed_mixed_refs(const sac_encode_options *o)
 {
-    const unsigned cap = caps[level(o)].mixed_refs;
+    const unsigned cap = caps[o->decode_speed].mixed_refs;
     return o->mixed_refs < cap ? o->mixed_refs : cap;
 }
 
-unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->temporal_filter ? caps[level(o)].passes : 0; }
+unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->temporal_filter ? caps[o->decode_speed].passes : 0; }
