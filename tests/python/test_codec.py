@@ -351,8 +351,9 @@ def test_rate_control_meets_both_error_targets(sample):
 
 @pytest.mark.parametrize("kg_factor", [0.7, 3.0])
 def test_both_error_targets_choose_the_drift_cap(sample, kg_factor):
-    # with both targets and the default cap the encoder also searches with no cap and, where KG
-    # binds, with a cap of 1.5, and keeps the smallest stream: no cap wins where KG has room
+    # with both targets and the default cap the encoder also searches with no cap where STED
+    # binds and, where KG binds, with a cap of 1.5, and keeps the smallest stream: no cap wins
+    # where KG has room
     # (measured here, libsac 0.7.1: 24669 bytes against 24993 with the cap of 3), 1.5 where KG
     # binds (25684 against 27231; no cap: 29733)
     faces, x = sample[0], sample[1][::5]

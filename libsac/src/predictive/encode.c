@@ -98,13 +98,13 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
     pass_job job = {.ctx = ctx, .pool = ctx->pool, .a = a, .msg = msg, .o = o, .tu = tu, .n = n, .m = m, .t = t, .ncomp = topo->ncomponents,
                     .faces = faces, .ids = ids, .trav = trav, .frames = frames, .unit = unit, .recon = recon, .fits = fits};
     if (!targets) {
-        err = sac__encode_pass(&job, o, s * unit, sac__pass_gop(o, s), 1, &best);
+        err = sac__encode_pass(&job, o, s * unit, sac__pass_gop(o, s), SAC_CHOOSE_ALL, &best);
         job.passes = 1;
     } else {
-        /* With both error targets and the default cap the encoder also searches with no cap,
-         * then, where KG binds in the smaller stream, with a tighter cap, and keeps the
-         * smallest: no cap wins where STED binds and KG has room, a tighter cap trades STED
-         * room for KG. */
+        /* With both error targets and the default cap the encoder also searches with no cap
+         * where STED binds in the first search's stream, then, where KG binds in the smaller
+         * stream, with a tighter cap, and keeps the smallest: no cap wins where STED binds and
+         * KG has room (where KG binds it costs KG), a tighter cap trades STED room for KG. */
         const int auto_cap = o->target_kg > 0 && o->target_sted > 0 && o->drift_max == SAC_AUTO;
         /* Where STED binds (always, with a STED target alone), the vertex steps move error
          * from STED to KG; where KG binds they cost more. */
@@ -115,20 +115,22 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         int best_fresh = 0;
         sac_encode_options first = *o;
         first.vertex_steps = best_alt.vertex_steps;
-        err = sac__rate_search(&job, &first, 0, best_recon, &best, &best_s, &best_fresh);
-        if (err == SAC_OK && auto_cap)
-            err = sac__rate_search_alt(&job, (rate_alt){INFINITY, best_alt.vertex_steps}, &best_recon, &best, &best_s,
-                                  &best_fresh, &best_alt);
+        err = sac__rate_search(&job, &first, 0, 0, best_recon, &best, &best_s, &best_fresh);
+        if (err == SAC_OK && auto_cap && !(best.data && sac__rate_kg_binds(o, &best)))
+            err = sac__rate_search_alt(&job, (rate_alt){INFINITY, best_alt.vertex_steps}, 0, &best_recon, &best, &best_s,
+                                       &best_fresh, &best_alt);
         if (err == SAC_OK && auto_vsteps && best.data && !(o->target_kg > 0 && sac__rate_kg_binds(o, &best)))
-            err = sac__rate_search_alt(&job, (rate_alt){best_alt.cap, 1}, &best_recon, &best, &best_s, &best_fresh, &best_alt);
+            err = sac__rate_search_alt(&job, (rate_alt){best_alt.cap, 1}, 0, &best_recon, &best, &best_s, &best_fresh,
+                                       &best_alt);
         if (err == SAC_OK && auto_cap && best.data && sac__rate_kg_binds(o, &best))
-            err = sac__rate_search_alt(&job, (rate_alt){SAC_RATE_KG_CAP, best_alt.vertex_steps}, &best_recon, &best, &best_s,
-                                  &best_fresh, &best_alt);
-        /* The kept pass may reuse fit choices made at another step (within a factor 2): a
-         * last search under its cap chooses them afresh at its step and searches on from
-         * there (error targets only: with a rate target fewer bytes is not the aim). */
+            err = sac__rate_search_alt(&job, (rate_alt){SAC_RATE_KG_CAP, best_alt.vertex_steps}, 0, &best_recon, &best,
+                                       &best_s, &best_fresh, &best_alt);
+        /* The kept pass may reuse fit choices made at another step (within a factor 2): one
+         * last pass under its cap chooses them afresh at its step (error targets only: with a
+         * rate target fewer bytes is not the aim); further passes around it chase the error's
+         * noise. */
         if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
-            err = sac__rate_search_alt(&job, best_alt, &best_recon, &best, &best_s, &best_fresh, &best_alt);
+            err = sac__rate_search_alt(&job, best_alt, 1, &best_recon, &best, &best_s, &best_fresh, &best_alt);
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {

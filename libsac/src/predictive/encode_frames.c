@@ -121,9 +121,25 @@ static int frame_final(const frames_run *R, uint32_t f)
     return F->state == F_DONE || (F->state == F_QUANTIZED && F->inplace);
 }
 
+unsigned sac__fit_candidates(int choose, unsigned choices, unsigned nmore, uint8_t recorded, uint8_t out[2 * SAC_PRED_FITS])
+{
+    const unsigned f = recorded & 0x0F, mix = nmore ? recorded & SAC_PRED_FIT_MIX : 0;
+    unsigned c = 0;
+    if (choose == SAC_CHOOSE_NEAR && f < choices) {
+        out[c++] = (uint8_t)(f | mix);
+        if (nmore) out[c++] = (uint8_t)(f | (mix ^ SAC_PRED_FIT_MIX));
+        if (f > 0) out[c++] = (uint8_t)((f - 1) | mix);
+        if (f + 1 < choices) out[c++] = (uint8_t)((f + 1) | mix);
+        return c;
+    }
+    for (unsigned k = 0; k < choices; k++) out[c++] = (uint8_t)(k | (nmore ? SAC_PRED_FIT_MIX : 0));
+    if (nmore)
+        for (unsigned k = 0; k < choices; k++) out[c++] = (uint8_t)k;
+    return c;
+}
+
 /* Queues plan entry i's phase 1 if its references are final and, for an entry ahead of the
- * cursor, the slots allow. The candidates: with the fits chosen, each
- * fit with (where the frame has further references) and without the mix, mixing first;
+ * cursor, the slots allow. The candidates: with the fits chosen, sac__fit_candidates;
  * else the frame's recorded fit (j->fits, reset where it does not apply). */
 static void queue_entry(frames_run *R, size_t i, size_t cursor)
 {
@@ -136,14 +152,16 @@ static void queue_entry(frames_run *R, size_t i, size_t cursor)
     const size_t nf = entry_refs(ps, e, &r, frames);
     for (size_t k = 0; k < nf; k++)
         if (!frame_final(R, frames[k])) return;
-    const unsigned nmore = r.nmore, mixes = nmore ? 2 : 1, choices = ps->o->fits;
-    const int multi = ps->choose && choices * mixes > 1;
-    const unsigned count = multi ? choices * mixes : 1;
+    const unsigned nmore = r.nmore;
+    uint8_t *fit = j->fits + e->frame, cand[2 * SAC_PRED_FITS];
+    const unsigned ncand = ps->choose ? sac__fit_candidates(ps->choose, ps->o->fits, nmore, *fit, cand) : 1;
+    const int multi = ncand > 1;
+    const unsigned count = multi ? ncand : 1;
     const unsigned at_cursor = R->fs[cursor].nslots;
     if (i != cursor && R->held - at_cursor + count > R->ahead) return;
-    uint8_t *fit = j->fits + e->frame;
     if (!multi) {
-        if (ps->choose || (*fit & 0x0F) >= choices) *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
+        if (ps->choose) *fit = cand[0];
+        else if ((*fit & 0x0F) >= ps->o->fits) *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
         if (!nmore) *fit &= 0x0F;
     }
     frame_state *F = &R->fs[i];
@@ -160,8 +178,8 @@ static void queue_entry(frames_run *R, size_t i, size_t cursor)
         s->used = 1;
         s->refs = r;
         if (multi) {
-            s->refs.fit = c % choices;
-            s->refs.nmore = c < choices ? nmore : 0;
+            s->refs.fit = cand[c] & 0x0F;
+            s->refs.nmore = cand[c] & SAC_PRED_FIT_MIX ? nmore : 0;
         } else {
             s->refs.fit = *fit & 0x0F;
             s->refs.nmore = *fit & SAC_PRED_FIT_MIX ? nmore : 0;

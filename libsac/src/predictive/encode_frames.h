@@ -12,7 +12,7 @@
 
 /* One pass's state: the job, the options of this pass, the stream being written (w), the
  * predictor and post-filter, the frame plan (plan, plan_pos as from sac__gop_plan), every
- * frame's residual sizes (rabs, t x n: the contexts), whether the pass chooses its fits, and
+ * frame's residual sizes (rabs, t x n: the contexts), how the pass chooses its fits, and
  * the post-filter's filtered anchors and one segment's frames. All of it is encode_pass.c's
  * (pass_setup, pass_free). */
 typedef struct pass_state {
@@ -21,7 +21,7 @@ typedef struct pass_state {
     sac_writer w;
     sac_pred_grid g;
     double intra_step;
-    int choose;
+    int choose; /* 0, SAC_CHOOSE_ALL or SAC_CHOOSE_NEAR (encode_pass.h) */
     sac_pred *p;
     sac_postfilter *pf;
     sac_gop_entry *plan;
@@ -40,5 +40,14 @@ typedef struct pass_state {
  * scratch through j->a on the caller's thread only. Errors: a frame's (into j->msg), the
  * progress callback's SAC_ERROR_CANCELLED, SAC_ERROR_OUT_OF_MEMORY. */
 sac_error sac__pass_frames(pass_state *ps, pass_result *res);
+
+/* The candidate fit bytes (a fit below choices, SAC_PRED_FIT_MIX where it mixes in the nmore
+ * further references) of a frame that chooses its fits, given its recorded byte: for
+ * SAC_CHOOSE_ALL every fit with and (where nmore) without the mix, mixing first; for
+ * SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled (where nmore) and its two
+ * neighbouring fits (the best fit moves little with the step or the cap, and the mixing
+ * candidates are the costly ones), or ALL's where the recorded fit is not below choices.
+ * Returns how many were written to out. */
+unsigned sac__fit_candidates(int choose, unsigned choices, unsigned nmore, uint8_t recorded, uint8_t out[2 * SAC_PRED_FITS]);
 
 #endif

@@ -42,32 +42,45 @@ typedef struct pass_job {
     double t_frame0, t_code;
     unsigned passes;              /* passes run, for sac_encode_stats.rate_iterations */
     double chosen_step;           /* the rate control's: whose fit choices later passes reuse */
+    int fits_chosen;              /* whether a pass has chosen the fits in j->fits */
     unsigned chosen_gop;
 } pass_job;
 
 /* The group size of a pass at step s (mean edge lengths): o->gop, or the encoder's choice. */
 unsigned sac__pass_gop(const sac_encode_options *o, double s);
 
+/* How a pass picks each frame's fit (encode_frames.c): 0, the one recorded in j->fits; ALL,
+ * the smallest of every candidate; NEAR, the smallest of those near the recorded one (a pass
+ * after one that chose, at about half the cost). */
+#define SAC_CHOOSE_ALL 1
+#define SAC_CHOOSE_NEAR 2
+
 /* One encode at absolute step with o overriding j->o's drift cap and vertex steps (o: j->o or
- * a variant of it), the fits chosen in this pass if choose, else read from j->fits.
+ * a variant of it), the fits chosen in this pass as choose says, recorded in j->fits.
  * SAC_ERROR_CANCELLED when the progress callback asks to stop. */
 sac_error sac__encode_pass(pass_job *j, const sac_encode_options *o, double step, unsigned gop, int choose,
                            pass_result *res);
 
 /* The rate control (rate_control.c): searches the step that meets o's targets (o: j->o or a
  * variant), keeping the best pass in best (best->data NULL if none met the target),
- * best_recon its reconstruction, *best_s its step, *best_fresh whether it chose its own fits. */
-sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, double *best_recon, pass_result *best,
-                           double *best_s, int *best_fresh);
+ * best_recon its reconstruction, *best_s its step, *best_fresh whether it chose its own fits;
+ * at most max_passes passes (0: no limit but the search's own). */
+sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, unsigned max_passes, double *best_recon,
+                           pass_result *best, double *best_s, int *best_fresh);
 /* What a further search varies besides the step: the drift cap and the vertex steps. */
 typedef struct rate_alt {
     double cap;
     int vertex_steps;
 } rate_alt;
-/* The search again with alt, from the step of best: the better pass ends in best, best_s,
+/* The search again with alt (at most max_passes passes), from the step of best: the better pass ends in best, best_s,
  * best_fresh, best_alt and *best_recon (swapped with scratch, not copied). */
-sac_error sac__rate_search_alt(pass_job *j, rate_alt alt, double **best_recon, pass_result *best, double *best_s,
-                               int *best_fresh, rate_alt *best_alt);
+sac_error sac__rate_search_alt(pass_job *j, rate_alt alt, unsigned max_passes, double **best_recon, pass_result *best,
+                               double *best_s, int *best_fresh, rate_alt *best_alt);
+/* Where a search without a guess (o->step 0) starts, in mean edge lengths: a typical step at
+ * STED 0.02 and KG 0.5 % (0.04), scaled by the tightest error target against those (the errors
+ * grow about like the step), so that the first pass's fit choices serve the search; for a rate
+ * target SAC_PRED_DEFAULT_STEP. */
+double sac__rate_first_step(const sac_encode_options *o);
 /* 1 if KG binds in r (its share of its target is the larger of the two error targets). */
 int sac__rate_kg_binds(const sac_encode_options *o, const pass_result *r);
 

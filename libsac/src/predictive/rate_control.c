@@ -103,6 +103,18 @@ static double next_step_open(double s, double r, double s_prev, double r_prev, i
     return s * f;
 }
 
+#define SAC_RATE_FIRST_STEP 0.04
+#define SAC_RATE_TYPICAL_STED 0.02
+#define SAC_RATE_TYPICAL_KG 0.5
+double sac__rate_first_step(const sac_encode_options *o)
+{
+    if (o->target_bpvf > 0) return SAC_PRED_DEFAULT_STEP;
+    double f = INFINITY;
+    if (o->target_kg > 0) f = o->target_kg / SAC_RATE_TYPICAL_KG;
+    if (o->target_sted > 0 && o->target_sted / SAC_RATE_TYPICAL_STED < f) f = o->target_sted / SAC_RATE_TYPICAL_STED;
+    return SAC_RATE_FIRST_STEP * f;
+}
+
 /* The rate control's search under o's targets and drift cap: best receives the stream of the
  * pass kept (best->data NULL if none met the target; better_pass), best_recon its
  * reconstruction, *best_s its step, *best_fresh whether that pass chose its own fits; adds its
@@ -110,8 +122,8 @@ static double next_step_open(double s, double r, double s_prev, double r_prev, i
  * a factor 4) until the target is bracketed, from o->step (a guess) or, warm, by at most
  * SAC_RATE_WARM_SPREAD from a nearby search's step, which then is not kept without a look at
  * the other side (it meets the target, a step on the other side of its last one may too). */
-sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, double *best_recon, pass_result *best,
-                           double *best_s, int *best_fresh)
+sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, unsigned max_passes, double *best_recon,
+                           pass_result *best, double *best_s, int *best_fresh)
 {
     const double spread = warm ? SAC_RATE_WARM_SPREAD : 4.0;
     sac_error err = SAC_OK;
@@ -120,17 +132,20 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, d
      * small steps for an error target and the large ones for a rate target. better_pass
      * decides which of the passes that meet it is kept. */
     const int err_target = o->target_bpvf <= 0;
-    double s = o->step > 0 ? o->step : SAC_PRED_DEFAULT_STEP, s_ok = 0, s_bad = 0, r_ok = 0, r_bad = 0, s_last = 0, r_last = 0;
+    double s = o->step > 0 ? o->step : sac__rate_first_step(o), s_ok = 0, s_bad = 0, r_ok = 0, r_bad = 0, s_last = 0, r_last = 0;
     pass_result cur;
     unsigned passes = 0;
-    while (passes < MAX_PASSES) {
-        /* Trying every fit costs SAC_PRED_FIT_CHOICES encodes per frame: a pass reuses the
-         * choices of an earlier one of the same search within a factor 2 of its step, with the
-         * same group size (the best fit depends on the motion far more than on the step). */
+    if (max_passes == 0 || max_passes > MAX_PASSES) max_passes = MAX_PASSES;
+    while (passes < max_passes) {
+        /* Trying every fit costs 2 SAC_PRED_FITS encodes per frame: a pass reuses the choices
+         * of an earlier one of the same search within a factor 2 of its step, with the same
+         * group size (the best fit depends on the motion far more than on the step), and one
+         * that chooses after another did tries only the candidates near those choices. */
         const unsigned gop = sac__pass_gop(o, s);
         const int choose = !(j->chosen_step > 0 && s < 2 * j->chosen_step && s > j->chosen_step / 2 && gop == j->chosen_gop);
         if (choose) j->chosen_step = s, j->chosen_gop = gop;
-        err = sac__encode_pass(j, o, s * j->unit, gop, choose, &cur);
+        err = sac__encode_pass(j, o, s * j->unit, gop, !choose ? 0 : j->fits_chosen ? SAC_CHOOSE_NEAR : SAC_CHOOSE_ALL, &cur);
+        if (err == SAC_OK && choose) j->fits_chosen = 1;
         if (err == SAC_OK) err = measure(j->msg, o, n, j->m, t, j->faces, j->frames, j->recon, &cur);
         passes++;
         if (err != SAC_OK) {
@@ -173,8 +188,8 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, d
  * from the step best_s of the search that made best (if any); the better pass (better_pass)
  * ends in best, best_s, best_fresh, best_alt and best_recon (*best_recon swapped with scratch,
  * not copied). */
-sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, double **best_recon, pass_result *best, double *best_s,
-                               int *best_fresh, rate_alt *best_alt)
+sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, unsigned max_passes, double **best_recon, pass_result *best,
+                               double *best_s, int *best_fresh, rate_alt *best_alt)
 {
     const sac_encode_options *o = j->o;
     sac_encode_options alt_o = *o;
@@ -187,7 +202,7 @@ sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, double **best_r
     double alt_s = 0, *alt_recon = sac__alloc(j->a, j->t * 3 * j->n, sizeof(double));
     int alt_fresh = 0;
     if (!alt_recon) return sac__fail(j->msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    sac_error err = sac__rate_search(j, &alt_o, best->data != NULL, alt_recon, &alt, &alt_s, &alt_fresh);
+    sac_error err = sac__rate_search(j, &alt_o, best->data != NULL, max_passes, alt_recon, &alt, &alt_s, &alt_fresh);
     if (err == SAC_OK && alt.data && better_pass(o, &alt, alt_s, best, *best_s, j->n, j->t)) {
         sac__free(j->a, best->data);
         *best = alt;

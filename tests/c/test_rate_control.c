@@ -1,0 +1,79 @@
+/* test_rate_control.c - the predictive encoder's choices that make its rate control cheap
+ * (predictive/encode_frames.h, encode_pass.h): which fits a pass that chooses them tries
+ * (every one, or those near the recorded choice), and where a search without a guess starts. */
+#include <math.h>
+#include <string.h>
+
+#include "check.h"
+#include "predictive/encode_frames.h"
+
+static int has(const uint8_t *c, unsigned n, uint8_t b)
+{
+    for (unsigned i = 0; i < n; i++)
+        if (c[i] == b) return 1;
+    return 0;
+}
+
+static void check_candidates(void)
+{
+    uint8_t c[2 * SAC_PRED_FITS];
+    const uint8_t MIX = SAC_PRED_FIT_MIX;
+    /* every fit, mixing first, then every fit without the mix */
+    unsigned n = sac__fit_candidates(SAC_CHOOSE_ALL, SAC_PRED_FITS, 3, 0, c);
+    CHECK(n == 2 * SAC_PRED_FITS, "ALL with further references: %u candidates", n);
+    for (unsigned k = 0; k < SAC_PRED_FITS && n == 2 * SAC_PRED_FITS; k++)
+        CHECK(c[k] == (k | MIX) && c[SAC_PRED_FITS + k] == k, "ALL: candidate %u is %x, %x", k, c[k], c[SAC_PRED_FITS + k]);
+    n = sac__fit_candidates(SAC_CHOOSE_ALL, SAC_PRED_FITS, 0, MIX | 2, c);
+    CHECK(n == SAC_PRED_FITS, "ALL without further references: %u candidates", n);
+    for (unsigned k = 0; k < n; k++) CHECK(c[k] == k, "ALL without mix: candidate %u is %x", k, c[k]);
+    /* near the recorded byte: itself first, the mix toggled, the two neighbouring fits */
+    n = sac__fit_candidates(SAC_CHOOSE_NEAR, SAC_PRED_FITS, 2, MIX | 2, c);
+    CHECK(n == 4 && c[0] == (MIX | 2) && has(c, n, 2) && has(c, n, MIX | 1) && has(c, n, MIX | 3),
+          "NEAR around mix|2: %u candidates, first %x", n, c[0]);
+    n = sac__fit_candidates(SAC_CHOOSE_NEAR, SAC_PRED_FITS, 2, 0, c);
+    CHECK(n == 3 && c[0] == 0 && has(c, n, MIX) && has(c, n, 1), "NEAR around 0: %u candidates", n);
+    n = sac__fit_candidates(SAC_CHOOSE_NEAR, SAC_PRED_FITS, 2, SAC_PRED_FITS - 1, c);
+    CHECK(n == 3 && has(c, n, MIX | (SAC_PRED_FITS - 1)) && has(c, n, SAC_PRED_FITS - 2), "NEAR around the last fit: %u", n);
+    n = sac__fit_candidates(SAC_CHOOSE_NEAR, SAC_PRED_FITS, 0, MIX | 1, c);
+    CHECK(n == 3 && c[0] == 1 && has(c, n, 0) && has(c, n, 2), "NEAR without further references: no mix, %u", n);
+    /* a recorded fit that this encode's choices do not hold: every candidate */
+    n = sac__fit_candidates(SAC_CHOOSE_NEAR, 2, 1, 3, c);
+    CHECK(n == 4 && c[0] == MIX && c[1] == (MIX | 1) && c[2] == 0 && c[3] == 1, "NEAR from fit 3 of 2: %u", n);
+    n = sac__fit_candidates(SAC_CHOOSE_NEAR, 1, 0, 0, c);
+    CHECK(n == 1 && c[0] == 0, "one fit, no mix: %u", n);
+    /* whatever it was given, every candidate is a fit below choices, the mix only with nmore */
+    for (unsigned choices = 1; choices <= SAC_PRED_FITS; choices++)
+        for (unsigned nmore = 0; nmore < 3; nmore++)
+            for (unsigned rec = 0; rec < 256; rec++)
+                for (int mode = SAC_CHOOSE_ALL; mode <= SAC_CHOOSE_NEAR; mode++) {
+                    n = sac__fit_candidates(mode, choices, nmore, (uint8_t)rec, c);
+                    CHECK(n >= 1 && n <= 2 * SAC_PRED_FITS, "mode %d choices %u: %u candidates", mode, choices, n);
+                    for (unsigned i = 0; i < n; i++) {
+                        CHECK((c[i] & 0x0F) < choices && (c[i] & ~(0x0F | MIX)) == 0 && (nmore || !(c[i] & MIX)),
+                              "mode %d choices %u nmore %u recorded %x: candidate %x", mode, choices, nmore, rec, c[i]);
+                        for (unsigned k = 0; k < i; k++) CHECK(c[k] != c[i], "candidate %x twice", c[i]);
+                    }
+                }
+}
+
+static void check_first_step(void)
+{
+    sac_encode_options o;
+    sac_encode_options_init(&o);
+    o.target_sted = 0.02, o.target_kg = 0.5;
+    CHECK(fabs(sac__rate_first_step(&o) - 0.04) < 1e-12, "the default targets: %g", sac__rate_first_step(&o));
+    o.target_kg = 0.125; /* the tighter target rules */
+    CHECK(fabs(sac__rate_first_step(&o) - 0.01) < 1e-12, "KG a quarter: %g", sac__rate_first_step(&o));
+    o.target_kg = 0, o.target_sted = 0.04;
+    CHECK(fabs(sac__rate_first_step(&o) - 0.08) < 1e-12, "STED alone, twice: %g", sac__rate_first_step(&o));
+    o.target_sted = 0, o.target_bpvf = 2.0;
+    CHECK(sac__rate_first_step(&o) == SAC_PRED_DEFAULT_STEP, "a rate target: %g", sac__rate_first_step(&o));
+}
+
+int main(void)
+{
+    check_candidates();
+    check_first_step();
+    printf("rate_control: %s\n", failures ? "FAILED" : "candidates and first steps as documented");
+    return failures != 0;
+}
