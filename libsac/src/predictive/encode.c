@@ -112,25 +112,20 @@ sac_error sac__encode_predictive(sac_context *ctx, sac_message *msg, const sac_e
         double best_s = 0;
         /* SAC_AUTO's first search: the default cap and a uniform step */
         rate_alt best_alt = {o->drift_max, o->vertex_steps == SAC_AUTO ? 0 : o->vertex_steps};
-        int best_fresh = 0;
         sac_encode_options first = *o;
         first.vertex_steps = best_alt.vertex_steps;
-        err = sac__rate_search(&job, &first, 0, 0, best_recon, &best, &best_s, &best_fresh);
+        err = sac__rate_search(&job, &first, 0, best_recon, &best, &best_s);
         if (err == SAC_OK && auto_cap && !(best.data && sac__rate_kg_binds(o, &best)))
-            err = sac__rate_search_alt(&job, (rate_alt){INFINITY, best_alt.vertex_steps}, 0, &best_recon, &best, &best_s,
-                                       &best_fresh, &best_alt);
-        if (err == SAC_OK && auto_vsteps && best.data && !(o->target_kg > 0 && sac__rate_kg_binds(o, &best)))
-            err = sac__rate_search_alt(&job, (rate_alt){best_alt.cap, 1}, 0, &best_recon, &best, &best_s, &best_fresh,
+            err = sac__rate_search_alt(&job, (rate_alt){INFINITY, best_alt.vertex_steps}, &best_recon, &best, &best_s,
                                        &best_alt);
+        if (err == SAC_OK && auto_vsteps && best.data && !(o->target_kg > 0 && sac__rate_kg_binds(o, &best)))
+            err = sac__rate_search_alt(&job, (rate_alt){best_alt.cap, 1}, &best_recon, &best, &best_s, &best_alt);
         if (err == SAC_OK && auto_cap && best.data && sac__rate_kg_binds(o, &best))
-            err = sac__rate_search_alt(&job, (rate_alt){SAC_RATE_KG_CAP, best_alt.vertex_steps}, 0, &best_recon, &best,
-                                       &best_s, &best_fresh, &best_alt);
-        /* The kept pass may reuse fit choices made at another step (within a factor 2): one
-         * last pass under its cap chooses them afresh at its step (error targets only: with a
-         * rate target fewer bytes is not the aim); further passes around it chase the error's
-         * noise. */
-        if (err == SAC_OK && best.data && !best_fresh && o->target_bpvf <= 0)
-            err = sac__rate_search_alt(&job, best_alt, 1, &best_recon, &best, &best_s, &best_fresh, &best_alt);
+            err = sac__rate_search_alt(&job, (rate_alt){SAC_RATE_KG_CAP, best_alt.vertex_steps}, &best_recon, &best,
+                                       &best_s, &best_alt);
+        /* The kept pass may reuse fit choices made at another step (within a factor 2); a last
+         * pass choosing them afresh at its step gained too little for its time (bench/README.md,
+         * "Fewer passes"). */
         if (err == SAC_OK && !best.data)
             err = sac__fail(msg, SAC_ERROR_INVALID_ARGUMENT, "rate control: no grid step meets the target");
         if (err == SAC_OK) {

@@ -63,19 +63,18 @@ sac_error sac__encode_pass(pass_job *j, const sac_encode_options *o, double step
 
 /* The rate control (rate_control.c): searches the step that meets o's targets (o: j->o or a
  * variant), keeping the best pass in best (best->data NULL if none met the target),
- * best_recon its reconstruction, *best_s its step, *best_fresh whether it chose its own fits;
- * at most max_passes passes (0: no limit but the search's own). */
-sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, unsigned max_passes, double *best_recon,
-                           pass_result *best, double *best_s, int *best_fresh);
+ * best_recon its reconstruction, *best_s its step. */
+sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, double *best_recon, pass_result *best,
+                           double *best_s);
 /* What a further search varies besides the step: the drift cap and the vertex steps. */
 typedef struct rate_alt {
     double cap;
     int vertex_steps;
 } rate_alt;
-/* The search again with alt (at most max_passes passes), from the step of best: the better pass ends in best, best_s,
- * best_fresh, best_alt and *best_recon (swapped with scratch, not copied). */
-sac_error sac__rate_search_alt(pass_job *j, rate_alt alt, unsigned max_passes, double **best_recon, pass_result *best,
-                               double *best_s, int *best_fresh, rate_alt *best_alt);
+/* The search again with alt, from the step of best: the better pass ends in best, best_s,
+ * best_alt and *best_recon (swapped with scratch, not copied). */
+sac_error sac__rate_search_alt(pass_job *j, rate_alt alt, double **best_recon, pass_result *best, double *best_s,
+                               rate_alt *best_alt);
 /* Where a search without a guess (o->step 0) starts, in mean edge lengths: a typical step at
  * STED 0.02 and KG 0.5 % (0.04), scaled by the tightest error target against those (the errors
  * grow about like the step), so that the first pass's fit choices serve the search; for a rate

@@ -117,13 +117,13 @@ double sac__rate_first_step(const sac_encode_options *o)
 
 /* The rate control's search under o's targets and drift cap: best receives the stream of the
  * pass kept (best->data NULL if none met the target; better_pass), best_recon its
- * reconstruction, *best_s its step, *best_fresh whether that pass chose its own fits; adds its
+ * reconstruction, *best_s its step; adds its
  * passes to st->rate_iterations. The step moves along the secant (next_step_open, by at most
  * a factor 4) until the target is bracketed, from o->step (a guess) or, warm, by at most
  * SAC_RATE_WARM_SPREAD from a nearby search's step, which then is not kept without a look at
  * the other side (it meets the target, a step on the other side of its last one may too). */
-sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, unsigned max_passes, double *best_recon,
-                           pass_result *best, double *best_s, int *best_fresh)
+sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, double *best_recon, pass_result *best,
+                           double *best_s)
 {
     const double spread = warm ? SAC_RATE_WARM_SPREAD : 4.0;
     sac_error err = SAC_OK;
@@ -135,8 +135,7 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, u
     double s = o->step > 0 ? o->step : sac__rate_first_step(o), s_ok = 0, s_bad = 0, r_ok = 0, r_bad = 0, s_last = 0, r_last = 0;
     pass_result cur;
     unsigned passes = 0;
-    if (max_passes == 0 || max_passes > MAX_PASSES) max_passes = MAX_PASSES;
-    while (passes < max_passes) {
+    while (passes < MAX_PASSES) {
         /* Trying every fit costs 2 SAC_PRED_FITS encodes per frame: a pass reuses the choices
          * of an earlier one of the same search within a factor 2 of its step, with the same
          * group size (the best fit depends on the motion far more than on the step), and one
@@ -158,7 +157,6 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, u
             sac__free(j->a, best->data);
             *best = cur;
             *best_s = s;
-            *best_fresh = choose;
             memcpy(best_recon, j->recon, t * 3 * n * sizeof(double));
         } else {
             sac__free(j->a, cur.data);
@@ -186,10 +184,10 @@ sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, u
 
 /* The rate control's search again with the alternative alt, its fits chosen afresh, starting
  * from the step best_s of the search that made best (if any); the better pass (better_pass)
- * ends in best, best_s, best_fresh, best_alt and best_recon (*best_recon swapped with scratch,
+ * ends in best, best_s, best_alt and best_recon (*best_recon swapped with scratch,
  * not copied). */
-sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, unsigned max_passes, double **best_recon, pass_result *best,
-                               double *best_s, int *best_fresh, rate_alt *best_alt)
+sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, double **best_recon, pass_result *best, double *best_s,
+                               rate_alt *best_alt)
 {
     const sac_encode_options *o = j->o;
     sac_encode_options alt_o = *o;
@@ -200,15 +198,13 @@ sac_error sac__rate_search_alt(pass_job *j, rate_alt alt_choice, unsigned max_pa
     if (best->data) alt_o.step = *best_s; /* a nearby cap's step is close: bracket it finely */
     pass_result alt = {0};
     double alt_s = 0, *alt_recon = sac__alloc(j->a, j->t * 3 * j->n, sizeof(double));
-    int alt_fresh = 0;
     if (!alt_recon) return sac__fail(j->msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-    sac_error err = sac__rate_search(j, &alt_o, best->data != NULL, max_passes, alt_recon, &alt, &alt_s, &alt_fresh);
+    sac_error err = sac__rate_search(j, &alt_o, best->data != NULL, alt_recon, &alt, &alt_s);
     if (err == SAC_OK && alt.data && better_pass(o, &alt, alt_s, best, *best_s, j->n, j->t)) {
         sac__free(j->a, best->data);
         *best = alt;
         alt.data = NULL;
         *best_s = alt_s;
-        *best_fresh = alt_fresh;
         *best_alt = alt_choice;
         double *swap = *best_recon;
         *best_recon = alt_recon;
