@@ -1,7 +1,7 @@
 """Encoding on the context's threads (sac.Context(threads=), the predictive mode): the bundled
 sample's stream, reconstruction and statistics are the same with 1, 2 and 3 threads (the rate
 control's searches: 1 and 2), on the C backend and on the default one (OpenCL where a device
-is present, whose post-filter runs on C), at a fixed step (B-frames, mixed references, the
+is present, whose post-filter estimates run on the C table and the pool), at a fixed step (B-frames, mixed references, the
 temporal filter, I-frames) and at both error targets; the stream decodes to the
 reconstruction."""
 import pathlib
@@ -44,6 +44,15 @@ def test_every_thread_count_encodes_the_same_bytes(cloth, backend, case):
         assert np.array_equal(r.reconstruction.view(np.uint32), ref.reconstruction.view(np.uint32))
         for key in ("step", "rate_iterations", "kg", "sted", "bytes_pframes", "bytes_iframes"):
             assert r.stats.get(key) == ref.stats.get(key), key
+
+
+def test_the_default_backend_encodes_the_c_backends_bytes(cloth):
+    # the encoder's post-filter estimates run on the C table and the context's threads whatever
+    # the context's own table: with OpenCL (where a device is present) the same stream
+    for case in sorted(CASES):
+        cpu = _encode(cloth, "cpu", 2, CASES[case])
+        auto = _encode(cloth, "auto", 2, CASES[case])
+        assert auto.data == cpu.data, (case, len(auto.data), len(cpu.data))
 
 
 def test_threads_argument_of_encode_and_the_command_line(cloth, tmp_path):

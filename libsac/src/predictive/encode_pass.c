@@ -111,8 +111,9 @@ static sac_error pass_setup(pass_state *ps)
     sac__pred_set_coder(ps->p, (int)tu->residual_coder);
     sac__pred_set_arith(ps->p, SAC_FORMAT_MAJOR);
     if (ps->g.filter && (err = sac__postfilter_create(a, msg, n, j->m, j->faces, ps->g.gop, &ps->pf)) != SAC_OK) return err;
-    /* the estimates on the context's threads where its table is the C one (the same bits) */
-    if (ps->pf && j->ctx && j->ctx->be == &sac__backend_cpu && (err = sac__postfilter_bind(ps->pf, j->ctx, msg)) != SAC_OK)
+    /* the estimates on the C table and the context's threads, whatever its own table (the
+     * same bits; a device's is slower at these sizes: bench/README.md, "Threads") */
+    if (ps->pf && j->ctx && (err = sac__postfilter_bind_table(ps->pf, j->ctx, &sac__backend_cpu, msg)) != SAC_OK)
         return err;
     ps->plan = sac__alloc(a, t, sizeof *ps->plan);
     ps->plan_pos = sac__alloc(a, t, sizeof *ps->plan_pos);

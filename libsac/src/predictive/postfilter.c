@@ -101,23 +101,28 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     return SAC_OK;
 }
 
-sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message *msg)
+sac_error sac__postfilter_bind_table(sac_postfilter *pf, sac_context *ctx, const sac_backend *be, sac_message *msg)
 {
     const sac_backend_filter_mesh mesh = {pf->n, pf->start, pf->ring, (size_t)pf->gop + 1};
     sac_backend_filter *st = NULL, *cpu = NULL;
-    sac_error err = ctx->be->filter_create(ctx, msg, &mesh, &st);
+    sac_error err = be->filter_create(ctx, msg, &mesh, &st);
     /* another table falls back to the C reference, which then needs a state of its own */
-    if (err == SAC_OK && ctx->be != &sac__backend_cpu) err = sac__backend_cpu.filter_create(ctx, msg, &mesh, &cpu);
+    if (err == SAC_OK && be != &sac__backend_cpu) err = sac__backend_cpu.filter_create(ctx, msg, &mesh, &cpu);
     if (err != SAC_OK) {
-        if (st) ctx->be->filter_destroy(st);
+        if (st) be->filter_destroy(st);
         return err;
     }
     pf->be->filter_destroy(pf->be_state);
     if (pf->cpu_state) sac__backend_cpu.filter_destroy(pf->cpu_state);
-    pf->be = ctx->be;
+    pf->be = be;
     pf->be_state = st;
     pf->cpu_state = cpu;
     return SAC_OK;
+}
+
+sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message *msg)
+{
+    return sac__postfilter_bind_table(pf, ctx, ctx->be, msg);
 }
 
 const char *sac__postfilter_fallback(const sac_postfilter *pf) { return pf->fallback.text; }

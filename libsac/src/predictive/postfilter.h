@@ -37,6 +37,10 @@ void sac__postfilter_destroy(sac_postfilter *pf);
  * then pf runs the C reference inline. Every table gives the same bits. On failure (the
  * device's state could not be made: its error) pf is unchanged. ctx must outlive pf. */
 sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message *msg);
+/* The same with the table be (the C one, or ctx's own) on ctx's threads and allocator: the
+ * encoder's estimates, many small ones per pass, run fastest on the C table and the pool
+ * whatever ctx's table is. */
+sac_error sac__postfilter_bind_table(sac_postfilter *pf, sac_context *ctx, const sac_backend *be, sac_message *msg);
 /* Why the bound table's estimate failed and pf went back to the C reference (which computes
  * the same bits); "" if it never did. */
 const char *sac__postfilter_fallback(const sac_postfilter *pf);
