@@ -42,16 +42,16 @@ typedef struct pass_job {
     double t_frame0, t_code;
     unsigned passes;              /* passes run, for sac_encode_stats.rate_iterations */
     double chosen_step;           /* the rate control's: whose fit choices later passes reuse */
-    int fits_chosen;              /* whether a pass has chosen the fits in j->fits */
     unsigned chosen_gop;
+    int fits_chosen;              /* whether a pass has chosen the fits in j->fits */
 } pass_job;
 
 /* The group size of a pass at step s (mean edge lengths): o->gop, or the encoder's choice. */
 unsigned sac__pass_gop(const sac_encode_options *o, double s);
 
 /* How a pass picks each frame's fit (encode_frames.c): 0, the one recorded in j->fits; ALL,
- * the smallest of every candidate; NEAR, the smallest of those near the recorded one (a pass
- * after one that chose, at about half the cost). */
+ * the smallest of every candidate; NEAR, the smallest of those near the recorded one (for a
+ * pass after one that chose: fewer of the costly mixing candidates). */
 #define SAC_CHOOSE_ALL 1
 #define SAC_CHOOSE_NEAR 2
 

@@ -103,6 +103,7 @@ static double next_step_open(double s, double r, double s_prev, double r_prev, i
     return s * f;
 }
 
+/* sac__rate_first_step's start (encode_pass.h): a typical step at these two targets */
 #define SAC_RATE_FIRST_STEP 0.04
 #define SAC_RATE_TYPICAL_STED 0.02
 #define SAC_RATE_TYPICAL_KG 0.5
@@ -117,9 +118,9 @@ double sac__rate_first_step(const sac_encode_options *o)
 
 /* The rate control's search under o's targets and drift cap: best receives the stream of the
  * pass kept (best->data NULL if none met the target; better_pass), best_recon its
- * reconstruction, *best_s its step; adds its
- * passes to st->rate_iterations. The step moves along the secant (next_step_open, by at most
- * a factor 4) until the target is bracketed, from o->step (a guess) or, warm, by at most
+ * reconstruction, *best_s its step; adds its passes to st->rate_iterations. The step moves
+ * along the secant (next_step_open, by at most a factor 4) until the target is bracketed,
+ * from o->step (a guess; none: sac__rate_first_step) or, warm, by at most
  * SAC_RATE_WARM_SPREAD from a nearby search's step, which then is not kept without a look at
  * the other side (it meets the target, a step on the other side of its last one may too). */
 sac_error sac__rate_search(pass_job *j, const sac_encode_options *o, int warm, double *best_recon, pass_result *best,
