@@ -1,6 +1,7 @@
 /* test_rate_control.c - the predictive encoder's choices that make its rate control cheap
  * (predictive/encode_frames.h, encode_pass.h): which fits a pass that chooses them tries
- * (every one, or those near the recorded choice), and where a search without a guess starts. */
+ * (every one, or those near the recorded choice), how the candidates are compared (the mix
+ * handicapped), and where a search without a guess starts. */
 #include <math.h>
 #include <string.h>
 
@@ -56,6 +57,21 @@ static void check_candidates(void)
                 }
 }
 
+static void check_candidate_cost(void)
+{
+    /* a mixing candidate is taken only where it saves more than SAC_PRED_MIX_HANDICAP % */
+    CHECK(sac__candidate_cost(1000, 0) == 100000 && sac__candidate_cost(1000, 1) == 100000 + 1000 * SAC_PRED_MIX_HANDICAP,
+          "cost of 1000 bytes: %llu, mixing %llu", (unsigned long long)sac__candidate_cost(1000, 0),
+          (unsigned long long)sac__candidate_cost(1000, 1));
+    const size_t plain = 1000, a_bit_smaller = plain - 10 * SAC_PRED_MIX_HANDICAP + 1, smaller = plain - 10 * SAC_PRED_MIX_HANDICAP - 1;
+    CHECK(sac__candidate_cost(a_bit_smaller, 1) > sac__candidate_cost(plain, 0), "a mix %zu bytes against %zu wins", a_bit_smaller, plain);
+    CHECK(sac__candidate_cost(smaller, 1) < sac__candidate_cost(plain, 0), "a mix %zu bytes against %zu loses", smaller, plain);
+    CHECK(sac__candidate_cost(999, 0) < sac__candidate_cost(1000, 0) && sac__candidate_cost(999, 1) < sac__candidate_cost(1000, 1),
+          "without the mix, or both mixing, the smaller wins");
+    /* no overflow for the largest frame a stream can hold */
+    CHECK(sac__candidate_cost((size_t)UINT32_MAX, 1) > sac__candidate_cost((size_t)UINT32_MAX, 0), "4 GiB frames");
+}
+
 static void check_first_step(void)
 {
     sac_encode_options o;
@@ -73,6 +89,7 @@ static void check_first_step(void)
 int main(void)
 {
     check_candidates();
+    check_candidate_cost();
     check_first_step();
     printf("rate_control: %s\n", failures ? "FAILED" : "candidates and first steps as documented");
     return failures != 0;

@@ -121,6 +121,12 @@ static int frame_final(const frames_run *R, uint32_t f)
     return F->state == F_DONE || (F->state == F_QUANTIZED && F->inplace);
 }
 
+uint64_t sac__candidate_cost(size_t size, int mixes)
+{
+    const uint64_t x = (uint64_t)size * 100;
+    return mixes ? x + (uint64_t)size * SAC_PRED_MIX_HANDICAP : x;
+}
+
 unsigned sac__fit_candidates(int choose, unsigned choices, unsigned nmore, uint8_t recorded, uint8_t out[2 * SAC_PRED_FITS])
 {
     const unsigned f = recorded & 0x0F, mix = nmore ? recorded & SAC_PRED_FIT_MIX : 0;
@@ -204,9 +210,9 @@ static sac_error take(sac_message *msg, const slot *s)
 }
 
 /* Phase 2 of plan entry i: its fit byte and residual block into w (with several candidates,
- * the smallest, the first of equals; one that cannot code the frame, SAC_ERROR_NUMERICAL,
- * is no candidate unless it is the first), its decoded frame into out and residual sizes
- * into rabs, p's models as after it. */
+ * the cheapest by sac__candidate_cost, the first of equals; one that cannot code the frame,
+ * SAC_ERROR_NUMERICAL, is no candidate unless it is the first), its decoded frame into out
+ * and residual sizes into rabs, p's models as after it. */
 static sac_error finish_inter(frames_run *R, size_t i, sac_writer *w, double *out, uint32_t *rabs)
 {
     pass_state *ps = R->ps;
@@ -227,7 +233,7 @@ static sac_error finish_inter(frames_run *R, size_t i, sac_writer *w, double *ou
     }
     const int bframe = R->slots[F->slot[0]].refs.b != NULL;
     sac__pred_models_save(ps->p, bframe, R->models_before);
-    size_t best_size = SIZE_MAX;
+    uint64_t best_cost = UINT64_MAX;
     const slot *best = NULL;
     sac_error err = SAC_OK;
     for (unsigned c = 0; c < F->nslots && err == SAC_OK; c++) {
@@ -240,11 +246,12 @@ static sac_error finish_inter(frames_run *R, size_t i, sac_writer *w, double *ou
         R->try_w.size = 0;
         sac__pred_models_load(ps->p, bframe, R->models_before);
         err = sac__pred_inter_code(ps->p, j->msg, &s->refs, s->rabs, s->qs, s->q, &R->try_w);
-        if (err == SAC_OK && R->try_w.size < best_size) {
+        const uint64_t cost = sac__candidate_cost(R->try_w.size, s->refs.nmore != 0);
+        if (err == SAC_OK && cost < best_cost) {
             const sac_writer swap = R->best_w;
             R->best_w = R->try_w;
             R->try_w = swap;
-            best_size = R->best_w.size;
+            best_cost = cost;
             best = s;
             sac__pred_models_save(ps->p, bframe, R->models_best);
         }

@@ -41,6 +41,14 @@ typedef struct pass_state {
  * progress callback's SAC_ERROR_CANCELLED, SAC_ERROR_OUT_OF_MEMORY. */
 sac_error sac__pass_frames(pass_state *ps, pass_result *res);
 
+/* A frame's candidate of size bytes against the others (the smallest cost is coded): 100 per
+ * byte, SAC_PRED_MIX_HANDICAP more where it mixes in further references. Those decode far
+ * slower (a fit per further reference for every vertex), so the mix is only taken where it
+ * saves more than that share of the frame's bytes; the rate hardly moves (bench/README.md,
+ * "Fewer passes"). */
+#define SAC_PRED_MIX_HANDICAP 3
+uint64_t sac__candidate_cost(size_t size, int mixes);
+
 /* The candidate fit bytes (a fit below choices, SAC_PRED_FIT_MIX where it mixes in the nmore
  * further references) of a frame that chooses its fits, given its recorded byte: for
  * SAC_CHOOSE_ALL every fit with and (where nmore) without the mix, mixing first; for
