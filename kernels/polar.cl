@@ -28,7 +28,7 @@
  *
  * FP_CONTRACT OFF: no fused multiply-add, as in the C path on x86-64. Every operation here is
  * +, -, *, /, sqrt or a compare, all correctly rounded in OpenCL double as in C, so the double
- * kernel can reproduce the C path bit for bit (it does on PoCL: measured); the tests only ask
+ * kernel can reproduce the C path bit for bit (it does on PoCL); the tests only ask
  * for 1e-12. OpenCL C 1.2; no printf, no extension beyond cl_khr_fp64. */
 #ifndef SAC_CL_PRELUDE
 #define SAC_CL_PRELUDE

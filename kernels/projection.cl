@@ -20,7 +20,7 @@
  * differently. So the same input gives the same bits on a given device, and, as + and * are
  * correctly rounded, the same bits on any device that honours FP_CONTRACT OFF (in float,
  * up to a device's flushing of denormals, below 1e-38). The reconstruction's order is the C
- * path's (sac__reconstruct): in double they agree bit for bit (measured on PoCL).
+ * path's (sac__reconstruct): in double they agree bit for bit (on PoCL; the tests ask for less).
  *
  * Precision. project is encoder-only: in float (a device without fp64) the descriptors carry
  * ~sqrt(m) FLT_EPSILON relative error, below the 18-bit quantization step (2^-18 ~ 4e-6 of

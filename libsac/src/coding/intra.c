@@ -36,9 +36,9 @@ static sac_error traversal_encode(const sac_allocator *a, sac_message *msg, sac_
     return err;
 }
 
-/* Format 1.4, connectivity 2: each coded vertex's input index, as the signed difference from
- * the one before (the input's numbering follows the surface in most meshes: on the shared
- * animations 4 to 9 bits per vertex, bench/permutation_cost.py), adaptive Exp-Golomb. */
+/* Connectivity 2: each coded vertex's input index, as the signed difference from the one
+ * before (the input's numbering follows the surface in most meshes, so the differences are
+ * small: bench/permutation_cost.py), adaptive Exp-Golomb. */
 static void ids_encode(sac_rc_encoder *e, size_t n, const uint32_t *ids)
 {
     sac_eg_model m;
@@ -73,7 +73,7 @@ static sac_error ids_decode(const sac_allocator *a, sac_message *msg, sac_rc_dec
     return err;
 }
 
-/* Format 1.5, connectivity 3: the known faces (the traversal coder's, renumbered by ids)
+/* Connectivity 3: the known faces (the traversal coder's, renumbered by ids)
  * against which face_order.c codes the input's. */
 static uint32_t *known_faces(const sac_allocator *a, size_t ntris, const uint32_t *trav, const uint32_t *ids)
 {

@@ -299,7 +299,7 @@ static sac_error code_random_access(frames_run *R, size_t i, pass_result *res)
     return err;
 }
 
-/* Format 1.8: segment (a, b]'s FILTER section (postfilter.h). recon holds the segment's
+/* Segment (a, b]'s FILTER section (postfilter.h). recon holds the segment's
  * unfiltered frames; their outputs (the strengths chosen against the input) go to seg (b - a
  * frames): then the B-frames, which no later frame refers to, are filtered in recon, and
  * anchor b, which later frames refer to unfiltered, into anchor_out. */

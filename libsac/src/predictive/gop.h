@@ -37,7 +37,7 @@ void sac__gop_plan(size_t t, unsigned gop, unsigned iframe_period, sac_gop_entry
 int sac__gop_is_intra(unsigned iframe_period, size_t f);
 
 
-/* Format 1.4: whether the residual coder's models start afresh at entry e (P-frames whose
+/* Whether the residual coder's models start afresh at entry e (P-frames whose
  * reference is coded on its own, and each segment's first B-frame, the one between its two
  * anchors), so that a decoder that seeks decodes every frame from the same model state as
  * the encoder: it walks the anchor chain from an I-frame and a segment's entries in order. */
@@ -47,7 +47,7 @@ int sac__gop_fresh_models(const sac_gop_entry *e, unsigned iframe_period);
  * references are the frames next to it (the encoder affords such frames a wider dead zone). */
 int sac__gop_is_leaf(const sac_gop_entry *e);
 
-/* Format 1.6: the further references of entry e beside ref_a (and ref_b), nearest first, at
+/* The further references of entry e beside ref_a (and ref_b), nearest first, at
  * most max of them, into out; returns how many. A P-frame's: the anchors before ref_a along the
  * chain of P-frames, back to (and with) the frame coded on its own that starts it. A B-frame's
  * that some frame refers to: its segment's anchors where they are not ref_a and ref_b, then the

@@ -155,7 +155,7 @@ done:
     return err;
 }
 
-/* Format 1.7 (GRID's plan byte, SAC_PRED_PLAN_LINKS): a component's first vertices have almost no decoded ring
+/* GRID's plan bit SAC_PRED_PLAN_LINKS: a component's first vertices have almost no decoded ring
  * of their own, so they fell back to weak predictions (the first to constant velocity over a
  * whole group of frames, the next ones to their decoded neighbours' translation), and their
  * error carried the whole component. Each component after the first, up to
@@ -281,7 +281,7 @@ void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double 
     p->dead_zone_normal = dead_zone_normal;
 }
 
-/* Format 1.9 (GRID's plan, SAC_PRED_PLAN_VSTEP): vertex v's step is the grid step times
+/* GRID's plan bit SAC_PRED_PLAN_VSTEP: vertex v's step is the grid step times
  * sqrt(h_v / mean h), clamped to [1/2, 2], where h_v is the harmonic mean of the lengths of
  * the edges at v in decoded frame 0 (each face at v gives its two edges at v; zero lengths
  * left out) and the mean is over the vertices with an edge. STED measures each edge's
@@ -289,7 +289,7 @@ void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double 
  * triangles are small and too many where they are large; the step that minimizes the bits
  * for the same mean relative error grows with the local edge length. KG, which sees
  * absolute error, grows, so the encoder's rate control takes it only where STED binds.
- * The square root and the harmonic mean are the best of the powers and means measured. */
+ * The square root and the harmonic mean beat the other powers and means tried (bench/README.md). */
 sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0)
 {
     const size_t n = p->n;

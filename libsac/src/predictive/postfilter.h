@@ -6,7 +6,7 @@
  * estimate from nearby frames holds less of it. The encoder, which knows the input, writes
  * how far each frame is pulled (kappa / 16, per frame: the least-squares choice). The filter
  * is out of the loop: predictions use the unfiltered frames, and only the output is filtered,
- * so the arithmetic of formats 1.0 to 1.7 is untouched. Its own arithmetic is part of the
+ * so the prediction's arithmetic is untouched. Its own arithmetic is part of the
  * format: the operation order here is fixed. */
 #ifndef SAC_CODEC_POSTFILTER_H
 #define SAC_CODEC_POSTFILTER_H

@@ -86,7 +86,7 @@ static int predict_fit(const sac_pred *p, size_t k, const double *ref, const sac
 
 static void predict_from(const sac_pred *p, size_t k, const double *ref, const double *ref2, double pred[3]);
 
-/* Format 1.6: v predicted from a mix of its references. Each reference's local fit carries v
+/* V predicted from a mix of its references. Each reference's local fit carries v
  * onto this frame, as predict_fit does; the mix is the one whose same mix of the fits best
  * explains the decoded 2-ring itself (least squares over the ring's residuals, the weights
  * summing to 1 and pulled toward the frame's own: all on ref a in a P-frame, the distance

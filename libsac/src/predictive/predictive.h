@@ -82,9 +82,8 @@ sac_error sac__pred_scale(sac_pred *p, sac_message *msg, const double *pos0);
  * and the P-frames' dead zone in steps on the tangent axes and along the normal. */
 void sac__pred_set_encoder(sac_pred *p, double drift_max, double follow, double dead_zone, double dead_zone_normal);
 
-/* The residual coder (GRID's coder byte). 0: formats 1.0 to 1.3, every
- * inter-coded frame's adaptive models start afresh. 1: the models carry on from one
- * inter-coded frame to the next in coding order, one set for P-frames (along the anchor
+/* The residual coder (GRID's coder byte). 0: every inter-coded frame's adaptive models
+ * start afresh. 1: the models carry on from one inter-coded frame to the next in coding order, one set for P-frames (along the anchor
  * chain) and one for B-frames (within a segment), refs->fresh saying where a set starts
  * afresh (predictive/gop.h); and each residual's sign has a context of its own, the decoded
  * neighbours' residuals on its axis (predictive.c). */
@@ -124,7 +123,7 @@ typedef struct sac_pred_refs {
 } sac_pred_refs;
 
 /* The local fits a vertex's prediction may use (one per inter-coded frame, chosen
- * by the encoder): 0 is the rigid fit of formats 1.0 and 1.1, the others affine fits pulled
+ * by the encoder): 0 is the rigid fit, the others affine fits pulled
  * toward it, each more strongly (predictive.c). */
 #define SAC_PRED_FITS 4
 

@@ -288,8 +288,8 @@ static long count_below(const cholmod_sparse *L, const cholmod_sparse *M, double
  * converges slowest). A tiny sigma (say -1e-8 lambda_max) converges no faster and costs
  * accuracy: the Lanczos recurrence lets rounding-level null-space components of its vectors
  * grow (they are deflated from every operator output, not from the basis), and these end up
- * in the Ritz vectors, the more the closer sigma is to the null eigenvalue (measured on an
- * icosphere: residual 1e-7 at sigma = -1e-8 lambda_max, 1e-12 at sigma ~ -lambda_1/2). */
+ * in the Ritz vectors, the more the closer sigma is to the null eigenvalue (bench/README.md,
+ * "The eigen solve's Lanczos vectors"). */
 static double shift(op_ctx *o, const cholmod_sparse *L, const double *positions,
                     const uint32_t *vmap, size_t nverts)
 {
