@@ -160,9 +160,8 @@ static void queue_entry(frames_run *R, size_t i, size_t cursor)
         if (!frame_final(R, frames[k])) return;
     const unsigned nmore = r.nmore;
     uint8_t *fit = j->fits + e->frame, cand[2 * SAC_PRED_FITS];
-    const unsigned ncand = ps->choose ? sac__fit_candidates(ps->choose, ps->o->fits, nmore, *fit, cand) : 1;
-    const int multi = ncand > 1;
-    const unsigned count = multi ? ncand : 1;
+    const unsigned count = ps->choose ? sac__fit_candidates(ps->choose, ps->o->fits, nmore, *fit, cand) : 1;
+    const int multi = count > 1;
     const unsigned at_cursor = R->fs[cursor].nslots;
     if (i != cursor && R->held - at_cursor + count > R->ahead) return;
     if (!multi) {
