@@ -1,4 +1,4 @@
-/* fuzz_common.h - helpers shared by the fuzz targets: a cpu context (3 threads), and the repair of a
+/* fuzz_common.h - helpers shared by the fuzz targets: a context (3 threads), and the repair of a
  * stream's checksums so that mutations reach the parsers behind them (a mutated byte
  * almost always breaks a crc, and a fuzzer would otherwise test only the crc checks). */
 #ifndef SAC_FUZZ_COMMON_H
@@ -13,12 +13,20 @@
 #include "sac.h"
 #include "common/crc32.h"
 
-/* A cpu context on 3 threads: damaged streams reach the decoder's pool too. */
+/* The backend the targets run on: $SAC_FUZZ_BACKEND where set (such as "opencl": the
+ * predictive decoder's pass 2 on the device), else "cpu". */
+static inline const char *fuzz_backend(void)
+{
+    const char *b = getenv("SAC_FUZZ_BACKEND");
+    return b && *b ? b : "cpu";
+}
+
+/* A context of fuzz_backend() on 3 threads: damaged streams reach the decoder's pool too. */
 static inline sac_context *fuzz_context(void)
 {
     sac_context_options o;
     sac_context_options_init(&o);
-    o.backend = "cpu";
+    o.backend = fuzz_backend();
     o.threads = 3;
     sac_context *ctx = NULL;
     if (sac_context_create(&o, &ctx) != SAC_OK) return NULL;

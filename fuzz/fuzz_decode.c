@@ -1,4 +1,5 @@
-/* fuzz_decode.c - libFuzzer target: the decoder on arbitrary bytes (cpu backend).
+/* fuzz_decode.c - libFuzzer target: the decoder on arbitrary bytes (fuzz_backend(): cpu, or
+ * $SAC_FUZZ_BACKEND, where a predictive stream's pass 2 must then run on the device).
  *
  * Each input is decoded twice: with its checksums repaired (fuzz_common.h), so that the
  * mutations reach the section parsers, the mesh decoder and the frame decoders; and, when
@@ -44,6 +45,11 @@ static void decode_all(sac_context *ctx, const uint8_t *data, size_t size)
         return;
     }
     if (ie != SAC_OK) abort(); /* a stream the decoder opens has readable info */
+    if (strncmp(fuzz_backend(), "opencl", 6) == 0 && info.mode == SAC_MODE_PREDICTIVE &&
+        strncmp(sac_decoder_backend(d), "opencl:", 7) != 0) {
+        fprintf(stderr, "fuzz: a predictive stream decodes on %s, not on the device\n", sac_decoder_backend(d));
+        abort();
+    }
     sac_stream_info di;
     di.struct_size = sizeof di;
     if (sac_decoder_info(d, &di) != SAC_OK || di.nverts != info.nverts || di.nframes != info.nframes) abort();

@@ -16,7 +16,9 @@ Checked per case, besides survival:
   - the frames that decode before the damage are bit-identical to the intact stream's;
   - when the checksums were left alone, no frame at or after the damaged section decodes
     (the crc, length and order checks must catch it).
-The worker runs with a 2 GiB address-space limit (not under ASan), so a decoder that tries
+--device opencl:<name> decodes every case on that device as well (pass 2 of the predictive
+mode on the device): the outcome (error name, or every frame's bits) must be the C path's.
+The worker runs with a 2 GiB address-space limit (8 GiB with --device) (not under ASan), so a decoder that tries
 to allocate far more than a stream can justify shows up as OUT_OF_MEMORY, a failure.
 Failing inputs are written to --save (default /tmp/sac-mutate-failures). Exit status 1 if any.
 """
@@ -43,12 +45,49 @@ CASE_TIMEOUT = 120.0
 
 # ----------------------------------------------------------------------------- the worker
 
+def decode_all(sac, data, backend):
+    """(status, frame digests) of a case decoded on backend with 3 threads: 'ok', or
+    'err <name>'."""
+    digests, status = [], "ok"
+    try:
+        try:
+            sac.info(data)
+        except sac.errors.SacError:
+            pass
+        dec = sac.Decoder(data, backend=backend, threads=3)  # damaged streams on the pool too
+        if backend != "cpu" and dec.info["mode"] == "predictive" and not dec.backend.startswith("opencl:"):
+            return "err NOT_ON_DEVICE", digests
+        for _ in range(dec.nframes):
+            digests.append(hashlib.sha1(dec.next_frame().tobytes()).hexdigest()[:16])
+        if len(digests) > 1:  # a range of frames that decoded gives the same frames
+            got = dec.decode_range(1, len(digests) - 1)
+            if [hashlib.sha1(g.tobytes()).hexdigest()[:16] for g in got] != digests[1:]:
+                status = "err RANGE_DIFFERS"
+        try:
+            dec.next_frame()
+            status = "err NO_END_OF_STREAM"
+        except sac.errors.EndOfStreamError:
+            pass
+        dec.seek(0)
+        dec.next_frame()
+        dec.seek(dec.nframes - 1)
+        dec.close()
+    except sac.errors.SacError as exc:
+        status = "err " + exc.name
+    except Exception as exc:  # noqa: BLE001 - any other exception is a finding
+        status = "err PYTHON_%s" % type(exc).__name__
+    return status, digests
+
+
 def worker():
     """Reads cases (u32 length + bytes) from stdin; answers one line per case:
-    'ok <frame digests...>' or 'err <name> <frame digests...>'."""
+    'ok <frame digests...>' or 'err <name> <frame digests...>'. With SAC_MUTATE_DEVICE set
+    (an "opencl:<device>" backend) every case is decoded there too, and a different outcome
+    is 'err BACKENDS_DIFFER'."""
     import resource
+    device = os.environ.get("SAC_MUTATE_DEVICE")
     if "asan" not in os.environ.get("LD_PRELOAD", ""):
-        lim = 2 << 30
+        lim = (8 if device else 2) << 30  # an OpenCL runtime maps far more than the decoder allocates
         resource.setrlimit(resource.RLIMIT_AS, (lim, lim))
     import sac
     src, out = sys.stdin.buffer, sys.stdout
@@ -57,42 +96,22 @@ def worker():
         if len(head) < 4:
             return
         data = src.read(struct.unpack("<I", head)[0])
-        digests, status = [], "ok"
-        try:
-            try:
-                sac.info(data)
-            except sac.errors.SacError:
-                pass
-            dec = sac.Decoder(data, backend="cpu", threads=3)  # damaged streams on the pool too
-            for _ in range(dec.nframes):
-                digests.append(hashlib.sha1(dec.next_frame().tobytes()).hexdigest()[:16])
-            if len(digests) > 1:  # a range of frames that decoded gives the same frames
-                got = dec.decode_range(1, len(digests) - 1)
-                if [hashlib.sha1(g.tobytes()).hexdigest()[:16] for g in got] != digests[1:]:
-                    status = "err RANGE_DIFFERS"
-            try:
-                dec.next_frame()
-                status = "err NO_END_OF_STREAM"
-            except sac.errors.EndOfStreamError:
-                pass
-            dec.seek(0)
-            dec.next_frame()
-            dec.seek(dec.nframes - 1)
-            dec.close()
-        except sac.errors.SacError as exc:
-            status = "err " + exc.name
-        except Exception as exc:  # noqa: BLE001 - any other exception is a finding
-            status = "err PYTHON_%s" % type(exc).__name__
+        status, digests = decode_all(sac, data, "cpu")
+        if device:
+            other = decode_all(sac, data, device)
+            if other != (status, digests):
+                status = "err BACKENDS_DIFFER"
         out.write("%s %s\n" % (status, " ".join(digests)))
         out.flush()
 
 
 class Worker:
-    def __init__(self):
+    def __init__(self, device=None):
         self.p = None
+        self.env = dict(os.environ, SAC_MUTATE_DEVICE=device) if device else None
 
     def start(self):
-        self.p = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--worker"], stdin=subprocess.PIPE,
+        self.p = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--worker"], env=self.env, stdin=subprocess.PIPE,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
     def run(self, data):
@@ -265,21 +284,23 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="the small streams only (no bundled sample)")
     ap.add_argument("--save", default="/tmp/sac-mutate-failures")
+    ap.add_argument("--device", default="", help="an opencl:<device> backend: every case decodes there too, with the same outcome")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
         worker()
         return 0
-    result = run(a.cases, a.seed, a.quick, a.save, verbose=True)
+    result = run(a.cases, a.seed, a.quick, a.save, verbose=True, device=a.device or None)
     return 1 if result["failures"] else 0
 
 
-def run(cases, seed, quick, save=None, verbose=False):
-    """Runs the cases; returns a summary dict (failures: a list of descriptions)."""
+def run(cases, seed, quick, save=None, verbose=False, device=None):
+    """Runs the cases; returns a summary dict (failures: a list of descriptions). device: an
+    "opencl:<device>" backend on which every case decodes as well, with the same outcome."""
     rng = np.random.default_rng(seed)
     t0 = time.time()
     bases = base_streams(quick)
-    w = Worker()
+    w = Worker(device)
     refs = {}
     for name, data in bases:
         line, death = w.run(data)

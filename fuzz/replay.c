@@ -98,6 +98,14 @@ int main(int argc, char **argv)
         return 2;
 #endif
     }
+    if (strcmp(fuzz_backend(), "cpu") != 0) { /* a device the run asks for must exist: else meson's "skipped" */
+        sac_context *ctx = fuzz_context();
+        if (!ctx) {
+            printf("replay: skipped (no backend \"%s\")\n", fuzz_backend());
+            return 77;
+        }
+        sac_context_destroy(ctx);
+    }
     long total = 0;
     for (int i = 1; i < argc; i++) {
         struct stat sb;

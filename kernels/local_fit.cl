@@ -8,8 +8,9 @@
  * Part of the bitstream's arithmetic, so this is the C reference operation for operation:
  * the same loops in the same order, only + - * / sqrt fabs and comparisons (correctly rounded
  * or exact in double in OpenCL C), FP_CONTRACT OFF. On a device that honours that (PoCL does)
- * the results are the C path's bit for bit. Double only (-DSAC_FP64, cl_khr_fp64). Not yet
- * called by the decoder: the kernel a per-dependency-level prediction stage will use.
+ * the results are the C path's bit for bit. Double only (-DSAC_FP64, cl_khr_fp64). The
+ * decoder's pass 2 (predict.cl, the program "predict") calls its functions; the kernel
+ * sac_local_fit itself serves tests/c/test_opencl_local_fit.c.
  *
  * Layout: ring i has start[i + 1] - start[i] points (at most SAC_LF_RING); point j of the
  * batch is p[3j..3j+2] (reference frame), q[3j..3j+2] (this frame), weight w[j] > 0. Out per

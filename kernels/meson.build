@@ -16,6 +16,13 @@ postfilter_program = custom_target('postfilter_program',
   command: [python3, '-c',
     'import sys; open(sys.argv[1], "wb").write(bytes([10]).join(open(p, "rb").read() for p in sys.argv[2:]))',
     '@OUTPUT@', '@INPUT@'])
+# predict.cl calls local_fit.cl's fits, rotation and ridge solve: "predict" is the two in a row.
+predict_program = custom_target('predict_program',
+  input: files('local_fit.cl', 'predict.cl'),
+  output: 'predict.cl',
+  command: [python3, '-c',
+    'import sys; open(sys.argv[1], "wb").write(bytes([10]).join(open(p, "rb").read() for p in sys.argv[2:]))',
+    '@OUTPUT@', '@INPUT@'])
 kernel_files = files(
   'gradient.cl',
   'polar.cl',
@@ -24,6 +31,6 @@ kernel_files = files(
   'local_fit.cl',
 )
 kernels_embedded = custom_target('kernels_embedded',
-  input: [kernel_files, fields_program, postfilter_program],
+  input: [kernel_files, fields_program, postfilter_program, predict_program],
   output: ['kernels_embedded.c', 'kernels_embedded.h'],
   command: [python3, files('../tools/embed_cl.py'), '@OUTPUT0@', '@OUTPUT1@', '@INPUT@'])

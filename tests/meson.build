@@ -6,6 +6,7 @@ c_tests = {
   'face_order': 'c/test_face_order.c',
   'opencl_stages': 'c/test_opencl_stages.c',
   'opencl_local_fit': 'c/test_opencl_local_fit.c',
+  'opencl_predict': 'c/test_opencl_predict.c',
   'geometry': 'c/test_geometry.c',
   'golden': 'c/test_golden.c',
   'gop': 'c/test_gop.c',
@@ -26,3 +27,6 @@ foreach name, src : c_tests
   exe = executable('test_' + name, src, dependencies: libsac_internal_dep)
   test(name, exe, timeout: 300)
 endforeach
+# the corpus again with the predictive decoder's pass 2 on the OpenCL device (skipped without one)
+test('fuzz_decode_replay_device', executable('test_fuzz_decode_replay_device', '../fuzz/replay_decode.c',
+  dependencies: libsac_internal_dep), env: ['SAC_FUZZ_BACKEND=opencl'], timeout: 300)

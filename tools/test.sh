@@ -49,15 +49,16 @@ if [ ! -f build-tsan/build.ninja ]; then
 fi
 ninja -C build-tsan tests/test_pool tests/test_decode_threads tests/test_encode_threads >/dev/null
 TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/test_pool
-TSAN_OPTIONS=halt_on_error=1 build-tsan/tests/test_decode_threads
+TSAN_OPTIONS=halt_on_error=1 SAC_TEST_NO_DEVICE=1 build-tsan/tests/test_decode_threads  # the C path's pool: PoCL's own threads are not TSan's to judge
 TSAN_OPTIONS=halt_on_error=1 timeout 300 build-tsan/tests/test_encode_threads
 echo "== valgrind: the C tests of build (C path; without the OpenCL tests and the three slowest under valgrind; --fair-sched for the pool's threads)"
 # Excluded: codec (its every-prefix loop, ~7 min under valgrind; test_golden decodes every
 # prefix of two streams instead), spectral (~3 min of eigen solves), opencl_* (PoCL compiles
-# kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp), decode_threads
+# kernels under valgrind for minutes; they pass with tools/valgrind-pocl.supp; so does
+# fuzz_decode_replay_device, the corpus on the device), decode_threads
 # (four encodes; it runs under ASan above, and the pool's own test, pool, runs here). encode_threads
 # stays (85 s under valgrind): its phase-1 arrays start uninitialized, which only valgrind checks.
-vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads')
+vg_tests=$(meson test -C build --list 2>/dev/null | sed 's/^[^:]*://' | grep -vxE 'codec|spectral|opencl_.*|decode_threads|fuzz_decode_replay_device')
 OCL_ICD_VENDORS=/nonexistent meson test -C build --print-errorlogs -t 4 \
   --wrap="valgrind --fair-sched=yes --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite --suppressions=$PWD/tools/valgrind-pocl.supp" \
   $vg_tests

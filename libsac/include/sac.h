@@ -39,7 +39,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 1
-#define SAC_VERSION_MINOR 1
+#define SAC_VERSION_MINOR 2
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -385,6 +385,13 @@ SAC_API size_t sac_decoder_position(const sac_decoder *dec);
 /* Makes frame the next one returned: decoding restarts at the I-frame at or before it. */
 SAC_API sac_error sac_decoder_seek(sac_decoder *dec, size_t frame);
 SAC_API size_t sac_decoder_last_error(sac_decoder *dec, char *buf, size_t size);
+/* Where the decoder's per-vertex predictions (the predictive mode's pass 2) run: the
+ * context's "opencl:<device>" where they run on its device (a context whose backend names
+ * OpenCL, "opencl" or "opencl:<device>", on a device with cl_khr_fp64; "auto" keeps them on
+ * the C path), else "cpu", with the reason in parentheses where a device refused or failed
+ * (decoding goes on on the C path: both give the same bits). A paper-mode stream: the
+ * context's backend. The string lives in dec until the next call or sac_decoder_destroy. */
+SAC_API const char *sac_decoder_backend(sac_decoder *dec);
 
 /* Decodes frames first .. first + count - 1 into positions (capacity in floats, >= count x
  * nverts x 3; frame first + i at positions + 3 nverts i), as that many sac_decoder_next_frame

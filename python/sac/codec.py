@@ -269,6 +269,12 @@ class Decoder:
         return f.astype(np.int32)
 
     @property
+    def backend(self):
+        """Where the per-vertex predictions run: "opencl:<device>", or "cpu" (with the reason
+        in parentheses where a device refused or failed; the frames are the same bits)."""
+        return ffi.string(lib.sac_decoder_backend(self._ptr)).decode(errors="replace")
+
+    @property
     def position(self):
         """The index of the frame the next next_frame() call returns."""
         return int(lib.sac_decoder_position(self._ptr))

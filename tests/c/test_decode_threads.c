@@ -4,7 +4,10 @@
  * ranges, with the temporal filter on and off, mixed references, I-frames and P-frames only;
  * the range call's argument errors; a decoder starts no thread (the process's thread count
  * is the context's); sac_decoder_estimate_memory bounds what a decoder allocates (counted
- * through the allocator hooks), within a factor of 2. */
+ * through the allocator hooks), within a factor of 2. Then all of it again (but the thread
+ * count: an OpenCL runtime starts its own) with pass 2 on an OpenCL device, where there is
+ * one with cl_khr_fp64 (and SAC_TEST_NO_DEVICE unset): the same bits as the C path's on 1
+ * thread. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,15 +27,17 @@ static void make_sheet(uint32_t **faces_out, size_t *ntris, float **frames_out)
     make_sheet_of(SIDE, FRAMES, faces_out, ntris, frames_out);
 }
 
+static const char *backend = "cpu"; /* the contexts' backend: "cpu", then "opencl" */
+
 static sac_context *context(unsigned threads, const sac_allocator *a)
 {
     sac_context_options o;
     sac_context_options_init(&o);
-    o.backend = "cpu";
+    o.backend = backend;
     o.threads = threads;
     o.allocator = a;
     sac_context *ctx = NULL;
-    CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a cpu context of %u threads", threads);
+    CHECK(sac_context_create(&o, &ctx) == SAC_OK, "a %s context of %u threads", backend, threads);
     return ctx;
 }
 
@@ -55,6 +60,8 @@ static void check_threads(const char *what, const void *data, size_t size, const
     CHECK(memcmp(all, ref, FRAMES * n3 * sizeof *all) == 0, "%s, %u threads: sac_decode differs from 1 thread", what, threads);
     sac_decoder *d = NULL;
     CHECK(sac_decoder_create(ctx, data, size, &d) == SAC_OK, "%s: decoder", what);
+    if (d && strcmp(backend, "cpu") != 0)
+        CHECK(strncmp(sac_decoder_backend(d), "opencl:", 7) == 0, "%s: pass 2 on %s, not on the device", what, sac_decoder_backend(d));
     if (d) {
         for (int round = 0; round < 12; round++) {
             const size_t first = rnd(FRAMES), count = 1 + rnd((uint32_t)(FRAMES - first));
@@ -77,9 +84,10 @@ static void check_threads(const char *what, const void *data, size_t size, const
         CHECK(sac_decoder_decode_range(d, 0, 2, all, 2 * n3 - 1) == SAC_ERROR_BUFFER_TOO_SMALL, "a range's buffer too small");
         CHECK(sac_decoder_decode_range(d, 0, 1, NULL, n3) == SAC_ERROR_INVALID_ARGUMENT, "a NULL range buffer");
     }
-    const unsigned during = process_threads();
+    const unsigned during = strcmp(backend, "cpu") == 0 ? process_threads() : before;
     CHECK(before == during, "%s: the decoder started threads (%u before, %u after)", what, before, during);
-    CHECK(during == 0 || during >= threads, "%s: %u process threads for a context of %u", what, during, threads);
+    CHECK(during == 0 || during >= threads || strcmp(backend, "cpu") != 0, "%s: %u process threads for a context of %u", what,
+          during, threads);
     sac_decoder_destroy(d);
     sac_context_destroy(ctx);
     free(all);
@@ -152,6 +160,15 @@ int main(void)
         {"mixed refs 4, I-frames every 16, groups of 4", 1, 4, 4, 16},
         {"P-frames only", 0, 8, 1, 0},
     };
+    /* a device that takes pass 2: an OpenCL context whose backend string names no C path */
+    sac_context_options co;
+    sac_context_options_init(&co);
+    co.backend = "opencl";
+    sac_context *probe = NULL;
+    const int device = !getenv("SAC_TEST_NO_DEVICE") && sac_context_create(&co, &probe) == SAC_OK &&
+                       !strstr(sac_context_backend(probe), "C path");
+    printf("pass 2 on a device: %s\n", device ? sac_context_backend(probe) : "no device with cl_khr_fp64 (skipped)");
+    sac_context_destroy(probe);
     sac_context *enc_ctx = context(1, NULL);
     for (size_t c = 0; c < sizeof cases / sizeof *cases && enc_ctx; c++) {
         sac_encode_options o;
@@ -174,10 +191,16 @@ int main(void)
             CHECK(sac_decoder_next_frame(d, ref + 3 * n * f, 3 * n) == SAC_OK, "%s: frame %zu on 1 thread", cases[c].what, f);
         sac_decoder_destroy(d);
         sac_context_destroy(one);
-        check_threads(cases[c].what, data, size, ref, n, 2);
-        check_threads(cases[c].what, data, size, ref, n, 7);
-        check_memory(cases[c].what, data, size, n, 1);
-        check_memory(cases[c].what, data, size, n, 7);
+        for (int b = 0; b < 2; b++) {
+            if (b == 1 && !device) break;
+            backend = b ? "opencl" : "cpu";
+            if (b) check_threads(cases[c].what, data, size, ref, n, 1);
+            check_threads(cases[c].what, data, size, ref, n, 2);
+            check_threads(cases[c].what, data, size, ref, n, 7);
+            check_memory(cases[c].what, data, size, n, 1);
+            check_memory(cases[c].what, data, size, n, 7);
+        }
+        backend = "cpu";
         free(ref);
         sac_free(enc_ctx, data);
     }

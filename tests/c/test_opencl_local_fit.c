@@ -1,5 +1,5 @@
 /* test_opencl_local_fit.c - kernels/local_fit.cl (the predictive mode's local fit on the
- * device; not yet called by the decoder) against sac__local_fit in both arithmetics
+ * device; the decoder's pass 2, predict.cl, calls its functions) against sac__local_fit in both arithmetics
  * (SAC_FIT_ARITH_POLAR of formats 1.x, SAC_FIT_ARITH_HORN of format 2.x) on random rings: the
  * rigid fit and the three ridge fits of predict_fit (ridge 0, 0.003, 0.03, 0.3), rings of 0 to
  * 16 points that are ordinary (a rotated, stretched, noisy copy), collinear, coincident (every

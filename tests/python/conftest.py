@@ -107,15 +107,16 @@ def stream_recrc(data, offset, length):
     data[offset + 8 + length:offset + 12 + length] = zlib.crc32(body).to_bytes(4, "little")
 
 
-def check_every_prefix(data, reconstruction, cuts=300):
+def check_every_prefix(data, reconstruction, cuts=300, backend="cpu"):
     """Cuts a predictive stream at about `cuts` places through it: each prefix is refused, or
-    decodes frames equal to the encoder's reconstruction until it fails cleanly (a SacError),
-    and only a prefix that lacks no more than the END section decodes every frame."""
+    decodes (on `backend`) frames equal to the encoder's reconstruction until it fails cleanly
+    (a SacError), and only a prefix that lacks no more than the END section decodes every
+    frame."""
     import sac
     nframes = len(reconstruction)
     for cut in range(len(data) - 1, 0, -max(1, len(data) // cuts)):
         try:
-            d = sac.Decoder(data[:cut], backend="cpu")
+            d = sac.Decoder(data[:cut], backend=backend)
         except sac.SacError:
             continue
         got = 0

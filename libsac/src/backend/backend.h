@@ -5,12 +5,12 @@
  *
  * Every table computes what the C reference (backend/cpu.c) computes: where a stage is part
  * of a bitstream's arithmetic (the paper mode's descriptor -> field reconstruction, the
- * predictive mode's post-filter estimate) an OpenCL stage runs in double with the C path's
- * operation order, or the OpenCL table runs the C reference for it (a device without
+ * predictive mode's post-filter estimate and its decoder's pass 2) an OpenCL stage runs in
+ * double with the C path's operation order, or the C reference runs it (a device without
  * cl_khr_fp64; the context's backend string then says so). Encoder-only stages (the paper
  * mode's descriptors, the public stage API in float) may differ at rounding level.
  *
- * Per-session state (sac_backend_paper, sac_backend_filter) is opaque: created by the table's
+ * Per-session state (sac_backend_paper, sac_backend_filter, sac_backend_pred) is opaque: created by the table's
  * *_create with the context, used by one thread at a time, destroyed before the context. */
 #ifndef SAC_BACKEND_BACKEND_H
 #define SAC_BACKEND_BACKEND_H
@@ -61,8 +61,38 @@ typedef struct sac_backend_filter_pass {
     double *const *dst; /* len outputs, none of them a src */
 } sac_backend_filter_pass;
 
+/* The predictive mode's decoding plan (predictive/plan.c), for its pass 2 on a device: the
+ * coding order, the CSR lists by order position (predictor faces, decoded neighbours, decoded
+ * 2-ring; every vertex they name comes earlier in the order), the faces, and each vertex's
+ * step scale (NULL: 1). The arrays are the plan's and outlive the state. */
+typedef struct sac_backend_pred_plan {
+    size_t n, m;
+    const uint32_t *order, *cand_start, *cand, *nb_start, *nb, *ring_start, *ring, *faces;
+    const double *vscale;
+    double step, near_weight;
+    int dist_weight;
+    unsigned arith; /* sac_fit_arith */
+} sac_backend_pred_plan;
+
+/* The most further references of one frame (SAC_PRED_MORE_MAX). */
+#define SAC_BACKEND_PRED_MORE 16
+/* One frame's pass 2 (predictive/predictive.h, sac__pred_reconstruct): its references (n x 3
+ * each; b, a2 NULL where absent), fit, further references, alpha, and pass 1's arrays: q (by
+ * order position) and rabs for its first count vertices; out: pos (n x 3) and built. */
+typedef struct sac_backend_pred_frame {
+    const double *a, *b, *a2, *more[SAC_BACKEND_PRED_MORE];
+    unsigned nmore, fit;
+    double alpha;
+    size_t count;
+    const int64_t *q;
+    const uint32_t *rabs;
+    double *pos;
+    size_t built;
+} sac_backend_pred_frame;
+
 typedef struct sac_backend_paper sac_backend_paper;
 typedef struct sac_backend_filter sac_backend_filter;
+typedef struct sac_backend_pred sac_backend_pred;
 
 typedef struct sac_backend {
     const char *name; /* "cpu" or "opencl" */
@@ -104,6 +134,15 @@ typedef struct sac_backend {
      * the same bits as postfilter_estimate per target followed by the strength's blend. */
     void (*postfilter_pass)(sac_backend_filter *st, const sac_backend_filter_pass *pass);
     void (*filter_destroy)(sac_backend_filter *st);
+
+    /* ---- the predictive mode's decoder, pass 2 (predictive/batch.c). Optional: NULL on the
+     * C table, whose pass 2 is sac__pred_reconstruct on the context's pool. create refuses
+     * (SAC_ERROR_UNSUPPORTED) a device that cannot compute it bit-identically. */
+    sac_error (*pred_create)(sac_context *ctx, sac_message *msg, const sac_backend_pred_plan *plan, sac_backend_pred **out);
+    /* Pass 2 of frames[0 .. count), none predicted from another: each one's pos and built
+     * as sac__pred_reconstruct gives them (pos past built: unspecified, as there). */
+    sac_error (*pred_reconstruct)(sac_backend_pred *st, sac_message *msg, size_t count, sac_backend_pred_frame *frames);
+    void (*pred_destroy)(sac_backend_pred *st);
 } sac_backend;
 
 /* The C reference; a NULL ctx is allowed in its *_create (no pool: loops run inline). Its

@@ -93,9 +93,12 @@ sac_error sac_context_create(const sac_context_options *options, sac_context **o
 #ifdef SAC_HAVE_OPENCL
     if (ctx->cl) {
         ctx->be = &sac__backend_opencl;
+        ctx->pred_on_device = sac__opencl_has_fp64(ctx->cl) && strcmp(b, "auto") != 0;
         snprintf(ctx->backend, sizeof ctx->backend, "opencl:%s%s", sac__opencl_device_name(ctx->cl),
-                 sac__opencl_has_fp64(ctx->cl) ? ""
-                 : " (no cl_khr_fp64: the paper mode's reconstruction and the post-filter run on the C path)");
+                 !sac__opencl_has_fp64(ctx->cl)
+                     ? " (no cl_khr_fp64: the paper mode's reconstruction, the post-filter and the predictive decoder run on the C path)"
+                 : !ctx->pred_on_device ? " (auto: the predictive decoder runs on the C path)"
+                                        : "");
     }
 #endif
     *out = ctx;

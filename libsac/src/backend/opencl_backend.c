@@ -8,6 +8,7 @@
 #include <time.h>
 
 #include "backend/context.h"
+#include "backend/opencl_pred.h"
 #include "backend/opencl_stages.h"
 #include "common/alloc.h"
 #include "geometry/gradient.h"
@@ -246,6 +247,9 @@ const sac_backend sac__backend_opencl = {
     .filter_create = cl_filter_create,
     .postfilter_estimate = cl_postfilter_estimate,
     .filter_destroy = cl_filter_destroy,
+    .pred_create = sac__opencl_pred_create,
+    .pred_reconstruct = sac__opencl_pred_reconstruct,
+    .pred_destroy = sac__opencl_pred_destroy,
 };
 
 #endif /* SAC_HAVE_OPENCL */

@@ -261,11 +261,21 @@ sac_error sac_stream_info_get(const void *data, size_t size, sac_stream_info *in
     return err;
 }
 
+const char *sac_decoder_backend(sac_decoder *d)
+{
+    if (!d) return "";
+    if (d->h.mode != SAC_MODE_PREDICTIVE || d->dev.st) return d->ctx->backend;
+    if (d->dev.fallback.text[0]) snprintf(d->backend, sizeof d->backend, "cpu (%s)", d->dev.fallback.text);
+    else snprintf(d->backend, sizeof d->backend, "cpu");
+    return d->backend;
+}
+
 void sac_decoder_destroy(sac_decoder *d)
 {
     if (!d) return;
     const sac_allocator *a = d->a;
     sac__paper_close(d->s);
+    sac__pred_device_close(&d->dev);
     sac__pred_destroy(d->pred);
     sac__postfilter_destroy(d->pf);
     sac__free(a, d->filt);
@@ -340,6 +350,8 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
         sac__pred_set_coder(d->pred, res->grid.coder);
         sac__pred_set_arith(d->pred, res->h.version_major);
     }
+    if (err == SAC_OK && d->ctx->pred_on_device) /* a device that refuses leaves pass 2 on the C path, its reason kept */
+        (void)sac__pred_device_open(&d->dev, d->pred, d->ctx, &d->dev.fallback);
     if (err == SAC_OK && res->grid.filter) {
         d->filter = (unsigned)res->grid.filter;
         err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, d->gop, &d->pf);
@@ -620,6 +632,9 @@ size_t sac_decoder_estimate_memory(const sac_stream_info *info, unsigned threads
     /* its passes' scratch per thread (and the creation's own while bound to the context's) */
     bytes += filter * (double)(threads + 1) * (double)sac__postfilter_pass_scratch((size_t)gop + 1);
     bytes += (double)sac__dec_pred_alloc_bytes(info->nverts, (unsigned)gop, threads);
+    /* pass 2 on a device (whatever the context): its schedule while it is made, then one
+     * frame's reference normals and a batch's task table */
+    bytes += 16 * n + 24 * n + (gop + 2) * (4 * (6 + SAC_BACKEND_PRED_MORE) + 16 + 8 * (3 + SAC_BACKEND_PRED_MORE));
     bytes += 96 * n + 16 * m + 32 * t + 160 * 1024;   /* temporaries and structs */
     return bytes >= (double)SIZE_MAX ? SIZE_MAX : (size_t)bytes;
 }

@@ -10,6 +10,7 @@
 #include "predictive/predictive.h"
 #include "predictive/gop.h"
 #include "predictive/postfilter.h"
+#include "predictive/batch.h"
 
 struct sac_decoder {
     sac_context *ctx;
@@ -65,6 +66,8 @@ struct sac_decoder {
     int8_t *slot_qs;
     int64_t *slot_q;
     struct sac_pred_task *tasks;
+    sac_pred_device dev;   /* pass 2 on the context's device (dev.st NULL: on the C path) */
+    char backend[SAC_MESSAGE_MAX + 16]; /* sac_decoder_backend's answer */
     double *normal;
     unsigned threads;
     size_t ahead_frame;

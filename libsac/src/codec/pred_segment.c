@@ -89,7 +89,7 @@ static sac_error pred_decode_frame(sac_decoder *d, size_t f, const sac_pred_refs
     int direct;
     sac_error err = pred_prepare(d, f, refs, sl, t, &direct);
     if (err != SAC_OK || direct) return err;
-    sac__pred_decode_batch(d->pred, NULL, t, 1, d->h.nverts, d->normal);
+    sac__pred_decode_batch(d->pred, NULL, &d->dev, t, 1, d->h.nverts, d->normal);
     return pred_finish(d, f, t);
 }
 
@@ -250,7 +250,7 @@ static sac_error pred_batch(sac_decoder *d, size_t from, size_t last, int ahead)
         }
         d->msg = keep;
     }
-    const size_t ran = c ? sac__pred_decode_batch(d->pred, d->ctx->pool, d->tasks, c, d->h.nverts, d->normal) : 0;
+    const size_t ran = c ? sac__pred_decode_batch(d->pred, d->ctx->pool, &d->dev, d->tasks, c, d->h.nverts, d->normal) : 0;
     sac_error first = SAC_OK;
     for (size_t j = 0; j < c; j++) {
         const int is_ahead = e && j + 1 == c;
