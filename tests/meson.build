@@ -11,6 +11,7 @@ c_tests = {
   'golden': 'c/test_golden.c',
   'gop': 'c/test_gop.c',
   'pool': 'c/test_pool.c',
+  'postfilter': 'c/test_postfilter.c',
   'rate_control': 'c/test_rate_control.c',
   'decode_threads': 'c/test_decode_threads.c',
   'encode_threads': 'c/test_encode_threads.c',

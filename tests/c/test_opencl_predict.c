@@ -20,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "check.h"
 #include "backend/context.h"
 #include "predictive/batch.h"
 #include "predictive/predictive.h"
@@ -73,8 +74,6 @@ static void make_ref(unsigned long long *s, const double *pos0, int j, double *o
     }
 }
 
-static int failures;
-#define CHECK(c, ...) do { if (!(c)) { printf("FAIL "); printf(__VA_ARGS__); printf("\n"); failures++; } } while (0)
 
 typedef struct case_frame {
     sac_pred_refs refs;

@@ -49,9 +49,11 @@ typedef struct sac_backend_filter_mesh {
     size_t frames; /* the most frames of a segment (its gop + 1), for a whole pass's scratch */
 } sac_backend_filter_mesh;
 
-/* One decoder pass of the post-filter over a segment (predictive/postfilter.c): targets
- * t = 1 .. len (the segment's frame a + t), each from the nw[t - 1] frames src[win[t - 1][j]]
- * of its window; kappa[t - 1] its strength (0: dst[t - 1] = src[t] as it is). */
+/* One pass of the post-filter over a segment (predictive/postfilter.c): targets t = 1 .. len
+ * (the segment's frame a + t), each from the nw[t - 1] frames src[win[t - 1][j]] of its
+ * window; kappa[t - 1] its strength (0: dst[t - 1] = src[t] as it is). estimates (the
+ * encoder's pass, which chooses the strengths from them): dst[t - 1] receives the estimate
+ * itself, unblended, where kappa[t - 1] is not 0. */
 typedef struct sac_backend_filter_pass {
     size_t len;
     const double *const *src, *const *nsrc; /* len + 1 frames (n x 3) and their normals */
@@ -59,6 +61,7 @@ typedef struct sac_backend_filter_pass {
     const size_t *nw;
     const uint8_t (*win)[6];
     double *const *dst; /* len outputs, none of them a src */
+    int estimates;
 } sac_backend_filter_pass;
 
 /* The predictive mode's decoding plan (predictive/plan.c), for its pass 2 on a device: the
@@ -130,8 +133,9 @@ typedef struct sac_backend {
      * (normals nrefs), all n x 3. */
     sac_error (*postfilter_estimate)(sac_backend_filter *st, sac_message *msg, const double *cur, const double *ncur,
                                      const double *const *refs, const double *const *nrefs, size_t k, double *est);
-    /* Optional (NULL: postfilter.c runs postfilter_estimate per target): a whole decoder pass,
-     * the same bits as postfilter_estimate per target followed by the strength's blend. */
+    /* Optional (NULL: postfilter.c runs postfilter_estimate per target): a whole pass, the
+     * same bits as postfilter_estimate per target (followed by the strength's blend unless
+     * pass->estimates). */
     void (*postfilter_pass)(sac_backend_filter *st, const sac_backend_filter_pass *pass);
     void (*filter_destroy)(sac_backend_filter *st);
 

@@ -16,6 +16,7 @@ struct sac_postfilter {
     double *nrm;            /* scratch: the normals of a pass's frames ((gop + 1) x n x 3) */
     unsigned gop;
     double *pass, *est;     /* scratch: one pass's output of a segment (gop x n x 3), an estimate */
+    double *ests;           /* encoder: every target's estimate of a pass (gop x n x 3), made on first use */
     const sac_backend *be;  /* the table whose postfilter_estimate runs (the C reference until bound) */
     sac_backend_filter *be_state;
     sac_backend_filter *cpu_state; /* while bound to another table: the C reference's, its fallback */
@@ -32,6 +33,7 @@ void sac__postfilter_destroy(sac_postfilter *pf)
     sac__free(pf->a, pf->nrm);
     sac__free(pf->a, pf->pass);
     sac__free(pf->a, pf->est);
+    sac__free(pf->a, pf->ests);
     sac__free(pf->a, pf);
 }
 
@@ -56,6 +58,7 @@ sac_error sac__postfilter_create(const sac_allocator *a, sac_message *msg, size_
     if (!pf) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     pf->a = a;
     pf->n = n;
+    pf->ests = NULL;
     pf->start = sac__alloc(a, n + 1, sizeof *pf->start);
     uint32_t *len = sac__alloc(a, n + 1, sizeof *len);
     pf->ring = sac__alloc(a, n * SAC_POSTFILTER_RING + 1, sizeof *pf->ring);
@@ -280,7 +283,7 @@ void sac__postfilter_pass_range(const sac_backend_filter_mesh *mesh, size_t v0, 
             for (int r = 0; r < 3; r++) {
                 const double e = used ? acc[r] / (double)used : cur[r];
                 const double est = isfinite(e) ? e : cur[r];
-                dst[r] = cur[r] + k * (est - cur[r]);
+                dst[r] = pass->estimates ? est : cur[r] + k * (est - cur[r]);
             }
         }
     }
@@ -352,7 +355,11 @@ void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra
 {
     const size_t n3 = 3 * pf->n, len = b - a;
     const double *src[SAC_GOP_MAX + 1], *nsrc[SAC_GOP_MAX + 1];
-    const int whole = !target && pf->be->postfilter_pass;
+    /* the table's whole pass, which gives the per-target loop's bits below: the decoder's, and
+     * the encoder's where it has room for every target's estimate (its fits of each frame are
+     * then made once for all the targets whose window holds it, instead of once per target) */
+    if (target && pf->be->postfilter_pass && !pf->ests) pf->ests = sac__alloc(pf->a, (size_t)pf->gop * n3, sizeof *pf->ests);
+    const int whole = pf->be->postfilter_pass && (!target || pf->ests);
     for (unsigned p = 0; p < passes; p++) {
         /* the last pass writes out; the others alternate with the scratch so that a pass reads
          * the last one's output whole (frame a: as decoded) */
@@ -362,20 +369,29 @@ void sac__postfilter_segment(sac_postfilter *pf, size_t a, size_t b, int b_intra
             nsrc[s] = pf->nrm + s * n3;
             if (p == 0 || s > 0) normals(pf, src[s], pf->nrm + s * n3); /* frame a's stay */
         }
-        if (whole) { /* the decoder: the table's whole pass, which gives the loop's bits below */
+        if (whole) {
             double *dst[SAC_GOP_MAX];
             unsigned kap[SAC_GOP_MAX];
             size_t nw[SAC_GOP_MAX], win[SAC_POSTFILTER_WINDOW];
             uint8_t widx[SAC_GOP_MAX][SAC_POSTFILTER_WINDOW];
             for (size_t i = 0; i < len; i++) {
                 const size_t f = a + 1 + i;
-                dst[i] = to_out ? out[i] : pf->pass + i * n3;
-                kap[i] = f == b && b_intra ? 0 : kappa[p * len + i];
+                dst[i] = target ? pf->ests + i * n3 : to_out ? out[i] : pf->pass + i * n3;
+                kap[i] = f == b && b_intra ? 0 : target ? 1 : kappa[p * len + i]; /* the encoder: every estimate */
                 nw[i] = window(a, b, f, win);
                 for (size_t j = 0; j < nw[i]; j++) widx[i][j] = (uint8_t)(win[j] - a);
             }
-            const sac_backend_filter_pass ps = {len, src, nsrc, kap, nw, (const uint8_t(*)[SAC_POSTFILTER_WINDOW])widx, dst};
+            const sac_backend_filter_pass ps = {len, src, nsrc, kap, nw, (const uint8_t(*)[SAC_POSTFILTER_WINDOW])widx, dst,
+                                                target != NULL};
             pf->be->postfilter_pass(pf->be_state, &ps);
+            for (size_t i = 0; target && i < len; i++) { /* the encoder: each strength from its estimate, then the blend */
+                double *to = to_out ? out[i] : pf->pass + i * n3;
+                const double *cur = src[i + 1];
+                const unsigned k = kap[i] ? choose_kappa(pf->n, cur, pf->ests + i * n3, target[i]) : 0;
+                kappa[p * len + i] = (uint8_t)k;
+                if (k) apply(pf->n, cur, pf->ests + i * n3, k, to);
+                else if (to != cur) memcpy(to, cur, n3 * sizeof *to);
+            }
             continue;
         }
         for (size_t f = a + 1; f <= b; f++) {
