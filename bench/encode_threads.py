@@ -2,11 +2,11 @@
 build of libsac (e.g. the one before the encoder took threads), in one run.
 
     python3 bench/encode_threads.py [--clips cloth,pdance,horse_collapse] [--frames 48]
-                                    [--threads 1,2] [--repeat 3] [--backend cpu] [--compare TREE]
+                                    [--threads 1,2] [--repeat 3] [--backend cpu] [--compare TREE] [--kept]
 
 Every clip (cloth: the bundled sample, the others from ../shared/data) is encoded, its first
 --frames frames, at the target (sac.encode(..., target_sted=0.02, target_kg=0.5,
-reorder=True), on a context of --backend: "cpu", or "auto", OpenCL where present) on each
+reorder=True; --kept: the input's order kept, reorder=False), on a context of --backend: "cpu", or "auto", OpenCL where present) on each
 thread count, the thread counts alternating within each of --repeat rounds so that all see
 the same load on a shared machine; the table gives
 the best round's wall-clock and process CPU seconds, the pool share (the part of the CPU time
@@ -42,7 +42,7 @@ def clip(name, frames):
         return np.asarray(z["faces"]), np.ascontiguousarray(z["frames"][:frames], dtype=np.float32)
 
 
-def time_once(name, frames, threads, backend):
+def time_once(name, frames, threads, backend, reorder=True):
     """(wall s, CPU s, pool share, sha1 of the stream, bytes, passes) of one encode at the target."""
     import sac
     faces, x = clip(name, frames)
@@ -53,7 +53,7 @@ def time_once(name, frames, threads, backend):
     me = str(threading.get_native_id())
     cpu0 = thread_cpu()
     w0, c0 = time.perf_counter(), time.process_time()
-    r = sac.encode_with_details(faces, x, target_sted=0.02, target_kg=0.5, reorder=True, context=ctx)
+    r = sac.encode_with_details(faces, x, target_sted=0.02, target_kg=0.5, reorder=reorder, context=ctx)
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     cpu1 = thread_cpu()
     total = sum(cpu1[k] - cpu0.get(k, 0.0) for k in cpu1)
@@ -63,10 +63,11 @@ def time_once(name, frames, threads, backend):
 
 
 def child():
-    """--child: reads one JSON job per line ({"clip", "frames", "threads", "backend"}), answers time_once's tuple."""
+    """--child: reads one JSON job per line ({"clip", "frames", "threads", "backend", "reorder"}), answers time_once's tuple."""
     for line in sys.stdin:
         job = json.loads(line)
-        print(json.dumps(time_once(job["clip"], job["frames"], job["threads"], job["backend"])), flush=True)
+        print(json.dumps(time_once(job["clip"], job["frames"], job["threads"], job["backend"], job.get("reorder", True))),
+              flush=True)
 
 
 def main():
@@ -77,6 +78,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--backend", default="cpu", help='the contexts\' backend: "cpu" (default), "auto", "opencl"')
     ap.add_argument("--compare", default="", help="another source tree, built (its python/ and build/libsac/libsac.so)")
+    ap.add_argument("--kept", action="store_true", help="keep the input's vertex order (reorder=False)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
@@ -97,12 +99,13 @@ def main():
         best, digest = {}, set()
         for _ in range(a.repeat):
             for k in threads:
-                r = time_once(name, a.frames, k, a.backend)
+                r = time_once(name, a.frames, k, a.backend, not a.kept)
                 digest.add(r[3])
                 if ("this", k) not in best or r[0] < best[("this", k)][0]:
                     best[("this", k)] = r
             if other:
-                other.stdin.write(json.dumps({"clip": name, "frames": a.frames, "threads": threads[0], "backend": a.backend}) + "\n")
+                other.stdin.write(json.dumps({"clip": name, "frames": a.frames, "threads": threads[0], "backend": a.backend,
+                                              "reorder": not a.kept}) + "\n")
                 other.stdin.flush()
                 r = tuple(json.loads(other.stdout.readline()))
                 if ("other", threads[0]) not in best or r[0] < best[("other", threads[0])][0]:
@@ -120,7 +123,7 @@ def main():
             first = next(x for x in cells if x)
             print("| %s | %d | %d | %s | %s | %s | %d%s | %d |" % (
                 name, n, t, "this tree" if build == "this" else a.compare,
-                " | ".join("%.1f (%.1f) [%.0f %%]" % (x[0], x[1], 100 * x[2]) if x else "-" for x in cells),
+                " | ".join("%.2f (%.2f) [%.0f %%]" % (x[0], x[1], 100 * x[2]) if x else "-" for x in cells),
                 speed, first[4], same, first[5]))
     if other:
         other.stdin.close()

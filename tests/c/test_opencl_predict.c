@@ -150,7 +150,9 @@ int main(void)
 {
     sac_context_options co;
     sac_context_options_init(&co);
-    co.backend = getenv("SAC_TEST_DEVICE") ? getenv("SAC_TEST_DEVICE") : "opencl";
+    char backend[256] = "opencl"; /* SAC_TEST_DEVICE: a device name's substring, as the other device tests take it */
+    if (getenv("SAC_TEST_DEVICE")) snprintf(backend, sizeof backend, "opencl:%s", getenv("SAC_TEST_DEVICE"));
+    co.backend = backend;
     co.threads = 1;
     sac_context *ctx = NULL;
     if (sac_context_create(&co, &ctx) != SAC_OK || !ctx->be->pred_create) {

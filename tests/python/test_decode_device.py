@@ -88,3 +88,29 @@ def test_auto_keeps_pass_2_on_the_c_path():
         dec = sac.Decoder(data, context=ctx)
         assert dec.backend.startswith("opencl:")
         dec.close()
+
+
+def test_decoders_on_two_threads_share_one_device_context():
+    """One context, one decoder per Python thread (cffi lets go of the GIL in the calls): the
+    device's queue is shared, each decoder's state its own; every frame as on the C path."""
+    import threading
+    dev = device()
+    faces, frames = make_animation(nx=12, ny=9, t=30, seed=8)
+    data = sac.encode(faces, frames, backend="cpu", mixed_refs=2)
+    _, ref, _, _ = frames_on(data, "cpu", 1)
+    got, errors = {}, []
+    with sac.Context(backend=dev, threads=2) as ctx:
+        def play(i):
+            try:
+                dec = sac.Decoder(data, context=ctx)
+                got[i] = np.stack([dec.next_frame().copy() for _ in range(dec.nframes)])
+                dec.close()
+            except Exception as exc:  # noqa: BLE001 - reported below
+                errors.append(exc)
+        ts = [threading.Thread(target=play, args=(i,)) for i in range(3)]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+    assert not errors, errors
+    assert all(got[i].tobytes() == ref.tobytes() for i in range(3))

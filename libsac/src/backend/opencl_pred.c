@@ -178,7 +178,8 @@ sac_error sac__opencl_pred_create(sac_context *ctx, sac_message *msg, const sac_
     return SAC_OK;
 }
 
-/* Room for frames frames and refs reference frames, host and device (contents not kept). */
+/* Room for frames frames and refs reference frames, host and device (contents not kept).
+ * The caller holds the queue's lock. */
 static sac_error reserve(sac_backend_pred *st, sac_message *msg, size_t frames, size_t refs)
 {
     const size_t n3 = 3 * st->plan.n;
@@ -246,8 +247,10 @@ sac_error sac__opencl_pred_reconstruct(sac_backend_pred *st, sac_message *msg, s
         for (unsigned j = 0; j < f->nmore && j < SAC_BACKEND_PRED_MORE; j++) (void)ref_index(list, &nrefs, f->more[j]);
         frames[t].built = 0;
     }
+    sac__opencl_lock(st->cl); /* from here on the queue is used (reserve's fill too) */
     sac_error status = reserve(st, msg, count, nrefs);
     if (status != SAC_OK) {
+        sac__opencl_unlock(st->cl);
         sac__free(st->a, list);
         return status;
     }
@@ -265,7 +268,6 @@ sac_error sac__opencl_pred_reconstruct(sac_backend_pred *st, sac_message *msg, s
         st->bad[t] = tp[5];
     }
     cl_command_queue queue = sac__opencl_queue(st->cl);
-    sac__opencl_lock(st->cl);
     cl_int err = CL_SUCCESS;
     for (size_t i = 0; i < nrefs && err == CL_SUCCESS; i++)
         err = clEnqueueWriteBuffer(queue, st->call_mem[CALL_REFS], CL_FALSE, i * n3 * sizeof(double), n3 * sizeof(double), list[i], 0,
