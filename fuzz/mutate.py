@@ -188,6 +188,8 @@ def base_streams(quick):
                                                      frame0_bits=12, backend="cpu")))
     out.append(("two-components-predictive-order-free", sac.encode(f2, p2, mode="predictive", reorder=True,
                                                                    backend="cpu")))
+    out.append(("two-components-predictive-identity-fits", sac.encode(f2, p2, mode="predictive", decode_speed=3,
+                                                                      iframe_period=3, backend="cpu")))  # format 2.1
     if not quick:
         faces, frames = sac.load(SAMPLE)
         out.append(("cloth-predictive", sac.encode(faces, frames[:10], mode="predictive", iframe_period=4,

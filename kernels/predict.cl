@@ -32,6 +32,7 @@
 #define SAC_PR_MIX_PRIOR 0.1    /* SAC_PRED_MIX_PRIOR */
 #define SAC_PR_MIX_MAX_ABS 8.0  /* MIX_MAX_ABS */
 #define SAC_PR_DEGENERATE_EPS 1e-6
+#define SAC_PR_FITS 4           /* SAC_PRED_FITS: fit values 4..7 are SAC_PRED_FIT_IDENTITY's */
 
 __constant double pr_fit_ridge[4] = {0.0, 0.003, 0.03, 0.3}; /* predict.c's fit_ridge */
 
@@ -61,9 +62,10 @@ static void pr_ring_prepare(uint count, const double *q, const double *w, pr_rin
     g->gb = gb;
 }
 
-/* sac__local_fit_from: ring g (its points q, weights w) from the reference points p */
-static int pr_fit_from(uint arith, const pr_ring *g, const double *q, const double *w, const double *p, double ridge,
-                       double pc[3], double qc[3], double J[9])
+/* sac__local_fit_from (identity: sac__local_fit_identity_from, format 2.1's fits toward the
+ * identity): ring g (its points q, weights w) from the reference points p */
+static int pr_fit_from(uint arith, int identity, const pr_ring *g, const double *q, const double *w, const double *p,
+                       double ridge, double pc[3], double qc[3], double J[9])
 {
     const uint count = g->count;
     if (count < 3) return 0;
@@ -110,7 +112,14 @@ static int pr_fit_from(uint arith, const pr_ring *g, const double *q, const doub
         S[3] += wa[0] * da[1], S[4] += wa[0] * da[2], S[5] += wa[1] * da[2];
     }
     const double ga = S[0] + S[1] + S[2];
-    if (lf_rotation_horn(H, sqrt(ga * g->gb), J) & SAC_LF_NONFINITE) return 0;
+    if (identity) {
+        for (int i = 0; i < 9; i++) {
+            if (!isfinite(H[i])) return 0;
+            J[i] = i % 4 == 0 ? 1.0 : 0.0;
+        }
+    } else if (lf_rotation_horn(H, sqrt(ga * g->gb), J) & SAC_LF_NONFINITE) {
+        return 0;
+    }
     if (!(ridge > 0)) return 1;
     P[0] = S[0], P[1] = S[3], P[2] = S[4], P[3] = S[3], P[4] = S[1], P[5] = S[5], P[6] = S[4], P[7] = S[5], P[8] = S[2];
     lf_ridge_solve(1, ridge, H, P, J);
@@ -173,6 +182,16 @@ static void pr_ring_ref(const pr_view *p, uint k, __global const double *ref, do
         for (int r = 0; r < 3; r++) a[3 * (i - r0) + (uint)r] = ref[3 * (size_t)p->ring[i] + (size_t)r];
 }
 
+/* predict.c's fit_from: the frame's fit value (8 and above: 0) */
+static int pr_fit_of(const pr_view *p, const pr_ring *g, const double *q, const double *w, const double *a, double pc[3],
+                     double qc[3], double J[9])
+{
+    const uint fit = p->fit < 2 * SAC_PR_FITS ? p->fit : 0;
+    if (fit >= SAC_PR_FITS && p->arith == SAC_LF_ARITH_HORN)
+        return pr_fit_from(p->arith, 1, g, q, w, a, pr_fit_ridge[fit - SAC_PR_FITS], pc, qc, J);
+    return pr_fit_from(p->arith, 0, g, q, w, a, pr_fit_ridge[fit % SAC_PR_FITS], pc, qc, J);
+}
+
 /* predict.c's predict_fit */
 static int pr_predict_fit(const pr_view *p, uint k, __global const double *ref, const pr_ring *g, const double *q,
                           const double *w, double pred[3])
@@ -180,8 +199,7 @@ static int pr_predict_fit(const pr_view *p, uint k, __global const double *ref, 
     double a[3 * SAC_PR_RING], pc[3], qc[3], J[9], x[3];
     if (g->count < 3) return 0;
     pr_ring_ref(p, k, ref, a);
-    const uint fit = p->fit < 4 ? p->fit : 0;
-    if (!pr_fit_from(p->arith, g, q, w, a, pr_fit_ridge[fit], pc, qc, J)) return 0;
+    if (!pr_fit_of(p, g, q, w, a, pc, qc, J)) return 0;
     pr_load3(ref, p->order[k], x);
     pr_fit_apply(pc, qc, J, x, pred);
     return 1;
@@ -255,14 +273,13 @@ static int pr_predict_mix(const pr_view *p, uint k, __global const double *refs,
     for (uint i = 0; i < count; i++) sw[i] = sqrt(w[i]);
     pr_ring g;
     pr_ring_prepare(count, b, w, &g);
-    const uint fit = p->fit < 4 ? p->fit : 0;
     double P[SAC_PR_MIX][3], E[SAC_PR_MIX][3 * SAC_PR_RING], pr[SAC_PR_MIX];
     uint used = 0;
     for (uint j = 0; j < nref; j++) {
         __global const double *ref = rs[j];
         pr_ring_ref(p, k, ref, a);
         double pc[3], qc[3], J[9], x[3];
-        if (!pr_fit_from(p->arith, &g, b, w, a, pr_fit_ridge[fit], pc, qc, J)) {
+        if (!pr_fit_of(p, &g, b, w, a, pc, qc, J)) {
             if (j < fixed) return 0;
             continue;
         }

@@ -213,10 +213,10 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     sac_context_last_error(ctx, msg, sizeof msg);
     CHECK(strstr(msg, "decode_speed") != NULL, "message names decode_speed: %s", msg);
     o.decode_speed = 0;
-    /* a newer major, a minor of 1.x past 1.9 and of 2.x past 2.0 */
+    /* a newer major, a minor of 1.x past 1.9 and of 2.x past 2.1 */
     static const char junk[3][64] = {"\x89SAC\r\n\x1a\n\x03\x00\x00\x00 a newer major version",
                           "\x89SAC\r\n\x1a\n\x01\x00\x0a\x00 a minor 1.x never had",
-                          "\x89SAC\r\n\x1a\n\x02\x00\x01\x00 a newer minor of 2"};
+                          "\x89SAC\r\n\x1a\n\x02\x00\x02\x00 a newer minor of 2"};
     sac_decoder *d = (sac_decoder *)1;
     for (int j = 0; j < 3; j++) {
         CHECK(sac_decoder_create(ctx, junk[j], sizeof junk[j], &d) == SAC_ERROR_UNSUPPORTED_VERSION && d == NULL, "version %d", j);

@@ -7,7 +7,7 @@
  * every plan byte's options on and off and both fit arithmetics, as one call of eight frames:
  * P-frames with and without the frame before (whose reference a holds a vertex far away: built
  * stops there), a B-frame, mixes of further references with
- * and without b (each with its own fit), a B-frame whose reference b holds a NaN (fits fail,
+ * and without b (each with its own fit, of either family: format 2.1's fits toward the identity too), a B-frame whose reference b holds a NaN (fits fail,
  * positions stop being finite: built < count), and a frame whose pass 1 stopped half way.
  * The same frames then go one call each, through a second state, so that a state's buffers
  * growing and shrinking is covered.
@@ -80,11 +80,11 @@ typedef struct case_frame {
     sac_pred_frame fr;
 } case_frame;
 
-/* The eight frames over refs (NREFS frames); q and rabs random, pos each frame's own. */
-static void make_frames(unsigned long long *s, const sac_pred *p, double *const *refs, case_frame *cf, int64_t *q,
-                        uint32_t *rabs, double *pos)
+/* The eight frames over refs (NREFS frames), their fits every value of both families (from
+ * major's shift); q and rabs random, pos each frame's own. */
+static void make_frames(unsigned long long *s, unsigned major, double *const *refs, case_frame *cf, int64_t *q, uint32_t *rabs,
+                        double *pos)
 {
-    (void)p;
     memset(cf, 0, NFRAMES * sizeof *cf);
     for (int f = 0; f < NFRAMES; f++) {
         sac_pred_refs *r = &cf[f].refs;
@@ -94,7 +94,7 @@ static void make_frames(unsigned long long *s, const sac_pred *p, double *const 
         fr->rabs = rabs + NV * (size_t)f;
         fr->count = NV;
         r->a = refs[0];
-        r->fit = (unsigned)f % SAC_PRED_FITS;
+        r->fit = (unsigned)(f + (int)major * 3) % (2 * SAC_PRED_FITS); /* both families (2.1's fits 4..7 too) */
         switch (f) {
         case 0: break;                                            /* P, no frame before */
         case 1: r->a = refs[7], r->a2 = refs[1]; break;           /* P with the frame before, a far vertex */
@@ -193,7 +193,7 @@ int main(void)
             char what[64];
             snprintf(what, sizeof what, "plan %#x, major %u", plans[pi], major);
             case_frame cf[NFRAMES];
-            make_frames(&s, p, refs, cf, q, rabs, &pos_c[0][0]);
+            make_frames(&s, major, refs, cf, q, rabs, &pos_c[0][0]);
             const uint32_t *order = p->order;
             sizes(p, order, cf);
             size_t built_c[NFRAMES];

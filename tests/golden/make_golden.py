@@ -144,6 +144,9 @@ def valid_streams():
         # other frames)
         f8, p8 = sheet(7, 33, components=2)
         yield "predictive-arith", f8, p8, dict(mode="predictive", gop=8)
+        # format 2.1: a speed level's fits toward the identity (values 4..7), beside the
+        # rotation's
+        yield "predictive-identity-fits", f8, p8, dict(mode="predictive", gop=8, decode_speed=3)
 
 
 def scrambled(faces, frames, seed=3):
@@ -197,6 +200,17 @@ def damaged_predictive(base):
 def fit_bytes(data):
     """(frame, section type, fit byte offset) of each PFRAME (3) and BFRAME (6)."""
     return [(struct.unpack_from("<I", data, pay)[0], typ, pay + 4) for _, typ, pay, _ in sections(data) if typ in (3, 6)]
+
+
+def damaged_identity_fits(base):
+    """Format 2.1's fit values: 8 and above are refused; so are 4..7 in a stream that says 2.0."""
+    fits = fit_bytes(base)
+    first = next(at for _, _, at in fits if base[at] & 0x0F >= 4)
+    b = bytearray(base)
+    b[fits[0][2]] = (b[fits[0][2]] & 0x10) | 8
+    yield "fit-byte-out-of-range-in-format-2.1", recrc(bytes(b))
+    yield "identity-fit-in-format-2.0", as_version(base, 2, 0)
+    assert first  # the identity fit that 2.0 refuses
 
 
 def damaged_mixed(base):
@@ -266,7 +280,7 @@ def damaged(base):
     b[1] ^= 0x20  # 'S' -> 's'
     yield "magic", bytes(b)
     yield "newer-major-version", as_version(base, 3, 0)
-    yield "newer-minor-version", as_version(base, 2, 1)
+    yield "newer-minor-version", as_version(base, 2, 2)
     yield "minor-version-1.x-never-had", as_version(base, 1, 10)
     b = bytearray(base)
     b[12 + 8] ^= 0x01  # nframes, crc left as it was
@@ -329,7 +343,7 @@ def main():
              "# the last frame); sha256 of the decoded float32 frames (little-endian, frame-major)."]
     base = None
     lines += frozen_lines()
-    grouped = keep = mixed = linked = vsteps = None
+    grouped = keep = mixed = linked = vsteps = identity = None
     for name, faces, frames, opts in valid_streams():
         res = sac.encode_with_details(faces, frames, backend="cpu", **opts)
         _, dec = sac.decode(res.data, backend="cpu")
@@ -353,9 +367,13 @@ def main():
             assert sac.info(res.data)["mixed_refs"] == 8, name
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
-        assert (sac.info(res.data)["version_major"], sac.info(res.data)["version_minor"]) == (2, 0), name
+        version = (2, 1) if name == "predictive-identity-fits" else (2, 0)
+        assert (sac.info(res.data)["version_major"], sac.info(res.data)["version_minor"]) == version, name
+        if name == "predictive-identity-fits":
+            assert any(res.data[at] & 0x0F >= 4 for _, _, at in fit_bytes(res.data)), name
+            identity = res.data
         if name.startswith("predictive-"):
-            assert sac.info(res.data)["temporal_filter"] == 2, name
+            assert sac.info(res.data)["temporal_filter"] == (0 if name == "predictive-identity-fits" else 2), name
             assert sac.info(res.data)["vertex_steps"] == (name == "predictive-vertex-steps"), name
         if name == "predictive-vertex-steps":
             vsteps = res.data
@@ -377,6 +395,7 @@ def main():
             bad += list(damaged_links(linked, fh16.read(), fh17.read()))
     bad += list(damaged_filter(grouped)) if grouped else []
     bad += list(damaged_vertex_steps(vsteps)) if vsteps else []
+    bad += list(damaged_identity_fits(identity)) if identity else []
     for name, data in bad:
         code, nok, _ = outcome(data)
         assert code != "ok", name

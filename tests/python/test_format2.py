@@ -42,6 +42,42 @@ def test_the_encoder_writes_format_2_0(small_anim):
         assert (info["version_major"], info["version_minor"]) == (2, 0), mode
 
 
+def fit_values(data):
+    """The fit byte's fit (bits 0-3) of every PFRAME and BFRAME section."""
+    from conftest import stream_sections
+    return [data[off + 8 + 4] & 0x0F for off, typ, _ in stream_sections(data) if typ in (3, 6)]  # after type, reserved, length: the frame, then the fit byte
+
+
+@pytest.mark.parametrize("level", [1, 3])
+def test_a_speed_level_writes_format_2_1_with_fits_toward_the_identity(anim_factory, level):
+    """Above level 0 the encoder also chooses the fits toward the identity (values 4..7):
+    the stream says 2.1, uses them, and decodes to the encoder's reconstruction on 1 and 3
+    threads; level 0 stays 2.0 and uses fits 0..3 only."""
+    faces, frames = anim_factory(nx=12, ny=9, t=24, seed=4)
+    res = sac.encode_with_details(faces, frames, backend="cpu", decode_speed=level, step=0.02)
+    info = sac.info(res.data)
+    assert (info["version_major"], info["version_minor"]) == (2, 1)
+    fits = fit_values(res.data)
+    assert any(f >= 4 for f in fits) and all(f < 8 for f in fits), fits
+    for threads in (1, 3):
+        _, dec = sac.decode(res.data, backend="cpu", threads=threads)
+        assert np.array_equal(dec, res.reconstruction)
+    zero = sac.encode(faces, frames, backend="cpu", step=0.02)
+    assert (sac.info(zero)["version_major"], sac.info(zero)["version_minor"]) == (2, 0)
+    assert all(f < 4 for f in fit_values(zero))
+
+
+def test_format_2_1_golden_streams():
+    """The 2.1 golden stream decodes to its recorded frames; the same stream saying 2.0
+    (whose decoders refuse fit values past 3), or a fit value of 8, is refused."""
+    m = manifest()
+    _, dec = sac.decode((GOLDEN / "predictive-identity-fits.sac").read_bytes(), backend="cpu")
+    assert digest(dec) == m["predictive-identity-fits.sac"][1]
+    for bad in ("bad-identity-fit-in-format-2.0.sac", "bad-fit-byte-out-of-range-in-format-2.1.sac"):
+        with pytest.raises(sac.CorruptStreamError, match="local fit"):
+            sac.decode((GOLDEN / bad).read_bytes(), backend="cpu")
+
+
 def test_the_major_version_picks_the_arithmetic_of_the_local_fits():
     data = (GOLDEN / "predictive-arith.sac").read_bytes()
     want = manifest()["predictive-arith.sac"][1]
@@ -53,7 +89,7 @@ def test_the_major_version_picks_the_arithmetic_of_the_local_fits():
     assert 0 < np.abs(v1 - v2).max() < 1e-5
 
 
-@pytest.mark.parametrize("major, minor", [(1, 10), (2, 1), (3, 0), (0, 9)])
+@pytest.mark.parametrize("major, minor", [(1, 10), (2, 2), (3, 0), (0, 9)])
 def test_versions_this_decoder_does_not_read_are_refused_by_number(major, minor):
     data = (GOLDEN / "predictive-sheet.sac").read_bytes()
     with pytest.raises(sac.UnsupportedVersionError, match="stream format %d.%d" % (major, minor)):

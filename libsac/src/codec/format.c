@@ -13,7 +13,7 @@ void sac__header_write(sac_writer *w, const sac_header *h)
     size_t start = w->size;
     sac__put_bytes(w, sac__magic, 8);
     sac__put_u16(w, SAC_FORMAT_MAJOR);
-    sac__put_u16(w, SAC_FORMAT_MINOR);
+    sac__put_u16(w, h->version_minor);
     sac__put_u32(w, h->nverts);
     sac__put_u32(w, h->ntris);
     sac__put_u32(w, h->nframes);

@@ -8,8 +8,8 @@
 #include "common/bytes.h"
 #include "common/error.h"
 
-#define SAC_FORMAT_MAJOR 2 /* what the writer writes */
-#define SAC_FORMAT_MINOR 0
+#define SAC_FORMAT_MAJOR 2 /* what the writer writes: 2.0, or 2.1 where a stream may use its fits */
+#define SAC_FORMAT_MINOR 1
 #define SAC_FORMAT_1_MINOR_MAX 9 /* the readers read 1.0 .. 1.9 and 2.0 .. 2.SAC_FORMAT_MINOR */
 #define SAC_PREAMBLE_SIZE 12
 #define SAC_HEADER_SIZE 48
@@ -40,7 +40,7 @@ typedef struct sac_header {
     uint16_t bases_requested, bases;
     uint32_t iframe_period;
     uint32_t ncomponents;
-    uint16_t version_major, version_minor; /* read: the stream's (the writer writes SAC_FORMAT_MAJOR.MINOR) */
+    uint16_t version_major, version_minor; /* read: the stream's; written: SAC_FORMAT_MAJOR and this minor */
 } sac_header;
 
 /* Writes preamble + header + crc. */

@@ -43,8 +43,10 @@ static sac_error pred_prepare(sac_decoder *d, size_t f, const sac_pred_refs *ref
         fit = sac__get_u8(&payload);
         mix = fit & SAC_PRED_FIT_MIX;
         fit &= ~(unsigned)SAC_PRED_FIT_MIX;
-        if (sac__reader_failed(&payload) || fit >= SAC_PRED_FITS)
-            return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: local fit %u (0..%d)", f, fit, SAC_PRED_FITS - 1);
+        const unsigned values = sac__pred_fit_values(d->h.version_major, d->h.version_minor);
+        if (sac__reader_failed(&payload) || fit >= values)
+            return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: local fit %u (0..%u in format %u.%u)", f, fit, values - 1,
+                             (unsigned)d->h.version_major, (unsigned)d->h.version_minor);
         if (mix && !(refs && refs->nmore))
             return sac__fail(&d->msg, SAC_ERROR_CORRUPT_STREAM, "frame %zu: its fit byte mixes further references it has none of", f);
     }

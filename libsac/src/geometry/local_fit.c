@@ -92,8 +92,9 @@ void sac__local_fit_prepare(size_t count, const double *q, const double *w, sac_
 }
 
 /* SAC_FIT_ARITH_HORN: one pass over the reference points for H, the scatter P (6 sums: it is
- * symmetric); the bound of Horn's eigenvalue from P's trace and the ring's gb. */
-static int local_fit_horn(const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double J[9])
+ * symmetric); the bound of Horn's eigenvalue from P's trace and the ring's gb. identity: J
+ * starts at I instead of Horn's rotation (format 2.1's fits toward the identity). */
+static int local_fit_horn(const sac_fit_ring *ring, const double *p, double ridge, int identity, double pc[3], double J[9])
 {
     const size_t count = ring->count;
     const double *w = ring->w;
@@ -112,7 +113,14 @@ static int local_fit_horn(const sac_fit_ring *ring, const double *p, double ridg
         S[3] += wa[0] * da[1], S[4] += wa[0] * da[2], S[5] += wa[1] * da[2];
     }
     const double ga = S[0] + S[1] + S[2]; /* sqrt(ga gb) bounds Horn's eigenvalue (Cauchy-Schwarz) */
-    if (sac__rotation_horn(H, sqrt(ga * ring->gb), J) & SAC_POLAR_NONFINITE) return 0;
+    if (identity) {
+        for (int i = 0; i < 9; i++) {
+            if (!isfinite(H[i])) return 0; /* where Horn's rotation says SAC_POLAR_NONFINITE */
+            J[i] = i % 4 == 0 ? 1.0 : 0.0;
+        }
+    } else if (sac__rotation_horn(H, sqrt(ga * ring->gb), J) & SAC_POLAR_NONFINITE) {
+        return 0;
+    }
     if (!(ridge > 0)) return 1;
     double P[9] = {S[0], S[3], S[4], S[3], S[1], S[5], S[4], S[5], S[2]};
     ridge_solve(1, ridge, H, P, J);
@@ -150,7 +158,14 @@ int sac__local_fit_from(sac_fit_arith arith, const sac_fit_ring *ring, const dou
     if (ring->count < 3) return 0;
     if (arith != SAC_FIT_ARITH_HORN) return local_fit_polar(ring->count, p, ring->q, ring->w, ridge, pc, qc, J);
     for (int r = 0; r < 3; r++) qc[r] = ring->qc[r];
-    return local_fit_horn(ring, p, ridge, pc, J);
+    return local_fit_horn(ring, p, ridge, 0, pc, J);
+}
+
+int sac__local_fit_identity_from(const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double qc[3], double J[9])
+{
+    if (ring->count < 3 || ring->count > SAC_LOCAL_FIT_MAX_POINTS) return 0;
+    for (int r = 0; r < 3; r++) qc[r] = ring->qc[r];
+    return local_fit_horn(ring, p, ridge, 1, pc, J);
 }
 
 int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const double *q, const double *w, double ridge,

@@ -17,10 +17,11 @@
 #include "common/alloc.h"
 #include "common/pool.h"
 #include "predictive/encode_frame.h"
+#include "predictive/speed.h"
 #include "predictive/state.h"
 
-/* The most candidates of one frame: every fit, with and without its mix. */
-#define MAX_TRIALS (2 * SAC_PRED_FITS)
+/* The most candidates of one frame: every fit of both families, with and without its mix. */
+#define MAX_TRIALS SAC_FIT_CANDIDATES_MAX
 /* How far ahead of the frame being coded (in coding order) phase 1 may run: past the next
  * segment's frames. */
 #define LOOKAHEAD (2 * (size_t)SAC_GOP_MAX + 2)
@@ -127,20 +128,23 @@ uint64_t sac__candidate_cost(size_t size, int mixes)
     return mixes ? x + (uint64_t)size * SAC_PRED_MIX_HANDICAP : x;
 }
 
-unsigned sac__fit_candidates(int choose, unsigned choices, unsigned nmore, uint8_t recorded, uint8_t out[2 * SAC_PRED_FITS])
+unsigned sac__fit_candidates(int choose, unsigned choices, unsigned families, unsigned nmore, uint8_t recorded,
+                             uint8_t out[SAC_FIT_CANDIDATES_MAX])
 {
     const unsigned f = recorded & 0x0F, mix = nmore ? recorded & SAC_PRED_FIT_MIX : 0;
+    const unsigned base = f >= SAC_PRED_FIT_IDENTITY ? SAC_PRED_FIT_IDENTITY : 0, k = f - base; /* its family, its fit there */
     unsigned c = 0;
-    if (choose == SAC_CHOOSE_NEAR && f < choices) {
+    if (choose == SAC_CHOOSE_NEAR && k < choices && (base == 0 || families > 1) && f < 2 * SAC_PRED_FITS) {
         out[c++] = (uint8_t)(f | mix);
         if (nmore) out[c++] = (uint8_t)(f | (mix ^ SAC_PRED_FIT_MIX));
-        if (f > 0) out[c++] = (uint8_t)((f - 1) | mix);
-        if (f + 1 < choices) out[c++] = (uint8_t)((f + 1) | mix);
+        if (k > 0) out[c++] = (uint8_t)((f - 1) | mix);
+        if (k + 1 < choices) out[c++] = (uint8_t)((f + 1) | mix);
+        if (families > 1) out[c++] = (uint8_t)((f ^ SAC_PRED_FIT_IDENTITY) | mix);
         return c;
     }
-    for (unsigned k = 0; k < choices; k++) out[c++] = (uint8_t)(k | (nmore ? SAC_PRED_FIT_MIX : 0));
-    if (nmore)
-        for (unsigned k = 0; k < choices; k++) out[c++] = (uint8_t)k;
+    for (int m = nmore ? 1 : 0; m >= 0; m--)
+        for (unsigned fam = 0; fam < families && fam < 2; fam++)
+            for (unsigned j = 0; j < choices; j++) out[c++] = (uint8_t)((fam * SAC_PRED_FIT_IDENTITY + j) | (m ? SAC_PRED_FIT_MIX : 0));
     return c;
 }
 
@@ -159,14 +163,16 @@ static void queue_entry(frames_run *R, size_t i, size_t cursor)
     for (size_t k = 0; k < nf; k++)
         if (!frame_final(R, frames[k])) return;
     const unsigned nmore = r.nmore;
-    uint8_t *fit = j->fits + e->frame, cand[2 * SAC_PRED_FITS];
-    const unsigned count = ps->choose ? sac__fit_candidates(ps->choose, ps->o->fits, nmore, *fit, cand) : 1;
+    uint8_t *fit = j->fits + e->frame, cand[SAC_FIT_CANDIDATES_MAX];
+    const unsigned families = sac__speed_fit_families(ps->o);
+    const unsigned count = ps->choose ? sac__fit_candidates(ps->choose, ps->o->fits, families, nmore, *fit, cand) : 1;
     const int multi = count > 1;
     const unsigned at_cursor = R->fs[cursor].nslots;
     if (i != cursor && R->held - at_cursor + count > R->ahead) return;
     if (!multi) {
         if (ps->choose) *fit = cand[0];
-        else if ((*fit & 0x0F) >= ps->o->fits) *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
+        else if ((*fit & 0x0F) % SAC_PRED_FIT_IDENTITY >= ps->o->fits || (*fit & 0x0F) >= families * SAC_PRED_FIT_IDENTITY)
+            *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
         if (!nmore) *fit &= 0x0F;
     }
     frame_state *F = &R->fs[i];

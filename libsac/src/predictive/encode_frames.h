@@ -49,13 +49,17 @@ sac_error sac__pass_frames(pass_state *ps, pass_result *res);
 #define SAC_PRED_MIX_HANDICAP 3
 uint64_t sac__candidate_cost(size_t size, int mixes);
 
-/* The candidate fit bytes (a fit below choices, SAC_PRED_FIT_MIX where it mixes in the nmore
- * further references) of a frame that chooses its fits, given its recorded byte: for
- * SAC_CHOOSE_ALL every fit with and (where nmore) without the mix, mixing first; for
- * SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled (where nmore) and its two
- * neighbouring fits (the best fit moves little with the step or the cap, and the mixing
- * candidates are the costly ones), or ALL's where the recorded fit is not below choices.
+/* The candidate fit bytes (a fit k below choices of each of the families: k, and with 2
+ * families SAC_PRED_FIT_IDENTITY + k too; SAC_PRED_FIT_MIX where it mixes in the nmore further
+ * references) of a frame that chooses its fits, given its recorded byte: for SAC_CHOOSE_ALL
+ * every fit with and (where nmore) without the mix, mixing first, the rotation's family
+ * before the identity's; for SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled
+ * (where nmore), its two neighbouring fits in its family and (2 families) its fit in the
+ * other family (the best fit moves little with the step or the cap, and the mixing
+ * candidates are the costly ones), or ALL's where the recorded fit is none of these.
  * Returns how many were written to out. */
-unsigned sac__fit_candidates(int choose, unsigned choices, unsigned nmore, uint8_t recorded, uint8_t out[2 * SAC_PRED_FITS]);
+#define SAC_FIT_CANDIDATES_MAX (4 * SAC_PRED_FITS)
+unsigned sac__fit_candidates(int choose, unsigned choices, unsigned families, unsigned nmore, uint8_t recorded,
+                             uint8_t out[SAC_FIT_CANDIDATES_MAX]);
 
 #endif

@@ -16,6 +16,18 @@
  * strength differs between animations and frames, so the encoder chooses one per frame. */
 static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
 
+/* Fit value fit (the frame's; decoder-checked against its stream's version, anything else
+ * taken as 0) of the ring from ref's points a: fits SAC_PRED_FIT_IDENTITY + k are fit k
+ * toward the identity (format 2.1). */
+static int fit_from(const sac_pred *p, unsigned fit, const sac_fit_ring *ring, const double *a, double pc[3], double qc[3],
+                    double J[9])
+{
+    if (fit >= 2 * SAC_PRED_FITS) fit = 0;
+    if (fit >= SAC_PRED_FIT_IDENTITY && p->arith == SAC_FIT_ARITH_HORN)
+        return sac__local_fit_identity_from(ring, a, fit_ridge[fit - SAC_PRED_FIT_IDENTITY], pc, qc, J);
+    return sac__local_fit_from(p->arith, ring, a, fit_ridge[fit % SAC_PRED_FITS], pc, qc, J);
+}
+
 /* v's decoded 2-ring in this frame: b its positions, w its weights (neighbours corrected in
  * this frame, a non-zero residual, carry this frame's measured motion, the others only echo
  * their prediction: the corrected ones weigh SAC_PRED_MOVED_WEIGHT times more). Returns the
@@ -78,8 +90,7 @@ static int predict_fit(const sac_pred *p, size_t k, const double *ref, const sac
     double a[3 * MAX_RING], pc[3], qc[3], J[9];
     if (ring->count < 3) return 0;
     ring_ref(p, k, ref, a);
-    const unsigned fit = p->refs->fit < SAC_PRED_FITS ? p->refs->fit : 0;
-    if (!sac__local_fit_from(p->arith, ring, a, fit_ridge[fit], pc, qc, J)) return 0;
+    if (!fit_from(p, p->refs->fit, ring, a, pc, qc, J)) return 0;
     fit_apply(pc, qc, J, ref + 3 * (size_t)p->order[k], pred);
     return 1;
 }
@@ -123,7 +134,6 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
     for (size_t i = 0; i < count; i++) sw[i] = sqrt(w[i]);
     sac_fit_ring ring;
     sac__local_fit_prepare(count, b, w, &ring);
-    const unsigned fit = rf->fit < SAC_PRED_FITS ? rf->fit : 0;
     const uint32_t v = p->order[k];
     double P[MIX_REFS][3], E[MIX_REFS][3 * MAX_RING], pr[MIX_REFS];
     size_t used = 0;
@@ -131,7 +141,7 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
         const double *ref = refs[j];
         ring_ref(p, k, ref, a);
         double pc[3], qc[3], J[9];
-        if (!sac__local_fit_from(p->arith, &ring, a, fit_ridge[fit], pc, qc, J)) {
+        if (!fit_from(p, rf->fit, &ring, a, pc, qc, J)) {
             if (j < fixed) return 0;
             continue;
         }

@@ -112,7 +112,7 @@ typedef struct sac_pred_refs {
                                 vertex moves with constant velocity), else NULL */
     const double *b;         /* B: the reference after, else NULL */
     double alpha;            /* B: (f - f_a) / (f_b - f_a) */
-    unsigned fit;            /* the local fit, 0 .. SAC_PRED_FITS - 1 (the frame's fit byte) */
+    unsigned fit;            /* the local fit, 0 .. 2 SAC_PRED_FITS - 1 (the frame's fit byte) */
     int fresh;               /* the frame's entropy models start afresh
                                 (sac__gop_fresh_models; RFRAMEs: always) */
     /* with nmore > 0 (the frame's fit byte says so) each vertex is predicted from
@@ -126,6 +126,14 @@ typedef struct sac_pred_refs {
  * by the encoder): 0 is the rigid fit, the others affine fits pulled
  * toward it, each more strongly (predictive.c). */
 #define SAC_PRED_FITS 4
+/* Format 2.1: fit values SAC_PRED_FIT_IDENTITY + k, the same fits with the identity in place of
+ * the ring's rotation (k = 0: the ring's translation), faster to decode where they serve. */
+#define SAC_PRED_FIT_IDENTITY 4
+/* The fit values a stream of version (major, minor) may use: 4, and 8 from 2.1 on. */
+static inline unsigned sac__pred_fit_values(unsigned major, unsigned minor)
+{
+    return major > 2 || (major == 2 && minor >= 1) ? 2 * SAC_PRED_FITS : SAC_PRED_FITS;
+}
 
 /* An inter-coded frame: target (M_i) predicted from refs; out: decoded M'_i; rabs_out
  * (n, may be NULL): its residual sizes, for frames that use it as their reference a.
