@@ -59,7 +59,7 @@ static void run(sac_postfilter *pf, const double *decoded, const double *target,
     const double *in[GOP + 1], *tg[GOP];
     double *o[GOP];
     for (int f = 0; f <= GOP; f++) in[f] = decoded + 3 * (size_t)f * N;
-    for (int f = 0; f < GOP; f++) tg[f] = target + 3 * (size_t)(f + 1) * N, o[f] = out + 3 * (size_t)f * N;
+    for (int f = 0; f < GOP; f++) tg[f] = target ? target + 3 * (size_t)(f + 1) * N : NULL, o[f] = out + 3 * (size_t)f * N;
     sac__postfilter_segment(pf, 0, GOP, 0, PASSES, in, target ? tg : NULL, kappa, o);
 }
 
