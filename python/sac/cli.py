@@ -125,9 +125,10 @@ def cmd_decode(a):
         dec.next_frame(frames[i])
         progress(i + 1, dec.nframes)
     dt = time.perf_counter() - t
+    where = dec.backend
     sac.save(a.output, dec.faces, frames, overwrite=a.force, **({"rest": a.rest} if a.rest else {}))
     if not a.quiet:
-        print("%s: %d frames decoded, %.1f ms/frame" % (a.output, dec.nframes, 1e3 * dt / dec.nframes))
+        print("%s: %d frames decoded, %.1f ms/frame, predictions on %s" % (a.output, dec.nframes, 1e3 * dt / dec.nframes, where))
 
 
 def cmd_info(a):
