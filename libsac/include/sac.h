@@ -260,10 +260,11 @@ typedef struct sac_encode_options {
     int vertex_steps;
     /* Decode speed against bits, 0 (default) .. 3: each level caps the decoder's work per
      * vertex, 1: at most 4 mixed references (of mixed_refs) and one post-filter pass, 2: 2
-     * and one, 3: no mixed references and no post-filter; above 0 the encoder also chooses,
-     * per frame, the local fits toward the identity, which need no rotation (the stream is
-     * then format 2.1: libsac 1.2 and later play it; level 0 writes 2.0). The stream says
-     * what it uses. bench/README.md gives each level's bits and decode time. */
+     * and one, 3: no mixed references and no post-filter. At every level the encoder
+     * chooses, per frame, between the local fits by the ring's rotation and those toward the
+     * identity, which need none (a predictive stream is format 2.1: libsac 1.2 and later
+     * play it). The stream says what it uses. bench/README.md gives each level's bits and
+     * decode time. */
     unsigned decode_speed;
 
     /* ---- paper mode (SAC_MODE_PAPER) */

@@ -67,8 +67,9 @@ static void check_candidates(void)
         CHECK(c[k] == k && c[SAC_PRED_FITS + k] == SAC_PRED_FIT_IDENTITY + k, "ALL, two families: candidate %u is %x, %x", k, c[k],
               c[SAC_PRED_FITS + k]);
     n = sac__fit_candidates(SAC_CHOOSE_ALL, SAC_PRED_FITS, 2, 3, 0, c);
-    CHECK(n == 4 * SAC_PRED_FITS && c[0] == MIX && c[SAC_PRED_FITS] == (MIX | SAC_PRED_FIT_IDENTITY) && c[2 * SAC_PRED_FITS] == 0,
-          "ALL, two families, with the mix: %u candidates", n);
+    CHECK(n == 3 * SAC_PRED_FITS && c[0] == MIX && c[SAC_PRED_FITS] == 0 && c[2 * SAC_PRED_FITS] == SAC_PRED_FIT_IDENTITY &&
+              !has(c, n, MIX | SAC_PRED_FIT_IDENTITY),
+          "ALL, two families, with the mix: %u candidates (the identity's without it)", n);
     /* NEAR: the recorded fit, its neighbours in its family, its fit in the other family */
     n = sac__fit_candidates(SAC_CHOOSE_NEAR, SAC_PRED_FITS, 2, 0, SAC_PRED_FIT_IDENTITY + 1, c);
     CHECK(n == 4 && c[0] == SAC_PRED_FIT_IDENTITY + 1 && has(c, n, SAC_PRED_FIT_IDENTITY) && has(c, n, SAC_PRED_FIT_IDENTITY + 2) &&

@@ -367,7 +367,7 @@ def main():
             assert sac.info(res.data)["mixed_refs"] == 8, name
             assert any(res.data[at] & 0x10 for _, _, at in fit_bytes(res.data)), name
             mixed = res.data
-        version = (2, 1) if name == "predictive-identity-fits" else (2, 0)
+        version = (2, 1) if name.startswith("predictive-") else (2, 0)  # the predictive mode's fits toward the identity
         assert (sac.info(res.data)["version_major"], sac.info(res.data)["version_minor"]) == version, name
         if name == "predictive-identity-fits":
             assert any(res.data[at] & 0x0F >= 4 for _, _, at in fit_bytes(res.data)), name

@@ -35,11 +35,11 @@ def manifest():
     return out
 
 
-def test_the_encoder_writes_format_2_0(small_anim):
+def test_the_encoder_writes_format_2_1_and_the_paper_mode_2_0(small_anim):
     faces, frames = small_anim
-    for mode in ("predictive", "paper"):
+    for mode, version in (("predictive", (2, 1)), ("paper", (2, 0))):
         info = sac.info(sac.encode(faces, frames, mode=mode, backend="cpu", **({"bases": 8} if mode == "paper" else {})))
-        assert (info["version_major"], info["version_minor"]) == (2, 0), mode
+        assert (info["version_major"], info["version_minor"]) == version, mode
 
 
 def fit_values(data):
@@ -48,11 +48,11 @@ def fit_values(data):
     return [data[off + 8 + 4] & 0x0F for off, typ, _ in stream_sections(data) if typ in (3, 6)]  # after type, reserved, length: the frame, then the fit byte
 
 
-@pytest.mark.parametrize("level", [1, 3])
-def test_a_speed_level_writes_format_2_1_with_fits_toward_the_identity(anim_factory, level):
-    """Above level 0 the encoder also chooses the fits toward the identity (values 4..7):
+@pytest.mark.parametrize("level", [0, 1, 3])
+def test_every_level_writes_format_2_1_with_fits_toward_the_identity(anim_factory, level):
+    """The encoder chooses the fits toward the identity (values 4..7) beside the rotation's:
     the stream says 2.1, uses them, and decodes to the encoder's reconstruction on 1 and 3
-    threads; level 0 stays 2.0 and uses fits 0..3 only."""
+    threads."""
     faces, frames = anim_factory(nx=12, ny=9, t=24, seed=4)
     res = sac.encode_with_details(faces, frames, backend="cpu", decode_speed=level, step=0.02)
     info = sac.info(res.data)
@@ -62,9 +62,6 @@ def test_a_speed_level_writes_format_2_1_with_fits_toward_the_identity(anim_fact
     for threads in (1, 3):
         _, dec = sac.decode(res.data, backend="cpu", threads=threads)
         assert np.array_equal(dec, res.reconstruction)
-    zero = sac.encode(faces, frames, backend="cpu", step=0.02)
-    assert (sac.info(zero)["version_major"], sac.info(zero)["version_minor"]) == (2, 0)
-    assert all(f < 4 for f in fit_values(zero))
 
 
 def test_format_2_1_golden_streams():

@@ -50,7 +50,7 @@ def test_a_scrambled_list_is_kept_exactly_as_connectivity_3(shuffle_faces):
     res = sac.encode_with_details(faces, frames, step=0.02, backend="cpu")
     assert np.array_equal(faces, f0) and np.array_equal(frames, x0), "the caller's arrays are left alone"
     info = sac.info(res.data)
-    assert info["connectivity"] == 3 and (info["version_major"], info["version_minor"]) == (2, 0)
+    assert info["connectivity"] == 3 and (info["version_major"], info["version_minor"]) == (2, 1)
     assert not info["order_free"] and not info["face_order_free"]
     assert "vertex_map" not in res.stats
     dec_faces, dec = sac.decode(res.data, backend="cpu")

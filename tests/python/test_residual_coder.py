@@ -34,7 +34,7 @@ def test_new_streams_use_coder_1_and_frozen_1_3_streams_coder_0(sample):
     faces, frames = sample
     data = sac.encode(faces, frames[:6], backend="cpu")
     assert sac.info(data)["residual_coder"] == 1
-    assert (sac.info(data)["version_major"], sac.info(data)["version_minor"]) == (2, 0)
+    assert (sac.info(data)["version_major"], sac.info(data)["version_minor"]) == (2, 1)
     old = (GOLDEN / "predictive-v1.3-gop4-iframes.sac").read_bytes()
     assert sac.info(old)["residual_coder"] == 0
     # the stream's format version, not the decoder's

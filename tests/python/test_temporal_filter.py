@@ -112,7 +112,7 @@ def estimate(faces, idx, mask, frames, a, b, f):
 def test_the_filter_only_adds_filter_sections(pair):
     on, off = pair
     assert sac.info(on.data)["temporal_filter"] == 2 and sac.info(off.data)["temporal_filter"] == 0
-    assert (sac.info(on.data)["version_major"], sac.info(on.data)["version_minor"]) == (2, 0)
+    assert (sac.info(on.data)["version_major"], sac.info(on.data)["version_minor"]) == (2, 1)
     s_on = [(typ, on.data[at:at + 12 + length]) for at, typ, length in stream_sections(on.data) if typ not in (GRID, FILTER)]
     s_off = [(typ, off.data[at:at + 12 + length]) for at, typ, length in stream_sections(off.data) if typ != GRID]
     assert s_on == s_off, "the frame sections are the unfiltered stream's: the filter is out of the loop"

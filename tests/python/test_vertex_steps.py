@@ -109,7 +109,7 @@ def test_the_encoder_chooses_them_where_sted_binds(anim):
 def test_a_format_1_8_stream_may_not_ask_for_them(anim):
     faces, frames = anim
     data = bytearray(sac.encode(faces, frames[:4], step=0.05, vertex_steps=True, backend="cpu"))
-    assert (int.from_bytes(data[8:10], "little"), int.from_bytes(data[10:12], "little")) == (2, 0)
+    assert (int.from_bytes(data[8:10], "little"), int.from_bytes(data[10:12], "little")) == (2, 1)
     data[8], data[10] = 1, 8
     data[60:64] = zlib.crc32(bytes(data[:60])).to_bytes(4, "little")
     with pytest.raises(sac.CorruptStreamError, match="vertex steps .* format 1.8"):

@@ -144,7 +144,8 @@ unsigned sac__fit_candidates(int choose, unsigned choices, unsigned families, un
     }
     for (int m = nmore ? 1 : 0; m >= 0; m--)
         for (unsigned fam = 0; fam < families && fam < 2; fam++)
-            for (unsigned j = 0; j < choices; j++) out[c++] = (uint8_t)((fam * SAC_PRED_FIT_IDENTITY + j) | (m ? SAC_PRED_FIT_MIX : 0));
+            if (!(m && fam)) /* the identity's mixes: left to the NEAR passes, which reach them from its fits and the mixed rotation's */
+                for (unsigned j = 0; j < choices; j++) out[c++] = (uint8_t)((fam * SAC_PRED_FIT_IDENTITY + j) | (m ? SAC_PRED_FIT_MIX : 0));
     return c;
 }
 

@@ -1,7 +1,7 @@
 /* speed.c - the decode-speed levels (speed.h). The two caps are the decoder's largest costs
  * after the local fits themselves: every further reference is one more fit per vertex, every
- * post-filter pass six more; above level 0 the fits toward the identity, which need no
- * rotation, join the candidates. bench/README.md ("Decode-speed levels") gives each level's
+ * post-filter pass six more; at every level the fits toward the identity, which need no
+ * rotation, are candidates beside the rotation's. bench/README.md ("Decode-speed levels") gives each level's
  * bits and decode time. */
 #include "predictive/speed.h"
 
@@ -19,4 +19,8 @@ unsigned sac__speed_mixed_refs(const sac_encode_options *o)
 
 unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->temporal_filter ? caps[o->decode_speed].passes : 0; }
 
-unsigned sac__speed_fit_families(const sac_encode_options *o) { return o->decode_speed > 0 ? 2 : 1; }
+unsigned sac__speed_fit_families(const sac_encode_options *o)
+{
+    (void)o; /* every level: the identity's fits take fewer bits than the rotation's on most frames and decode faster */
+    return 2;
+}

@@ -13,8 +13,8 @@
 unsigned sac__speed_mixed_refs(const sac_encode_options *o);
 /* The post-filter's passes under o (GRID's filter byte: 0 with temporal_filter off). */
 unsigned sac__speed_filter_passes(const sac_encode_options *o);
-/* The fit families the encoder chooses from under o: 1 (the rotation's, format 2.0) at level
- * 0, 2 (and the stream format 2.1: the fits toward the identity too) above it. */
+/* The fit families the encoder chooses from under o: 2, the rotation's and the identity's
+ * (the stream is then format 2.1); 1 would be the rotation's alone (format 2.0). */
 unsigned sac__speed_fit_families(const sac_encode_options *o);
 
 #endif
