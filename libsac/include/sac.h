@@ -237,8 +237,9 @@ typedef struct sac_encode_options {
     double target_bpvf;
     /* Frames per group, 1..64 (1: P-frames only); 0 (default): the encoder chooses by the step. */
     unsigned gop;
-    /* Local fits tried per inter-coded frame, the smallest kept: 1 (the rigid fit alone, the
-     * fastest encode) .. 4 (default). */
+    /* Local fits tried per inter-coded frame and family (the ring's rotation's, and the
+     * identity's of format 2.1), the smallest kept: 1 (the rigid fit and the translation
+     * alone, the fastest encode) .. 4 (default). */
     unsigned fits;
     /* How far, in steps, the encoder may follow the error its decoded neighbours share (STED
      * hardly sees it; following it saves bits). >= 0, INFINITY: no cap. SAC_AUTO (default): 3,

@@ -180,8 +180,9 @@ def encode(faces, frames, **options):
     sets the quality; gop (0: the encoder chooses 8 or
     16 by the step) frames per group:
     the frames between every gop-th one are B-frames, predicted from both sides (1: P-frames
-    only, the structure of format 1.0); fits (0: all 4) local fits tried per frame, the
-    smallest kept (1: the rigid fit alone, about 4 times faster to encode); drift_max (3
+    only, the structure of format 1.0); fits (0: all 4) local fits tried per frame and
+    family (the rotation's and the identity's), the smallest kept (1: the rigid fit and the
+    translation alone, about 4 times faster to encode); drift_max (3
     steps; with both error targets the encoder also tries no cap, then 1.5 where KG binds,
     keeping the smallest; float("inf"): no cap) how far the encoder may follow its decoded neighbours'
     shared error: a larger cap is cheaper at loose STED targets and lets KG grow; mixed_refs

@@ -41,7 +41,7 @@ def test_affine_motion_costs_far_less_with_the_affine_fits():
     # frames cost about 0.38 of the rigid fit's (measured)
     inter = [sum(length for _, typ, length in stream_sections(r.data) if typ in INTER) for r in (every, rigid)]
     assert inter[0] < 0.55 * inter[1], inter
-    assert all(b & ~MIX == 0 for _, b in fit_bytes(rigid.data))
+    assert all(b & ~MIX in (0, 4) for _, b in fit_bytes(rigid.data))  # fit 0 of either family (format 2.1)
     assert any(b & ~MIX > 0 for _, b in fit_bytes(every.data))
     for res in (rigid, every):
         _, dec = sac.decode(res.data, backend="cpu")
@@ -57,10 +57,10 @@ def test_each_inter_coded_frame_names_a_fit():
     faces, frames = stretching_sheet(t=12)
     data = sac.encode(faces, frames, step=0.01, gop=4, iframe_period=6, backend="cpu")
     fits = fit_bytes(data)
-    assert len(fits) >= 9 and all(b & ~MIX < 4 for _, b in fits), fits
+    assert len(fits) >= 9 and all(b & ~MIX < 8 for _, b in fits), fits  # format 2.1: 0..7
 
 
-@pytest.mark.parametrize("value", [4, 255])
+@pytest.mark.parametrize("value", [8, 255])  # 4..7 are format 2.1's fits toward the identity
 def test_a_fit_byte_out_of_range_is_refused(value):
     faces, frames = stretching_sheet(t=5)
     res = sac.encode_with_details(faces, frames, step=0.01, gop=1, backend="cpu")
