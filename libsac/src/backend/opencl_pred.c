@@ -178,9 +178,9 @@ sac_error sac__opencl_pred_create(sac_context *ctx, sac_message *msg, const sac_
     return SAC_OK;
 }
 
-/* Room for frames frames and refs reference frames, host and device (contents not kept).
- * The caller holds the queue's lock. */
-static sac_error reserve(sac_backend_pred *st, sac_message *msg, size_t frames, size_t refs)
+/* Room for frames frames, host and device (contents not kept). The caller holds the queue's
+ * lock. */
+static sac_error reserve_frames(sac_backend_pred *st, sac_message *msg, size_t frames)
 {
     const size_t n3 = 3 * st->plan.n;
     if (frames > st->frames_cap) {
@@ -212,6 +212,13 @@ static sac_error reserve(sac_backend_pred *st, sac_message *msg, size_t frames, 
         if (err != CL_SUCCESS) return sac__fail(msg, SAC_ERROR_OPENCL, "clCreateBuffer failed (%d) for the decoder's frames", (int)err);
         st->frames_cap = frames;
     }
+    return SAC_OK;
+}
+
+/* Room for refs reference frames on the device (contents not kept); the queue's lock held. */
+static sac_error reserve_refs(sac_backend_pred *st, sac_message *msg, size_t refs)
+{
+    const size_t n3 = 3 * st->plan.n;
     if (refs > st->refs_cap) {
         if (st->call_mem[CALL_REFS]) clReleaseMemObject(st->call_mem[CALL_REFS]), st->call_mem[CALL_REFS] = NULL;
         st->refs_cap = 0;
@@ -241,20 +248,9 @@ sac_error sac__opencl_pred_reconstruct(sac_backend_pred *st, sac_message *msg, s
     const double **list = sac__alloc(st->a, most_refs, sizeof *list);
     if (!list) return sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
     size_t nrefs = 0; /* the distinct frames the call reads, each uploaded once */
-    for (size_t t = 0; t < count; t++) {
-        const sac_backend_pred_frame *f = &frames[t];
-        (void)ref_index(list, &nrefs, f->a), (void)ref_index(list, &nrefs, f->b), (void)ref_index(list, &nrefs, f->a2);
-        for (unsigned j = 0; j < f->nmore && j < SAC_BACKEND_PRED_MORE; j++) (void)ref_index(list, &nrefs, f->more[j]);
-        frames[t].built = 0;
-    }
-    sac__opencl_lock(st->cl); /* from here on the queue is used (reserve's fill too) */
-    sac_error status = reserve(st, msg, count, nrefs);
-    if (status != SAC_OK) {
-        sac__opencl_unlock(st->cl);
-        sac__free(st->a, list);
-        return status;
-    }
-    for (size_t t = 0; t < count; t++) {
+    sac__opencl_lock(st->cl); /* from here on the queue is used (the reserves' fill too) */
+    sac_error status = reserve_frames(st, msg, count);
+    for (size_t t = 0; t < count && status == SAC_OK; t++) {
         const sac_backend_pred_frame *f = &frames[t];
         uint32_t *tp = st->task + t * TASK_UINTS;
         tp[0] = ref_index(list, &nrefs, f->a);
@@ -266,6 +262,13 @@ sac_error sac__opencl_pred_reconstruct(sac_backend_pred *st, sac_message *msg, s
         for (unsigned j = 0; j < SAC_BACKEND_PRED_MORE; j++) tp[6 + j] = j < tp[4] ? ref_index(list, &nrefs, f->more[j]) : 0;
         st->alpha[t] = f->alpha;
         st->bad[t] = tp[5];
+        frames[t].built = 0;
+    }
+    if (status == SAC_OK) status = reserve_refs(st, msg, nrefs);
+    if (status != SAC_OK) {
+        sac__opencl_unlock(st->cl);
+        sac__free(st->a, list);
+        return status;
     }
     cl_command_queue queue = sac__opencl_queue(st->cl);
     cl_int err = CL_SUCCESS;
