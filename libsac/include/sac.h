@@ -238,7 +238,7 @@ typedef struct sac_encode_options {
     /* Frames per group, 1..64 (1: P-frames only); 0 (default): the encoder chooses by the step. */
     unsigned gop;
     /* Local fits tried per inter-coded frame and family (the ring's rotation's, and the
-     * identity's of format 2.1), the smallest kept: 1 (the rigid fit and the translation
+     * identity's), the smallest kept: 1 (the rigid fit and the translation
      * alone, the fastest encode) .. 4 (default). */
     unsigned fits;
     /* How far, in steps, the encoder may follow the error its decoded neighbours share (STED
@@ -263,8 +263,8 @@ typedef struct sac_encode_options {
      * vertex, 1: at most 4 mixed references (of mixed_refs) and one post-filter pass, 2: 2
      * and one, 3: no mixed references and no post-filter. At every level the encoder
      * chooses, per frame, between the local fits by the ring's rotation and those toward the
-     * identity, which need none (a predictive stream is format 2.1: libsac 1.2 and later
-     * play it). The stream says what it uses. bench/README.md gives each level's bits and
+     * identity, which need none (doc/format.md: the stream's version says it may use
+     * them). The stream says what it uses. bench/README.md gives each level's bits and
      * decode time. */
     unsigned decode_speed;
 

@@ -18,8 +18,8 @@ struct sac_context {
     sac_opencl *cl;            /* the device the OpenCL table runs on; NULL on the C path */
     const sac_backend *be;     /* the stage table, chosen at creation: cpu, or opencl with cl */
     int pred_on_device;        /* the predictive decoder's pass 2 on cl: only where the caller named
-                                  OpenCL ("opencl..."), since a format-2.0 frame gives a device
-                                  about 10 vertices at a time and the C path outruns PoCL's */
+                                  OpenCL ("opencl..."), since a frame gives a device only one
+                                  narrow dependency level at a time (bench/README.md) */
     sac_pool *pool;            /* the decoders' threads (sac_context_options.threads); owned */
 };
 

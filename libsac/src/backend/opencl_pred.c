@@ -20,7 +20,7 @@
 
 #define TASK_UINTS (6 + SAC_BACKEND_PRED_MORE) /* SAC_PR_TASK of predict.cl */
 #define NONE 0xffffffffu
-#define GROUP 32 /* work-items per frame: a level is about 10 vertices wide */
+#define GROUP 32 /* work-items per frame: a dependency level is narrow (bench/README.md) */
 
 enum { PLAN_ORDER, PLAN_CAND_START, PLAN_CAND, PLAN_NB_START, PLAN_NB, PLAN_RING_START, PLAN_RING, PLAN_FACES, PLAN_VSCALE,
        PLAN_LSTART, PLAN_SCHED, PLAN_BUFFERS };

@@ -93,7 +93,7 @@ void sac__local_fit_prepare(size_t count, const double *q, const double *w, sac_
 
 /* SAC_FIT_ARITH_HORN: one pass over the reference points for H, the scatter P (6 sums: it is
  * symmetric); the bound of Horn's eigenvalue from P's trace and the ring's gb. identity: J
- * starts at I instead of Horn's rotation (format 2.1's fits toward the identity). */
+ * starts at I instead of Horn's rotation (the fits toward the identity). */
 static int local_fit_horn(const sac_fit_ring *ring, const double *p, double ridge, int identity, double pc[3], double J[9])
 {
     const size_t count = ring->count;

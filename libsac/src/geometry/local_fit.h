@@ -46,7 +46,7 @@ int sac__local_fit_from(sac_fit_arith arith, const sac_fit_ring *ring, const dou
                         double J[9]);
 /* The same fit with the identity in place of the rotation R (SAC_FIT_ARITH_HORN only: J = I
  * for ridge 0, the ring's translation; else (H + lambda I)(P + lambda I)^-1, with the same
- * checks), where H is finite: format 2.1's fits toward the identity, which cost no rotation.
+ * checks), where H is finite: the fits toward the identity, which cost no rotation.
  * Returns 0 where the HORN fit would (fewer than 3 points, a non-finite H). */
 int sac__local_fit_identity_from(const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double qc[3], double J[9]);
 

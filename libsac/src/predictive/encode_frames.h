@@ -53,8 +53,8 @@ uint64_t sac__candidate_cost(size_t size, int mixes);
  * families SAC_PRED_FIT_IDENTITY + k too; SAC_PRED_FIT_MIX where it mixes in the nmore further
  * references) of a frame that chooses its fits, given its recorded byte: for SAC_CHOOSE_ALL
  * the rotation's fits mixing (where nmore), then every fit without the mix, the rotation's
- * family before the identity's (the identity's mixes cost a first pass 4 candidates more
- * than they save: NEAR reaches them); for SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled
+ * family before the identity's (the identity's mixes are left to NEAR, which reaches them:
+ * a first pass with them costs the encode more than they save); for SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled
  * (where nmore), its two neighbouring fits in its family and (2 families) its fit in the
  * other family (the best fit moves little with the step or the cap, and the mixing
  * candidates are the costly ones), or ALL's where the recorded fit is none of these.

@@ -18,7 +18,7 @@ static const double fit_ridge[SAC_PRED_FITS] = {0.0, 0.003, 0.03, 0.3};
 
 /* Fit value fit (the frame's; decoder-checked against its stream's version, anything else
  * taken as 0) of the ring from ref's points a: fits SAC_PRED_FIT_IDENTITY + k are fit k
- * toward the identity (format 2.1). */
+ * toward the identity. */
 static int fit_from(const sac_pred *p, unsigned fit, const sac_fit_ring *ring, const double *a, double pc[3], double qc[3],
                     double J[9])
 {

@@ -126,8 +126,8 @@ typedef struct sac_pred_refs {
  * by the encoder): 0 is the rigid fit, the others affine fits pulled
  * toward it, each more strongly (predictive.c). */
 #define SAC_PRED_FITS 4
-/* Format 2.1: fit values SAC_PRED_FIT_IDENTITY + k, the same fits with the identity in place of
- * the ring's rotation (k = 0: the ring's translation), faster to decode where they serve. */
+/* Fit values SAC_PRED_FIT_IDENTITY + k: the same fits with the identity in place of the
+ * ring's rotation (k = 0: the ring's translation), which need no rotation computed. */
 #define SAC_PRED_FIT_IDENTITY 4
 /* The fit values a stream of version (major, minor) may use: 4, and 8 from 2.1 on. */
 static inline unsigned sac__pred_fit_values(unsigned major, unsigned minor)

@@ -21,6 +21,6 @@ unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->tempo
 
 unsigned sac__speed_fit_families(const sac_encode_options *o)
 {
-    (void)o; /* every level: the identity's fits take fewer bits than the rotation's on most frames and decode faster */
+    (void)o; /* every level: where a ring turns little the identity's fits cost no more bits and skip the rotation */
     return 2;
 }

@@ -14,7 +14,8 @@ unsigned sac__speed_mixed_refs(const sac_encode_options *o);
 /* The post-filter's passes under o (GRID's filter byte: 0 with temporal_filter off). */
 unsigned sac__speed_filter_passes(const sac_encode_options *o);
 /* The fit families the encoder chooses from under o: 2, the rotation's and the identity's
- * (the stream is then format 2.1); 1 would be the rotation's alone (format 2.0). */
+ * (fit values 4..7, which the stream's version must allow: codec/encode_pass.c writes it); 1
+ * would be the rotation's alone. */
 unsigned sac__speed_fit_families(const sac_encode_options *o);
 
 #endif
