@@ -1046,6 +1046,102 @@ static void test_mix_weights(rng *r)
     printf("mix weights: %d solved, against the KKT reference %.1e (relative)\n", solved, worst);
 }
 
+/* One reference ring of the lanes test: kind 0 a ring moved affinely with noise (a third of
+ * them flat), 1 collinear (Horn's double root: the scalar fallback), 2 all at one point (H = 0),
+ * 3 a collapsed ring (the ridge map's stretch check), 4 an infinity (non-finite H), 5 huge
+ * (1e150) and 6 tiny (1e-150) coordinates. */
+static void lanes_ring(rng *r, int kind, size_t n, const double *q, double *p)
+{
+    double Q[9], k[3], A[9], t[3], dir[3];
+    random_axis(r, k);
+    quat_rotation(k, M_PI * (2 * uniform(r) - 1), Q);
+    for (int i = 0; i < 9; i++) A[i] = Q[i] + 0.2 * gauss(r);
+    for (int c = 0; c < 3; c++) t[c] = gauss(r);
+    random_axis(r, dir);
+    const double scale = kind == 5 ? 1e150 : kind == 6 ? 1e-150 : 1.0;
+    for (size_t i = 0; i < n; i++) {
+        const double s = gauss(r);
+        for (int c = 0; c < 3; c++) {
+            double x = t[c] + A[3 * c] * q[3 * i] + A[3 * c + 1] * q[3 * i + 1] + A[3 * c + 2] * q[3 * i + 2] + 0.05 * gauss(r);
+            if (kind == 1) x = 0.5 + s * dir[c];
+            if (kind == 2) x = 0.25;
+            if (kind == 3) x = t[c] + 1e-9 * gauss(r);
+            p[3 * i + (size_t)c] = x * scale;
+        }
+    }
+    if (kind == 4) p[3 * (n / 2) + 1] = INFINITY;
+}
+
+/* sac__local_fit_lanes and sac__rotation_horn_lanes against the scalar functions they must
+ * reproduce bit for bit (tolerance 0: the decoder's closed loop drifts otherwise): 1 to
+ * SAC_HORN_LANES lanes, every ridge of the format, both families, and lanes of every kind of
+ * lanes_ring side by side, so that a lane leaving the common path (a fallback, a failed fit)
+ * neither changes nor is changed by its neighbours. */
+static void test_local_fit_lanes(rng *r)
+{
+    enum { N = 16, L = SAC_HORN_LANES };
+    static const double ridges[4] = {0.0, 0.003, 0.03, 0.3};
+    double q[3 * N], w[N], p[L][3 * N];
+    long fits = 0, failed = 0, rotations = 0, flagged = 0;
+    for (int trial = 0; trial < 4000; trial++) {
+        const size_t n = 3 + (size_t)(next_u64(r) % (N - 2)), lanes = 1 + (size_t)(next_u64(r) % L);
+        for (size_t i = 0; i < n; i++) {
+            w[i] = 0.1 + uniform(r);
+            for (int c = 0; c < 3; c++) q[3 * i + (size_t)c] = trial % 3 == 0 && c == 2 ? 0.5 : gauss(r);
+        }
+        sac_fit_ring ring;
+        sac__local_fit_prepare(n, q, w, &ring);
+        const double *pp[L];
+        for (size_t l = 0; l < lanes; l++) {
+            const int kind = trial % 2 ? 0 : (int)(next_u64(r) % 7);
+            lanes_ring(r, kind, n, q, p[l]);
+            pp[l] = p[l];
+        }
+        for (int identity = 0; identity < 2; identity++)
+            for (int f = 0; f < 4; f++) {
+                double pc[L][3], J[L][9];
+                int ok[L];
+                sac__local_fit_lanes(&ring, lanes, pp, ridges[f], identity, pc, J, ok);
+                for (size_t l = 0; l < lanes; l++) {
+                    double pc1[3], qc1[3], J1[9];
+                    const int ok1 = identity ? sac__local_fit_identity_from(&ring, p[l], ridges[f], pc1, qc1, J1)
+                                             : sac__local_fit_from(SAC_FIT_ARITH_HORN, &ring, p[l], ridges[f], pc1, qc1, J1);
+                    CHECK(ok[l] == ok1, "lane %zu of %zu (identity %d, ridge %g): ok %d, scalar %d", l, lanes, identity,
+                          ridges[f], ok[l], ok1);
+                    fits++;
+                    failed += !ok1;
+                    if (!ok1 || ok[l] != ok1) continue;
+                    CHECK(memcmp(pc[l], pc1, sizeof pc1) == 0 && memcmp(J[l], J1, sizeof J1) == 0,
+                          "lane %zu of %zu (identity %d, ridge %g, n %zu): the fit differs from the scalar one", l, lanes,
+                          identity, ridges[f], n);
+                }
+            }
+        /* the rotation alone, on H from the same kinds and a zero or loose bound */
+        double H[9][L], bound[L], U[9][L];
+        unsigned fl[L];
+        for (int l = 0; l < L; l++) {
+            const size_t src = (size_t)l < lanes ? (size_t)l : 0;
+            for (int i = 0; i < 9; i++) H[i][l] = p[src][i] * (trial % 5 == 0 && i == 4 ? 0.0 : 1.0);
+            bound[l] = trial % 3 == 0 ? 0.0 : 10.0 * fabs(gauss(r));
+        }
+        sac__rotation_horn_lanes(lanes, (const double(*)[L])H, bound, U, fl);
+        for (size_t l = 0; l < lanes; l++) {
+            double Hl[9], Ul[9];
+            for (int i = 0; i < 9; i++) Hl[i] = H[i][l];
+            const unsigned f1 = sac__rotation_horn(Hl, bound[l], Ul);
+            int same = f1 == fl[l];
+            for (int i = 0; i < 9; i++) same &= memcmp(&U[i][l], &Ul[i], sizeof Ul[i]) == 0;
+            CHECK(same, "rotation lane %zu of %zu: flags %u against %u, or U differs", l, lanes, fl[l], f1);
+            rotations++;
+            flagged += f1 != 0;
+        }
+    }
+    CHECK(failed > 0 && failed < fits / 2, "%ld of %ld lane fits failed: the kinds must reach both outcomes", failed, fits);
+    CHECK(flagged > 0, "no rotation lane took a fallback");
+    printf("local fit lanes: %ld fits (%ld failed), %ld rotations (%ld flagged), bit for bit the scalar ones\n", fits,
+           failed, rotations, flagged);
+}
+
 int main(void)
 {
     rng r = {0x5ac0ull};
@@ -1059,6 +1155,7 @@ int main(void)
     test_rotation_horn_random(&r);
     test_rotation_horn_special(&r);
     test_local_fit_arith(&r);
+    test_local_fit_lanes(&r);
     if (failures) {
         printf("test_geometry: %d FAILURES\n", failures);
         return 1;

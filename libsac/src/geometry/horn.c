@@ -131,3 +131,116 @@ unsigned sac__rotation_horn(const double H[9], double bound, double U[9])
     U[7] = (q[2] * q[3] + q[0] * q[1]) * t;
     return 0;
 }
+
+/* minors_of for each lane of a[16][SAC_HORN_LANES] */
+static void minors_lanes(const double a[16][SAC_HORN_LANES], double s[6][SAC_HORN_LANES], double k[6][SAC_HORN_LANES])
+{
+    for (int l = 0; l < SAC_HORN_LANES; l++) {
+        s[0][l] = a[0][l] * a[5][l] - a[4][l] * a[1][l], s[1][l] = a[0][l] * a[6][l] - a[4][l] * a[2][l];
+        s[2][l] = a[0][l] * a[7][l] - a[4][l] * a[3][l], s[3][l] = a[1][l] * a[6][l] - a[5][l] * a[2][l];
+        s[4][l] = a[1][l] * a[7][l] - a[5][l] * a[3][l], s[5][l] = a[2][l] * a[7][l] - a[6][l] * a[3][l];
+        k[5][l] = a[10][l] * a[15][l] - a[14][l] * a[11][l], k[4][l] = a[9][l] * a[15][l] - a[13][l] * a[11][l];
+        k[3][l] = a[9][l] * a[14][l] - a[13][l] * a[10][l], k[2][l] = a[8][l] * a[15][l] - a[12][l] * a[11][l];
+        k[1][l] = a[8][l] * a[14][l] - a[12][l] * a[10][l], k[0][l] = a[8][l] * a[13][l] - a[12][l] * a[9][l];
+    }
+}
+
+void sac__rotation_horn_lanes(size_t lanes, const double H[9][SAC_HORN_LANES], const double bound[SAC_HORN_LANES],
+                              double U[9][SAC_HORN_LANES], unsigned flags[SAC_HORN_LANES])
+{
+    enum { L = SAC_HORN_LANES };
+    double m[L], inv[L], h[9][L], f2[L], a[16][L], dh[L], c2[L], c1[L], c0[L], lam[L], s[6][L], kk[6][L];
+    int alone[L], act[L]; /* alone: the lane leaves the common path (the scalar function decides it) */
+    for (int l = 0; l < L; l++) m[l] = 0.0, alone[l] = 0;
+    for (int i = 0; i < 9; i++)
+        for (int l = 0; l < L; l++) {
+            alone[l] |= !isfinite(H[i][l]);
+            const double x = fabs(H[i][l]);
+            m[l] = x > m[l] ? x : m[l];
+        }
+    for (int l = 0; l < L; l++) {
+        alone[l] |= m[l] == 0.0;
+        inv[l] = 1.0 / (alone[l] ? 1.0 : m[l]);
+        f2[l] = 0.0;
+    }
+    for (int i = 0; i < 9; i++)
+        for (int l = 0; l < L; l++) {
+            h[i][l] = H[i][l] * inv[l];
+            f2[l] += h[i][l] * h[i][l];
+        }
+    for (int l = 0; l < L; l++) {
+        a[0][l] = h[0][l] + h[4][l] + h[8][l];
+        a[5][l] = h[0][l] - h[4][l] - h[8][l];
+        a[10][l] = -h[0][l] + h[4][l] - h[8][l];
+        a[15][l] = -h[0][l] - h[4][l] + h[8][l];
+        a[1][l] = a[4][l] = h[7][l] - h[5][l];
+        a[2][l] = a[8][l] = h[2][l] - h[6][l];
+        a[3][l] = a[12][l] = h[3][l] - h[1][l];
+        a[6][l] = a[9][l] = h[3][l] + h[1][l];
+        a[7][l] = a[13][l] = h[2][l] + h[6][l];
+        a[11][l] = a[14][l] = h[7][l] + h[5][l];
+        dh[l] = h[0][l] * (h[4][l] * h[8][l] - h[5][l] * h[7][l]) - h[1][l] * (h[3][l] * h[8][l] - h[5][l] * h[6][l]) +
+                h[2][l] * (h[3][l] * h[7][l] - h[4][l] * h[6][l]);
+    }
+    minors_lanes(a, s, kk);
+    for (int l = 0; l < L; l++) {
+        c2[l] = -2.0 * f2[l], c1[l] = -8.0 * dh[l];
+        c0[l] = s[0][l] * kk[5][l] - s[1][l] * kk[4][l] + s[2][l] * kk[3][l] + s[3][l] * kk[2][l] - s[4][l] * kk[1][l] +
+                s[5][l] * kk[0][l];
+        lam[l] = bound[l] * inv[l];
+        const double lmax = sqrt(3.0 * f2[l]);
+        if (!(lam[l] > 0.0) || !(lam[l] <= lmax)) lam[l] = lmax;
+        act[l] = !alone[l] && (size_t)l < lanes;
+    }
+    /* each lane's Newton steps until its own stop; a stopped lane's lambda stays */
+    for (int it = 0; it < SAC_HORN_MAX_NEWTON; it++) {
+        int any = 0;
+        for (int l = 0; l < L; l++) {
+            const double x = lam[l], l2 = x * x;
+            const double p = (l2 + c2[l]) * l2 + c1[l] * x + c0[l], dp = (4.0 * l2 + 2.0 * c2[l]) * x + c1[l];
+            const double d = p / dp, y = x - d;
+            const int step = act[l] && dp > 0.0;
+            lam[l] = step ? y : x;
+            act[l] = step && fabs(d) > 1e-14 * y;
+            any |= act[l];
+        }
+        if (!any) break;
+    }
+    for (int l = 0; l < L; l++) a[0][l] -= lam[l], a[5][l] -= lam[l], a[10][l] -= lam[l], a[15][l] -= lam[l];
+    minors_lanes(a, s, kk);
+    for (size_t l = 0; l < lanes; l++) {
+        flags[l] = 0;
+        if (!alone[l]) {
+            const double diag[4] = {-(a[5][l] * kk[5][l] - a[6][l] * kk[4][l] + a[7][l] * kk[3][l]),
+                                    -(a[0][l] * kk[5][l] - a[2][l] * kk[2][l] + a[3][l] * kk[1][l]),
+                                    -(a[12][l] * s[4][l] - a[13][l] * s[2][l] + a[15][l] * s[0][l]),
+                                    -(a[8][l] * s[3][l] - a[9][l] * s[1][l] + a[10][l] * s[0][l])};
+            int k = 0;
+            for (int c = 1; c < 4; c++)
+                if (diag[c] > diag[k]) k = c;
+            if (diag[k] > 1e-8 * f2[l] * sqrt(f2[l])) {
+                double al[16], q[4];
+                minors mn;
+                for (int i = 0; i < 16; i++) al[i] = a[i][l];
+                for (int i = 0; i < 6; i++) mn.s[i] = s[i][l], mn.k[i] = kk[i][l];
+                adjugate_column(al, &mn, k, q);
+                const double n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+                const double sc = 1.0 / n2, t = 2.0 * sc;
+                U[0][l] = (q[0] * q[0] + q[1] * q[1] - q[2] * q[2] - q[3] * q[3]) * sc;
+                U[4][l] = (q[0] * q[0] - q[1] * q[1] + q[2] * q[2] - q[3] * q[3]) * sc;
+                U[8][l] = (q[0] * q[0] - q[1] * q[1] - q[2] * q[2] + q[3] * q[3]) * sc;
+                U[1][l] = (q[1] * q[2] - q[0] * q[3]) * t;
+                U[3][l] = (q[1] * q[2] + q[0] * q[3]) * t;
+                U[2][l] = (q[1] * q[3] + q[0] * q[2]) * t;
+                U[6][l] = (q[1] * q[3] - q[0] * q[2]) * t;
+                U[5][l] = (q[2] * q[3] - q[0] * q[1]) * t;
+                U[7][l] = (q[2] * q[3] + q[0] * q[1]) * t;
+                continue;
+            }
+        }
+        double Hl[9], Ul[9]; /* the scalar function's fallbacks */
+        for (int i = 0; i < 9; i++) Hl[i] = H[i][l];
+        flags[l] = sac__rotation_horn(Hl, bound[l], Ul);
+        for (int i = 0; i < 9; i++) U[i][l] = Ul[i];
+    }
+}

@@ -22,4 +22,14 @@
  * sac__polar3_rotation and its flags are returned; else 0. */
 unsigned sac__rotation_horn(const double H[9], double bound, double U[9]);
 
+/* sac__rotation_horn of lanes l < lanes (<= SAC_HORN_LANES) side by side: lane l's H is
+ * H[i][l], its bound bound[l]; U[i][l] and flags[l] are bit for bit the scalar function's,
+ * for each lane holds its own operations in the scalar order (the lanes only let the CPU
+ * overlap their divisions and vectorize). Lanes past lanes are computed and ignored: their
+ * inputs must be set (a copy of lane 0 will do). */
+#define SAC_HORN_LANES 2
+#include <stddef.h>
+void sac__rotation_horn_lanes(size_t lanes, const double H[9][SAC_HORN_LANES], const double bound[SAC_HORN_LANES],
+                              double U[9][SAC_HORN_LANES], unsigned flags[SAC_HORN_LANES]);
+
 #endif

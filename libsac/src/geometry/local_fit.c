@@ -180,3 +180,108 @@ int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const dou
     sac__local_fit_prepare(count, q, w, &ring);
     return sac__local_fit_from(arith, &ring, p, ridge, pc, qc, J);
 }
+
+/* ridge_solve (horn 1) of each lane l with ok[l], J[i][l] in place */
+static void ridge_solve_lanes(double ridge, double H[9][SAC_HORN_LANES], double P[9][SAC_HORN_LANES], const int ok[SAC_HORN_LANES],
+                              double J[9][SAC_HORN_LANES])
+{
+    enum { L = SAC_HORN_LANES };
+    double A[9][L], c[9][L], det[L], id[L], norm2[L];
+    for (int l = 0; l < L; l++) {
+        const double lambda = ridge * (P[0][l] + P[4][l] + P[8][l]) / 3.0;
+        for (int i = 0; i < 9; i++) H[i][l] += lambda * J[i][l];
+        for (int i = 0; i < 3; i++) P[4 * i][l] += lambda;
+    }
+    for (int l = 0; l < L; l++) {
+        c[0][l] = P[4][l] * P[8][l] - P[5][l] * P[7][l], c[1][l] = P[2][l] * P[7][l] - P[1][l] * P[8][l];
+        c[2][l] = P[1][l] * P[5][l] - P[2][l] * P[4][l], c[3][l] = P[5][l] * P[6][l] - P[3][l] * P[8][l];
+        c[4][l] = P[0][l] * P[8][l] - P[2][l] * P[6][l], c[5][l] = P[2][l] * P[3][l] - P[0][l] * P[5][l];
+        c[6][l] = P[3][l] * P[7][l] - P[4][l] * P[6][l], c[7][l] = P[1][l] * P[6][l] - P[0][l] * P[7][l];
+        c[8][l] = P[0][l] * P[4][l] - P[1][l] * P[3][l];
+        det[l] = P[0][l] * c[0][l] + P[1][l] * c[3][l] + P[2][l] * c[6][l];
+        id[l] = 1.0 / det[l];
+        norm2[l] = 0;
+    }
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            for (int l = 0; l < L; l++) {
+                const double M0 = c[k][l] * id[l], M1 = c[3 + k][l] * id[l], M2 = c[6 + k][l] * id[l];
+                A[3 * r + k][l] = H[3 * r][l] * M0 + H[3 * r + 1][l] * M1 + H[3 * r + 2][l] * M2;
+                norm2[l] += A[3 * r + k][l] * A[3 * r + k][l];
+            }
+    for (int l = 0; l < L; l++) {
+        /* as ridge_solve: the rigid fit stands where P + lambda I is singular or the map too stretched */
+        if (!ok[l] || !(det[l] > 0) || !isfinite(det[l])) continue;
+        if (!(norm2[l] <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH)) continue;
+        for (int i = 0; i < 9; i++) J[i][l] = A[i][l];
+    }
+}
+
+void sac__local_fit_lanes(const sac_fit_ring *ring, size_t lanes, const double *const p[], double ridge, int identity,
+                          double pc[][3], double J[][9], int ok[])
+{
+    enum { L = SAC_HORN_LANES };
+    const size_t count = ring->count;
+    if (count < 3 || count > SAC_LOCAL_FIT_MAX_POINTS || lanes > L) { /* the scalar functions' answers */
+        double qc[3];
+        for (size_t l = 0; l < lanes; l++)
+            ok[l] = identity ? sac__local_fit_identity_from(ring, p[l], ridge, pc[l], qc, J[l])
+                             : sac__local_fit_from(SAC_FIT_ARITH_HORN, ring, p[l], ridge, pc[l], qc, J[l]);
+        return;
+    }
+    const double *w = ring->w, *pl[L];
+    for (int l = 0; l < L; l++) pl[l] = p[(size_t)l < lanes ? (size_t)l : 0];
+    double c[3][L], H[9][L], S[6][L], U[9][L], bound[L];
+    int fine[L] = {0};
+    unsigned flags[L];
+    for (int r = 0; r < 3; r++)
+        for (int l = 0; l < L; l++) c[r][l] = 0;
+    for (size_t i = 0; i < count; i++)
+        for (int r = 0; r < 3; r++)
+            for (int l = 0; l < L; l++) c[r][l] += w[i] * pl[l][3 * i + (size_t)r];
+    for (int r = 0; r < 3; r++)
+        for (int l = 0; l < L; l++) c[r][l] *= ring->inv;
+    for (int i = 0; i < 9; i++)
+        for (int l = 0; l < L; l++) H[i][l] = 0;
+    for (int i = 0; i < 6; i++)
+        for (int l = 0; l < L; l++) S[i][l] = 0;
+    for (size_t i = 0; i < count; i++) {
+        const double *wb = ring->wb + 3 * i;
+        for (int l = 0; l < L; l++) {
+            const double *a = pl[l] + 3 * i;
+            const double da[3] = {a[0] - c[0][l], a[1] - c[1][l], a[2] - c[2][l]};
+            const double wa[3] = {w[i] * da[0], w[i] * da[1], w[i] * da[2]};
+            for (int r = 0; r < 3; r++)
+                for (int k = 0; k < 3; k++) H[3 * r + k][l] += wb[r] * da[k];
+            S[0][l] += wa[0] * da[0], S[1][l] += wa[1] * da[1], S[2][l] += wa[2] * da[2];
+            S[3][l] += wa[0] * da[1], S[4][l] += wa[0] * da[2], S[5][l] += wa[1] * da[2];
+        }
+    }
+    if (identity) {
+        for (int l = 0; l < L; l++) {
+            fine[l] = 1;
+            for (int i = 0; i < 9; i++) {
+                fine[l] &= isfinite(H[i][l]) != 0;
+                U[i][l] = i % 4 == 0 ? 1.0 : 0.0;
+            }
+        }
+    } else {
+        for (int l = 0; l < L; l++) bound[l] = sqrt((S[0][l] + S[1][l] + S[2][l]) * ring->gb);
+        sac__rotation_horn_lanes(lanes, (const double(*)[L])H, bound, U, flags);
+        for (size_t l = 0; l < lanes; l++) fine[l] = !(flags[l] & SAC_POLAR_NONFINITE);
+    }
+    if (ridge > 0) {
+        double P[9][L];
+        for (int l = 0; l < L; l++) {
+            P[0][l] = S[0][l], P[1][l] = S[3][l], P[2][l] = S[4][l];
+            P[3][l] = S[3][l], P[4][l] = S[1][l], P[5][l] = S[5][l];
+            P[6][l] = S[4][l], P[7][l] = S[5][l], P[8][l] = S[2][l];
+        }
+        ridge_solve_lanes(ridge, H, P, fine, U);
+    }
+    for (size_t l = 0; l < lanes; l++) {
+        ok[l] = fine[l];
+        for (int r = 0; r < 3; r++) pc[l][r] = c[r][l];
+        for (int i = 0; i < 9; i++) J[l][i] = U[i][l];
+    }
+}

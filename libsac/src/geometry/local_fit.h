@@ -50,4 +50,13 @@ int sac__local_fit_from(sac_fit_arith arith, const sac_fit_ring *ring, const dou
  * Returns 0 where the HORN fit would (fewer than 3 points, a non-finite H). */
 int sac__local_fit_identity_from(const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double qc[3], double J[9]);
 
+/* lanes (<= SAC_HORN_LANES) fits of one prepared ring in the HORN arithmetic, from the
+ * reference points p[l] with one ridge: ok[l], pc[l] and J[l] are bit for bit those of
+ * sac__local_fit_from (identity 0) or sac__local_fit_identity_from (identity 1) on p[l]
+ * (J[l] set only where ok[l]); qc is the ring's. The fits run side by side, so that the CPU
+ * overlaps their dependency chains (the decoder's B-frames and mixes fit one ring from
+ * several references). */
+void sac__local_fit_lanes(const sac_fit_ring *ring, size_t lanes, const double *const p[], double ridge, int identity,
+                          double pc[][3], double J[][9], int ok[]);
+
 #endif

@@ -210,6 +210,60 @@ static void source_prepare(const sac_backend_filter_mesh *pf, size_t v, const do
     s->ok = 1;
 }
 
+
+/* Sources side by side (source_prepare_lanes, source_fit_lanes): each lane's operations are
+ * its own, in the scalar functions' order, so the bits are theirs; the lanes let the CPU
+ * overlap their divisions and use its vector units. */
+#define PF_LANES 2
+
+/* source_prepare of v from the frames p[l] (normals np[l] at v) into s[l], l < lanes <= PF_LANES */
+static void source_prepare_lanes(const sac_backend_filter_mesh *pf, size_t v, size_t lanes, const double *const p[],
+                                 const double *const np[], ring_source *const s[])
+{
+    enum { L = PF_LANES };
+    const uint32_t r0 = pf->start[v], count = pf->start[v + 1] - r0;
+    if (count < 3 || lanes != L) {
+        for (size_t l = 0; l < lanes; l++) source_prepare(pf, v, p[l], np[l], s[l]);
+        return;
+    }
+    double pc[3][L] = {{0}}, P[9][L] = {{0}}, c[9][L], det[L];
+    for (uint32_t i = 0; i < count; i++) {
+        const size_t u = 3 * (size_t)pf->ring[r0 + i];
+        for (int r = 0; r < 3; r++)
+            for (int l = 0; l < L; l++) pc[r][l] += p[l][u + (size_t)r];
+    }
+    for (int r = 0; r < 3; r++)
+        for (int l = 0; l < L; l++) pc[r][l] /= (double)count;
+    for (uint32_t i = 0; i < count; i++) {
+        const size_t u = 3 * (size_t)pf->ring[r0 + i];
+        for (int l = 0; l < L; l++) {
+            double *da = s[l]->da + 3 * i;
+            for (int r = 0; r < 3; r++) da[r] = p[l][u + (size_t)r] - pc[r][l];
+            for (int r = 0; r < 3; r++)
+                for (int k = 0; k < 3; k++) P[3 * r + k][l] += da[r] * da[k];
+        }
+    }
+    for (int l = 0; l < L; l++) {
+        s[l]->lambda = SAC_POSTFILTER_RIDGE * (P[0][l] + P[4][l] + P[8][l]) / 3.0;
+        for (int r = 0; r < 3; r++)
+            for (int k = 0; k < 3; k++) P[3 * r + k][l] += s[l]->lambda * np[l][r] * np[l][k];
+    }
+    for (int l = 0; l < L; l++) { /* sac__inverse3's cofactors, determinant and divisions */
+        c[0][l] = P[4][l] * P[8][l] - P[5][l] * P[7][l], c[1][l] = P[2][l] * P[7][l] - P[1][l] * P[8][l];
+        c[2][l] = P[1][l] * P[5][l] - P[2][l] * P[4][l], c[3][l] = P[5][l] * P[6][l] - P[3][l] * P[8][l];
+        c[4][l] = P[0][l] * P[8][l] - P[2][l] * P[6][l], c[5][l] = P[2][l] * P[3][l] - P[0][l] * P[5][l];
+        c[6][l] = P[3][l] * P[7][l] - P[4][l] * P[6][l], c[7][l] = P[1][l] * P[6][l] - P[0][l] * P[7][l];
+        c[8][l] = P[0][l] * P[4][l] - P[1][l] * P[3][l];
+        det[l] = P[0][l] * c[0][l] + P[1][l] * c[3][l] + P[2][l] * c[6][l];
+    }
+    for (int i = 0; i < 9; i++)
+        for (int l = 0; l < L; l++) s[l]->M[i] = c[i][l] / det[l];
+    for (int l = 0; l < L; l++) {
+        s[l]->ok = det[l] > 0 && isfinite(det[l]);
+        for (int r = 0; r < 3; r++) s[l]->dx[r] = p[l][3 * v + (size_t)r] - pc[r][l];
+    }
+}
+
 /* The other half: the fit's out from a prepared source s to the ring t (normal nq). */
 static int source_fit(const ring_source *s, const ring_target *t, const double np[3], const double nq[3], double out[3])
 {
@@ -231,6 +285,43 @@ static int source_fit(const ring_source *s, const ring_target *t, const double n
     const double *d = s->dx;
     for (int r = 0; r < 3; r++) out[r] = t->qc[r] + J[3 * r] * d[0] + J[3 * r + 1] * d[1] + J[3 * r + 2] * d[2];
     return 1;
+}
+
+/* source_fit of the sources s[l] (normals np[l]) to the ring t (normal nq), l < lanes <= PF_LANES:
+ * ok[l] and out[l] */
+static void source_fit_lanes(const ring_source *const s[], size_t lanes, const ring_target *t, const double *const np[],
+                             const double nq[3], int ok[], double out[][3])
+{
+    enum { L = PF_LANES };
+    if (lanes != L) {
+        for (size_t l = 0; l < lanes; l++) ok[l] = source_fit(s[l], t, np[l], nq, out[l]);
+        return;
+    }
+    double H[9][L] = {{0}}, J[9][L], norm2[L] = {0};
+    for (uint32_t i = 0; i < t->count; i++) {
+        const double *db = t->d + 3 * i;
+        for (int l = 0; l < L; l++) {
+            const double *da = s[l]->da + 3 * i;
+            for (int r = 0; r < 3; r++)
+                for (int c = 0; c < 3; c++) H[3 * r + c][l] += db[r] * da[c];
+        }
+    }
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            for (int l = 0; l < L; l++) H[3 * r + c][l] += s[l]->lambda * nq[r] * np[l][c];
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            for (int l = 0; l < L; l++) {
+                const double *M = s[l]->M;
+                J[3 * r + c][l] = H[3 * r][l] * M[c] + H[3 * r + 1][l] * M[3 + c] + H[3 * r + 2][l] * M[6 + c];
+                norm2[l] += J[3 * r + c][l] * J[3 * r + c][l];
+            }
+    for (int l = 0; l < L; l++) {
+        ok[l] = norm2[l] <= 3.0 * SAC_LOCAL_FIT_MAX_STRETCH * SAC_LOCAL_FIT_MAX_STRETCH;
+        const double *d = s[l]->dx;
+        for (int r = 0; r < 3; r++)
+            out[l][r] = t->qc[r] + J[3 * r][l] * d[0] + J[3 * r + 1][l] * d[1] + J[3 * r + 2][l] * d[2];
+    }
 }
 
 /* v's 1-ring fit from frame p (normal np at v) to the ring t (normal nq): with the ring's
@@ -259,9 +350,20 @@ void sac__postfilter_pass_range(const sac_backend_filter_mesh *mesh, size_t v0, 
         if (pass->kappa[i])
             for (size_t j = 0; j < pass->nw[i]; j++) need[pass->win[i][j]] = 1;
     ring_target t;
+    size_t needed[SAC_GOP_MAX + 1], nneed = 0;
+    for (size_t s = 0; s <= pass->len; s++)
+        if (need[s]) needed[nneed++] = s;
     for (size_t v = v0; v < v1; v++) {
-        for (size_t s = 0; s <= pass->len; s++)
-            if (need[s]) source_prepare(mesh, v, pass->src[s], pass->nsrc[s] + 3 * v, src + s);
+        for (size_t x = 0; x < nneed; x += PF_LANES) {
+            const size_t lanes = nneed - x < PF_LANES ? nneed - x : PF_LANES;
+            const double *p[PF_LANES], *np[PF_LANES];
+            ring_source *sp[PF_LANES];
+            for (size_t l = 0; l < lanes; l++) {
+                const size_t s = needed[x + l];
+                p[l] = pass->src[s], np[l] = pass->nsrc[s] + 3 * v, sp[l] = src + s;
+            }
+            source_prepare_lanes(mesh, v, lanes, p, np, sp);
+        }
         for (size_t i = 0; i < pass->len; i++) {
             const double *cur = pass->src[i + 1] + 3 * v;
             double *dst = pass->dst[i] + 3 * v;
@@ -270,14 +372,26 @@ void sac__postfilter_pass_range(const sac_backend_filter_mesh *mesh, size_t v0, 
                 continue;
             }
             /* sac__postfilter_estimate_range's estimate of v, then the segment's apply */
-            double acc[3] = {0, 0, 0}, o[3];
+            double acc[3] = {0, 0, 0};
             unsigned used = 0;
             ring_gather(mesh, v, pass->src[i + 1], &t);
-            for (size_t j = 0; j < pass->nw[i] && t.count >= 3; j++) {
+            const ring_source *fs[SAC_POSTFILTER_WINDOW];
+            const double *np[SAC_POSTFILTER_WINDOW];
+            size_t nf = 0;
+            for (size_t j = 0; j < pass->nw[i] && t.count >= 3; j++) { /* the window's sources with a fit, in order */
                 const size_t s = pass->win[i][j];
-                if (!src[s].ok || !source_fit(src + s, &t, pass->nsrc[s] + 3 * v, pass->nsrc[i + 1] + 3 * v, o)) continue;
-                for (int r = 0; r < 3; r++) acc[r] += o[r];
-                used++;
+                if (src[s].ok) fs[nf] = src + s, np[nf++] = pass->nsrc[s] + 3 * v;
+            }
+            for (size_t x = 0; x < nf; x += PF_LANES) {
+                const size_t lanes = nf - x < PF_LANES ? nf - x : PF_LANES;
+                int ok[PF_LANES];
+                double out[PF_LANES][3];
+                source_fit_lanes(fs + x, lanes, &t, np + x, pass->nsrc[i + 1] + 3 * v, ok, out);
+                for (size_t l = 0; l < lanes; l++) {
+                    if (!ok[l]) continue;
+                    for (int r = 0; r < 3; r++) acc[r] += out[l][r];
+                    used++;
+                }
             }
             const double k = (double)pass->kappa[i] / SAC_POSTFILTER_ONE;
             for (int r = 0; r < 3; r++) {

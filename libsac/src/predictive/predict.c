@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "geometry/gradient.h"
+#include "geometry/horn.h"
 #include "geometry/local_fit.h"
 #include "geometry/mix.h"
 
@@ -26,6 +27,26 @@ static int fit_from(const sac_pred *p, unsigned fit, const sac_fit_ring *ring, c
     if (fit >= SAC_PRED_FIT_IDENTITY && p->arith == SAC_FIT_ARITH_HORN)
         return sac__local_fit_identity_from(ring, a, fit_ridge[fit - SAC_PRED_FIT_IDENTITY], pc, qc, J);
     return sac__local_fit_from(p->arith, ring, a, fit_ridge[fit % SAC_PRED_FITS], pc, qc, J);
+}
+
+/* fit_from of one ring from n references' points a[j]: ok[j], pc[j], qc[j], J[j] (set where
+ * ok[j]), bit for bit fit_from's; in the HORN arithmetic SAC_HORN_LANES fits side by side. */
+static void fits_from(const sac_pred *p, unsigned fit, const sac_fit_ring *ring, size_t n, const double *const a[],
+                      double pc[][3], double qc[][3], double J[][9], int ok[])
+{
+    if (fit >= 2 * SAC_PRED_FITS) fit = 0;
+    if (p->arith != SAC_FIT_ARITH_HORN) {
+        for (size_t j = 0; j < n; j++) ok[j] = fit_from(p, fit, ring, a[j], pc[j], qc[j], J[j]);
+        return;
+    }
+    const int identity = fit >= SAC_PRED_FIT_IDENTITY;
+    const double ridge = fit_ridge[identity ? fit - SAC_PRED_FIT_IDENTITY : fit];
+    for (size_t j = 0; j < n; j += SAC_HORN_LANES) {
+        const size_t lanes = n - j < SAC_HORN_LANES ? n - j : SAC_HORN_LANES;
+        sac__local_fit_lanes(ring, lanes, a + j, ridge, identity, pc + j, J + j, ok + j);
+        for (size_t l = j; l < j + lanes; l++)
+            for (int r = 0; r < 3; r++) qc[l][r] = ring->qc[r];
+    }
 }
 
 /* v's decoded 2-ring in this frame: b its positions, w its weights (neighbours corrected in
@@ -129,26 +150,29 @@ static int predict_mix(const sac_pred *p, size_t k, double pred[3])
     if (rf->b) refs[nref] = rf->b, prior[nref++] = rf->alpha;
     const size_t fixed = nref;
     for (unsigned i = 0; i < rf->nmore && nref < MIX_REFS; i++) refs[nref] = rf->more[i], prior[nref++] = 0.0;
-    double a[3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], sw[MAX_RING];
+    double a[MIX_REFS][3 * MAX_RING], b[3 * MAX_RING], w[MAX_RING], sw[MAX_RING];
     ring_current(p, k, b, w);
     for (size_t i = 0; i < count; i++) sw[i] = sqrt(w[i]);
     sac_fit_ring ring;
     sac__local_fit_prepare(count, b, w, &ring);
     const uint32_t v = p->order[k];
+    const double *ap[MIX_REFS];
+    double pcs[MIX_REFS][3], qcs[MIX_REFS][3], Js[MIX_REFS][9];
+    int ok[MIX_REFS];
+    for (size_t j = 0; j < nref; j++) ring_ref(p, k, refs[j], a[j]), ap[j] = a[j];
+    fits_from(p, rf->fit, &ring, nref, ap, pcs, qcs, Js, ok);
     double P[MIX_REFS][3], E[MIX_REFS][3 * MAX_RING], pr[MIX_REFS];
     size_t used = 0;
     for (size_t j = 0; j < nref; j++) {
-        const double *ref = refs[j];
-        ring_ref(p, k, ref, a);
-        double pc[3], qc[3], J[9];
-        if (!fit_from(p, rf->fit, &ring, a, pc, qc, J)) {
+        const double *pc = pcs[j], *qc = qcs[j], *J = Js[j];
+        if (!ok[j]) {
             if (j < fixed) return 0;
             continue;
         }
-        fit_apply(pc, qc, J, ref + 3 * (size_t)v, P[used]);
+        fit_apply(pc, qc, J, refs[j] + 3 * (size_t)v, P[used]);
         for (size_t i = 0; i < count; i++) { /* the fit's residual on the ring, sqrt-weighted */
             double ai[3];
-            fit_apply(pc, qc, J, a + 3 * i, ai);
+            fit_apply(pc, qc, J, a[j] + 3 * i, ai);
             for (int r = 0; r < 3; r++) E[used][3 * i + (size_t)r] = sw[i] * (ai[r] - b[3 * i + (size_t)r]);
         }
         pr[used++] = prior[j];
@@ -188,9 +212,19 @@ void sac__pred_predict(const sac_pred *p, size_t k, double pred[3])
     double b[3 * MAX_RING], w[MAX_RING]; /* the ring in this frame, once for both references */
     sac_fit_ring ring;
     sac__local_fit_prepare(ring_current(p, k, b, w), b, w, &ring);
-    if (predict_fit(p, k, rf->a, &ring, pa) && predict_fit(p, k, rf->b, &ring, pb)) {
-        for (int r = 0; r < 3; r++) pred[r] = (1 - rf->alpha) * pa[r] + rf->alpha * pb[r];
-        return;
+    if (ring.count >= 3) { /* both fits side by side: predict_fit's of a and of b */
+        double a[2][3 * MAX_RING], pc[2][3], qc[2][3], J[2][9];
+        int ok[2];
+        ring_ref(p, k, rf->a, a[0]);
+        ring_ref(p, k, rf->b, a[1]);
+        const double *ap[2] = {a[0], a[1]};
+        fits_from(p, rf->fit, &ring, 2, ap, pc, qc, J, ok);
+        if (ok[0] && ok[1]) {
+            fit_apply(pc[0], qc[0], J[0], rf->a + 3 * (size_t)v, pa);
+            fit_apply(pc[1], qc[1], J[1], rf->b + 3 * (size_t)v, pb);
+            for (int r = 0; r < 3; r++) pred[r] = (1 - rf->alpha) * pa[r] + rf->alpha * pb[r];
+            return;
+        }
     }
     for (int r = 0; r < 3; r++)
         pred[r] = (1 - rf->alpha) * rf->a[3 * (size_t)v + (size_t)r] + rf->alpha * rf->b[3 * (size_t)v + (size_t)r];
