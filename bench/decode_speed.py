@@ -44,8 +44,8 @@ would take many passes over 200k vertices (--large-target: at the target all the
 row says which. Of each animation the first --frames frames are coded.
 
 --decode-speed LEVELS (e.g. 0,1,2,3) codes each clip once per listed level of the encoder's
-decode_speed option (0 is the default and is coded without the option, so that its stream and
-cache key are the default's) and times the levels' decodes and the peers' round by round
+decode_speed option (each with the option given, where the binding has it: since libsac 1.3.0 the
+default is level 1; a binding without it, such as 0.10.0's, codes level 0 alone, its only one) and times the levels' decodes and the peers' round by round
 (each round decodes every level and every peer once; the best of --repeat rounds is kept), so
 that the levels and Draco share the machine's state; each level is a row (its clip shown as
 "clip ds=k") and a further table gives each level's rate, error and times with Draco's time
@@ -371,6 +371,12 @@ def measure_clip(name, a, setups):
     return row
 
 
+def takes_decode_speed():
+    """Whether this binding's encoder has the decode_speed option (libsac 1.0.0 and later)."""
+    codec = getattr(sac, "codec", None)
+    return "decode_speed" in getattr(codec, "_OPTIONS", {})
+
+
 def measure_levels(name, a, setups, levels):
     """One row per decode_speed level of the clip (its "clip" "name ds=k", "decode_speed" k,
     the peers' entries the same in each): every level's stream and the peers' timed round by
@@ -382,7 +388,7 @@ def measure_levels(name, a, setups, levels):
     t, n, _ = frames.shape
     rows, jobs = {}, {}
     for k in levels:
-        opts = dict(options, decode_speed=k) if k else dict(options)
+        opts = dict(options, decode_speed=k) if k or takes_decode_speed() else dict(options)
         stream = libsac_stream(name, faces, frames, opts, a)
         row = dict(clip_row(name, faces, frames, opts), clip="%s ds=%d" % (name, k), decode_speed=k)
         row["sac"] = sac_entry(faces, frames, stream, setups)

@@ -33,8 +33,8 @@ def test_a_level_caps_but_never_raises_what_the_caller_set(clip):
     assert info["mixed_refs"] == 2
     info = sac.info(sac.encode(faces, frames, decode_speed=2, temporal_filter=False, backend="cpu"))
     assert info["temporal_filter"] == 0
-    # level 0 is the default: the same bytes as no option
-    assert sac.encode(faces, frames, decode_speed=0, backend="cpu") == sac.encode(faces, frames, backend="cpu")
+    # level 1 is the default: the same bytes as no option
+    assert sac.encode(faces, frames, decode_speed=1, backend="cpu") == sac.encode(faces, frames, backend="cpu")
 
 
 def test_bad_levels_and_the_paper_mode_are_refused_by_name(clip):
@@ -42,4 +42,4 @@ def test_bad_levels_and_the_paper_mode_are_refused_by_name(clip):
     with pytest.raises(ValueError, match="decode_speed"):
         sac.encode(faces, frames, decode_speed=4)
     with pytest.raises(sac.InvalidArgumentError, match="decode_speed"):
-        sac.encode(faces, frames[:3], mode="paper", decode_speed=1)
+        sac.encode(faces, frames[:3], mode="paper", decode_speed=0)

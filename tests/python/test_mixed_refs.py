@@ -41,8 +41,8 @@ def flagged(data):
 
 def test_a_motion_that_comes_back_costs_far_less_when_frames_mix_past_anchors(sheet):
     faces, frames = sheet
-    mixed = sac.encode_with_details(faces, frames, step=0.02, backend="cpu")
-    plain = sac.encode_with_details(faces, frames, step=0.02, mixed_refs=0, backend="cpu")
+    mixed = sac.encode_with_details(faces, frames, step=0.02, decode_speed=0, backend="cpu")  # level 0: up to 8 past anchors
+    plain = sac.encode_with_details(faces, frames, step=0.02, mixed_refs=0, decode_speed=0, backend="cpu")
     # measured: 5303 bytes against 8021, STED 0.0093 against 0.0104, KG 0.81 % against 0.84 %
     assert len(mixed.data) < 0.8 * len(plain.data), (len(mixed.data), len(plain.data))
     assert sac.sted(faces, frames, mixed.reconstruction) <= 1.05 * sac.sted(faces, frames, plain.reconstruction)

@@ -24,10 +24,11 @@ def sample():
 
 @pytest.fixture(scope="module")
 def pair(sample):
-    """The sample at one step with the filter and without."""
+    """The sample at one step with the filter and without, at decode_speed 0: the filter's two
+    passes (level 1, the default, keeps one)."""
     faces, frames = sample
-    on = sac.encode_with_details(faces, frames, step=0.05, backend="cpu")
-    off = sac.encode_with_details(faces, frames, step=0.05, temporal_filter=False, backend="cpu")
+    on = sac.encode_with_details(faces, frames, step=0.05, decode_speed=0, backend="cpu")
+    off = sac.encode_with_details(faces, frames, step=0.05, decode_speed=0, temporal_filter=False, backend="cpu")
     return on, off
 
 
@@ -165,7 +166,7 @@ def test_the_filter_lowers_the_error_for_a_few_bytes(sample, pair):
 
 def test_decoding_seeking_and_streaming_give_the_reconstruction(sample):
     faces, frames = sample
-    res = sac.encode_with_details(faces, frames[20:40], step=0.05, gop=4, iframe_period=8, backend="cpu")
+    res = sac.encode_with_details(faces, frames[20:40], step=0.05, gop=4, iframe_period=8, decode_speed=0, backend="cpu")
     _, dec = sac.decode(res.data)
     assert np.array_equal(dec, res.reconstruction)
     d = sac.Decoder(res.data, backend="cpu")

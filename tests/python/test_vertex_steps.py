@@ -95,8 +95,9 @@ def test_decoding_seeking_and_every_prefix_give_the_reconstruction(anim):
 
 def test_the_encoder_chooses_them_where_sted_binds(anim):
     faces, frames = anim
-    auto = sac.encode_with_details(faces, frames, target_sted=0.02, backend="cpu")
-    off = sac.encode_with_details(faces, frames, target_sted=0.02, vertex_steps=False, backend="cpu")
+    # decode_speed 0: on this clip the default level's uniform step happens to win
+    auto = sac.encode_with_details(faces, frames, target_sted=0.02, decode_speed=0, backend="cpu")
+    off = sac.encode_with_details(faces, frames, target_sted=0.02, decode_speed=0, vertex_steps=False, backend="cpu")
     st = sac.sted(faces, frames, auto.reconstruction)
     assert 0.9 * 0.02 <= st <= 0.02
     assert sac.info(auto.data)["vertex_steps"] == 1 and sac.info(off.data)["vertex_steps"] == 0

@@ -25,6 +25,7 @@ static void defaults(sac_encode_options *o)
     o->component_links = 1;
     o->temporal_filter = 1;
     o->vertex_steps = SAC_AUTO;
+    o->decode_speed = 1;
     o->bases = 100;
     o->bits = 18;
     o->frame0_bits = 16;
