@@ -389,10 +389,10 @@ SAC_API size_t sac_decoder_position(const sac_decoder *dec);
 /* Makes frame the next one returned: decoding restarts at the I-frame at or before it. */
 SAC_API sac_error sac_decoder_seek(sac_decoder *dec, size_t frame);
 SAC_API size_t sac_decoder_last_error(sac_decoder *dec, char *buf, size_t size);
-/* Where the decoder's per-vertex predictions (the predictive mode's pass 2) run: the
- * context's "opencl:<device>" where they run on its device (a context whose backend names
- * OpenCL, "opencl" or "opencl:<device>", on a device with cl_khr_fp64; "auto" keeps them on
- * the C path), else "cpu", with the reason in parentheses where a device refused or failed
+/* Where the decoder's per-vertex predictions (the predictive mode's pass 2) and its
+ * post-filter run: the context's "opencl:<device>" where they run on its device (a context
+ * whose backend names OpenCL, "opencl" or "opencl:<device>", on a device with cl_khr_fp64;
+ * "auto" keeps them on the C path), else "cpu", with the reason in parentheses where a device refused or failed
  * (decoding goes on on the C path: both give the same bits). A paper-mode stream: the
  * context's backend. The string lives in dec until the next call or sac_decoder_destroy. */
 SAC_API const char *sac_decoder_backend(sac_decoder *dec);

@@ -15,6 +15,8 @@
 #include "check.h"
 #include "threaded.h"
 #include "sac.h"
+#include "codec/decoder_state.h"
+#include "predictive/postfilter.h"
 
 #ifndef SIDE
 #define SIDE 18
@@ -191,6 +193,28 @@ int main(void)
             CHECK(sac_decoder_next_frame(d, ref + 3 * n * f, 3 * n) == SAC_OK, "%s: frame %zu on 1 thread", cases[c].what, f);
         sac_decoder_destroy(d);
         sac_context_destroy(one);
+        if (c == 0 && !getenv("SAC_TEST_NO_DEVICE")) { /* where the post-filter runs: the device only where named */
+            const char *names[2] = {"auto", "opencl"};
+            for (int b = 0; b < 2; b++) {
+                sac_context_options ao;
+                sac_context_options_init(&ao);
+                ao.backend = names[b];
+                sac_context *ac = NULL;
+                sac_decoder *ad = NULL;
+                if (sac_context_create(&ao, &ac) != SAC_OK || strncmp(sac_context_backend(ac), "opencl:", 7) != 0 ||
+                    (b == 1 && !device)) {
+                    sac_context_destroy(ac);
+                    continue;
+                }
+                CHECK(sac_decoder_create(ac, data, size, &ad) == SAC_OK && ad->pf, "%s: a decoder on %s", cases[c].what, names[b]);
+                if (ad && ad->pf)
+                    CHECK(strcmp(sac__postfilter_table_name(ad->pf), b ? "opencl" : "cpu") == 0,
+                          "%s: the post-filter on %s under \"%s\" (%s)", cases[c].what, sac__postfilter_table_name(ad->pf), names[b],
+                          sac_context_backend(ac));
+                sac_decoder_destroy(ad);
+                sac_context_destroy(ac);
+            }
+        }
         for (int b = 0; b < 2; b++) {
             if (b == 1 && !device) break;
             backend = b ? "opencl" : "cpu";

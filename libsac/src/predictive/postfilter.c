@@ -130,6 +130,8 @@ sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message
 
 const char *sac__postfilter_fallback(const sac_postfilter *pf) { return pf->fallback.text; }
 
+const char *sac__postfilter_table_name(const sac_postfilter *pf) { return pf->be->name; }
+
 /* The frames frame f (a < f <= b) is estimated from: f + o for o = -1, 1, -2, 2, -4, 4 in that
  * order, those in [a, b]. Returns how many. */
 static size_t window(size_t a, size_t b, size_t f, size_t out[SAC_POSTFILTER_WINDOW])

@@ -41,6 +41,8 @@ sac_error sac__postfilter_bind(sac_postfilter *pf, sac_context *ctx, sac_message
  * encoder's estimates, many small ones per pass, run fastest on the C table and the pool
  * whatever ctx's table is. */
 sac_error sac__postfilter_bind_table(sac_postfilter *pf, sac_context *ctx, const sac_backend *be, sac_message *msg);
+/* The name of the table pf's estimates run on now (sac_backend.name: "cpu", "opencl"). */
+const char *sac__postfilter_table_name(const sac_postfilter *pf);
 /* Why the bound table's estimate failed and pf went back to the C reference (which computes
  * the same bits); "" if it never did. */
 const char *sac__postfilter_fallback(const sac_postfilter *pf);
