@@ -3,6 +3,8 @@
 #ifndef SAC_GEOMETRY_HORN_H
 #define SAC_GEOMETRY_HORN_H
 
+#include <stddef.h>
+
 /* At most this many Newton steps on the characteristic polynomial; a rigid ring's starting
  * bound is the root itself, so the loop ends early (this is a guard). */
 #define SAC_HORN_MAX_NEWTON 30
@@ -22,13 +24,15 @@
  * sac__polar3_rotation and its flags are returned; else 0. */
 unsigned sac__rotation_horn(const double H[9], double bound, double U[9]);
 
-/* sac__rotation_horn of lanes l < lanes (<= SAC_HORN_LANES) side by side: lane l's H is
- * H[i][l], its bound bound[l]; U[i][l] and flags[l] are bit for bit the scalar function's,
- * for each lane holds its own operations in the scalar order (the lanes only let the CPU
- * overlap their divisions and vectorize). Lanes past lanes are computed and ignored: their
- * inputs must be set (a copy of lane 0 will do). */
+/* sac__rotation_horn of lanes l < lanes (1 <= lanes <= SAC_HORN_LANES) side by side: lane
+ * l's H is H[i][l], its bound bound[l]; U[i][l] and flags[l] are bit for bit the scalar
+ * function's, since each lane keeps its own operations in the scalar order (the lanes only
+ * let the CPU overlap their divisions and pack them into vector registers); a lane that
+ * leaves the common path (zero or non-finite H, a double root) is handed to the scalar
+ * function. Lanes past lanes are computed and ignored: their inputs must be set (a copy of
+ * lane 0 will do). Two lanes: a B-frame fits two references, and four measured slower
+ * (bench/README.md, libsac 1.3.0). */
 #define SAC_HORN_LANES 2
-#include <stddef.h>
 void sac__rotation_horn_lanes(size_t lanes, const double H[9][SAC_HORN_LANES], const double bound[SAC_HORN_LANES],
                               double U[9][SAC_HORN_LANES], unsigned flags[SAC_HORN_LANES]);
 
