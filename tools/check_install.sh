@@ -4,6 +4,8 @@
 #  2. examples/player.c compiled against the staged library through pkg-config alone, run on
 #     the bundled sample (encoded here), printing its decode time per frame; its frames must
 #     equal the Python binding's decode of the same stream, bit for bit;
+#     examples/player_ahead.c too (the decoding on a worker thread, a group ahead, with 2 loops
+#     and a seek back): its frames must equal them as well;
 #  3. where cmake exists: a CMake project that does find_package(libsac) builds the player too;
 #  4. with SAC_CHECK_WHEEL=1: `pip install .` into a fresh venv, then `import sac` there.
 # Usage: tools/check_install.sh [BUILD_DIR]   (default: build)
@@ -45,6 +47,14 @@ dumped = np.fromfile(sys.argv[2], dtype=np.float32).reshape(frames.shape)
 assert np.array_equal(dumped, frames), "the player's frames differ from sac.decode's"
 print("check_install: the player's %d frames equal sac.decode's, bit for bit" % len(frames))
 EOF
+echo "check_install: cc examples/player_ahead.c \$(pkg-config --cflags --libs libsac) -lpthread"
+cc -std=c99 -Wall -Wextra -Werror -O2 examples/player_ahead.c $(pkg-config --cflags --libs libsac) -lpthread -o "$tmp/player_ahead"
+LD_LIBRARY_PATH="$libdir" "$tmp/player_ahead" "$tmp/sample.sac" --backend cpu --fps 240 --loops 2 --quiet \
+  --dump "$tmp/frames_ahead.f32" | tee "$tmp/player_ahead.out"
+grep -q "^played 120 frames: render thread" "$tmp/player_ahead.out"
+cmp "$tmp/frames.f32" "$tmp/frames_ahead.f32" \
+  || { echo "check_install: player_ahead's frames differ from the player's" >&2; exit 1; }
+echo "check_install: player_ahead's frames equal the player's, bit for bit"
 
 if command -v cmake >/dev/null 2>&1; then
   echo "check_install: find_package(libsac) from CMake"
