@@ -212,7 +212,6 @@ static void source_prepare(const sac_backend_filter_mesh *pf, size_t v, const do
     s->ok = 1;
 }
 
-
 /* Sources side by side (source_prepare_lanes, source_fit_lanes): each lane's operations are
  * its own, in the scalar functions' order, so the bits are theirs; the lanes let the CPU
  * overlap their divisions and use its vector units. */
