@@ -4,7 +4,7 @@
                                   [--backend cpu] [--cache DIR] [--fresh] [--clock wall|cpu]
                                   [--large-size 464] [--large-frames 16] [--large-step 0.02]
                                   [--large-target] [--data DIR]
-                                  [--decode-speed 0,1,2,3] [--order free|kept]
+                                  [--decode-speed 0,1,2,3,4] [--order free|kept]
     python3 bench/decode_speed.py --tables OUT.json [--clock cpu] [--against BASE.json]
 
 For every clip it decodes the same frames with each method, in one process, and prints the
@@ -524,11 +524,11 @@ def against_table(rows, base_rows, names):
 
 
 def parse_levels(text):
-    """--decode-speed's comma-separated levels, each an int in 0..3, no repeats; [] for ''."""
+    """--decode-speed's comma-separated levels, each an int in 0..4, no repeats; [] for ''."""
     levels = []
     for part in filter(None, text.split(",")):
-        if not part.strip().isdigit() or int(part) > 3 or int(part) in levels:
-            raise ValueError("--decode-speed takes distinct levels in 0..3, comma-separated; got %r" % text)
+        if not part.strip().isdigit() or int(part) > 4 or int(part) in levels:
+            raise ValueError("--decode-speed takes distinct levels in 0..4, comma-separated; got %r" % text)
         levels.append(int(part))
     return levels
 

@@ -259,9 +259,10 @@ typedef struct sac_encode_options {
      * small); 0: a uniform step; SAC_AUTO (default): with target_sted, the encoder tries both
      * and keeps the smaller stream, else uniform. */
     int vertex_steps;
-    /* Decode speed against bits, 0 .. 3, 1 (default): each level caps the decoder's work per
+    /* Decode speed against bits, 0 .. 4, 1 (default): each level caps the decoder's work per
      * vertex, 0: none (the fewest bits), 1: at most 4 mixed references (of mixed_refs) and one
-     * post-filter pass, 2: 2 and one, 3: no mixed references and no post-filter. At every level the encoder
+     * post-filter pass, 2: 2 and one, 3: no mixed references and no post-filter, 4: as 3 and
+     * no rotation (the fits toward the identity alone). At levels 0-3 the encoder
      * chooses, per frame, between the local fits by the ring's rotation and those toward the
      * identity, which need none (doc/format.md: the stream's version says it may use
      * them). The stream says what it uses. bench/README.md gives each level's bits and

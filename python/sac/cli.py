@@ -66,8 +66,8 @@ def _encode_args(p):
                         "encoder's choice (auto)")
     g.add_argument("--no-temporal-filter", dest="temporal_filter", action="store_false", default=None,
                    help="do not post-filter the output toward each group's other frames")
-    g.add_argument("--decode-speed", type=int, default=None, choices=range(4),
-                   help="decode speed against bits, 0 (fewest bits) .. 3 (fastest decode, most bits); default 1")
+    g.add_argument("--decode-speed", type=int, default=None, choices=range(5),
+                   help="decode speed against bits, 0 (fewest bits) .. 4 (fastest decode, most bits); default 1")
     g = p.add_argument_group("paper mode")
     g.add_argument("--bases", type=int, default=None, help="manifold harmonic bases l (default 100)")
     g.add_argument("--bits", type=int, default=None, help="descriptor quantization bits (default 18)")

@@ -88,8 +88,8 @@ def _options(mode, values, tuning=None, keep=None):
             value = float(value)
         if name == "mixed_refs" and value > 16:
             raise ValueError("mixed_refs must be an int in 0..16, got %r" % (value,))
-        if name == "decode_speed" and value > 3:
-            raise ValueError("decode_speed must be an int in 0..3, got %r" % (value,))
+        if name == "decode_speed" and value > 4:
+            raise ValueError("decode_speed must be an int in 0..4, got %r" % (value,))
         setattr(opts, name, value)
     if tuning:
         t = ffi.new("sac_tuning *")
@@ -196,9 +196,10 @@ def encode(faces, frames, **options):
     vertex's step by its edge lengths in frame 0 (True), finer where the triangles are small,
     which STED rewards and KG does not; None tries it under a STED target where STED binds
     and keeps the smaller stream, and is uniform otherwise (False: always uniform);
-    decode_speed (1; 0..3) trades bits for decode time: 0 caps nothing (the fewest bits), 1
+    decode_speed (1; 0..4) trades bits for decode time: 0 caps nothing (the fewest bits), 1
     caps the mixed references at 4 and the post-filter at one pass, 2 at 2 and one, 3 uses
-    neither (bench/README.md has the curve). At every level the fits toward the identity (no rotation) are chosen where they
+    neither, 4 neither and no rotation (only the fits toward the identity; bench/README.md has
+    the curve). At every level the fits toward the identity (no rotation) are chosen where they
     serve: a predictive stream is format 2.1, which libsac 1.2 and later decode.
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns

@@ -207,9 +207,9 @@ static void test_bad_input(sac_context *ctx, uint32_t *faces, float *frames)
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
           "fits 0 accepted");
     o.fits = 4;
-    o.decode_speed = 4;
+    o.decode_speed = 5;
     CHECK(sac_encode(ctx, &o, NV, NT, NF, faces, frames, &data, &size, NULL, NULL) == SAC_ERROR_INVALID_ARGUMENT,
-          "decode_speed 4 accepted");
+          "decode_speed 5 accepted");
     sac_context_last_error(ctx, msg, sizeof msg);
     CHECK(strstr(msg, "decode_speed") != NULL, "message names decode_speed: %s", msg);
     o.decode_speed = 0;

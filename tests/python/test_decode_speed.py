@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 import sac
+from conftest import stream_sections
 
+INTER = (3, 6)  # PFRAME, BFRAME
+IDENTITY = 4  # format 2.1: fit values 4..7 are the fits toward the identity
 SAMPLE = pathlib.Path(sac.__file__).parent / "data" / "cloth_vellum_drape.npz"
 
 
@@ -17,12 +20,21 @@ def clip():
     return faces, frames[:20]
 
 
-@pytest.mark.parametrize("level, more, passes", [(0, 8, 2), (1, 4, 1), (2, 2, 1), (3, 0, 0)])
+def fit_bytes(data):
+    return [data[at + 12] for at, typ, _ in stream_sections(data) if typ in INTER]
+
+
+@pytest.mark.parametrize("level, more, passes", [(0, 8, 2), (1, 4, 1), (2, 2, 1), (3, 0, 0), (4, 0, 0)])
 def test_each_level_caps_mixes_and_filter_passes_and_round_trips(clip, level, more, passes):
     faces, frames = clip
     res = sac.encode_with_details(faces, frames, decode_speed=level, backend="cpu")
     info = sac.info(res.data)
     assert (info["mixed_refs"], info["temporal_filter"]) == (more, passes)
+    assert (info["version_major"], info["version_minor"]) == (2, 1)
+    fits = fit_bytes(res.data)
+    assert len(fits) == len(frames) - 1
+    if level == 4:  # no rotation: every frame's fit is one toward the identity, none mixes
+        assert all(IDENTITY <= f < 2 * IDENTITY for f in fits), fits
     _, dec = sac.decode(res.data, backend="cpu")
     assert np.array_equal(dec, res.reconstruction)
 
@@ -40,6 +52,6 @@ def test_a_level_caps_but_never_raises_what_the_caller_set(clip):
 def test_bad_levels_and_the_paper_mode_are_refused_by_name(clip):
     faces, frames = clip
     with pytest.raises(ValueError, match="decode_speed"):
-        sac.encode(faces, frames, decode_speed=4)
+        sac.encode(faces, frames, decode_speed=5)
     with pytest.raises(sac.InvalidArgumentError, match="decode_speed"):
         sac.encode(faces, frames[:3], mode="paper", decode_speed=0)

@@ -133,18 +133,20 @@ unsigned sac__fit_candidates(int choose, unsigned choices, unsigned families, un
 {
     const unsigned f = recorded & 0x0F, mix = nmore ? recorded & SAC_PRED_FIT_MIX : 0;
     const unsigned base = f >= SAC_PRED_FIT_IDENTITY ? SAC_PRED_FIT_IDENTITY : 0, k = f - base; /* its family, its fit there */
+    const unsigned own = base ? SAC_FAMILY_IDENTITY : SAC_FAMILY_ROTATION, other = own ^ (SAC_FAMILY_ROTATION | SAC_FAMILY_IDENTITY);
     unsigned c = 0;
-    if (choose == SAC_CHOOSE_NEAR && k < choices && (base == 0 || families > 1) && f < 2 * SAC_PRED_FITS) {
+    if (choose == SAC_CHOOSE_NEAR && k < choices && (families & own) && f < 2 * SAC_PRED_FITS) {
         out[c++] = (uint8_t)(f | mix);
         if (nmore) out[c++] = (uint8_t)(f | (mix ^ SAC_PRED_FIT_MIX));
         if (k > 0) out[c++] = (uint8_t)((f - 1) | mix);
         if (k + 1 < choices) out[c++] = (uint8_t)((f + 1) | mix);
-        if (families > 1) out[c++] = (uint8_t)((f ^ SAC_PRED_FIT_IDENTITY) | mix);
+        if (families & other) out[c++] = (uint8_t)((f ^ SAC_PRED_FIT_IDENTITY) | mix);
         return c;
     }
     for (int m = nmore ? 1 : 0; m >= 0; m--)
-        for (unsigned fam = 0; fam < families && fam < 2; fam++)
-            if (!(m && fam)) /* the identity's mixes: left to the NEAR passes, which reach them from its fits and the mixed rotation's */
+        for (unsigned fam = 0; fam < 2; fam++)
+            /* the identity's mixes: left to the NEAR passes, which reach them from its fits and the mixed rotation's */
+            if ((families & (1u << fam)) && !(m && fam))
                 for (unsigned j = 0; j < choices; j++) out[c++] = (uint8_t)((fam * SAC_PRED_FIT_IDENTITY + j) | (m ? SAC_PRED_FIT_MIX : 0));
     return c;
 }
@@ -171,9 +173,10 @@ static void queue_entry(frames_run *R, size_t i, size_t cursor)
     const unsigned at_cursor = R->fs[cursor].nslots;
     if (i != cursor && R->held - at_cursor + count > R->ahead) return;
     if (!multi) {
+        const unsigned f = *fit & 0x0F, fam = f >= SAC_PRED_FIT_IDENTITY ? SAC_FAMILY_IDENTITY : SAC_FAMILY_ROTATION;
         if (ps->choose) *fit = cand[0];
-        else if ((*fit & 0x0F) % SAC_PRED_FIT_IDENTITY >= ps->o->fits || (*fit & 0x0F) >= families * SAC_PRED_FIT_IDENTITY)
-            *fit = (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0);
+        else if (f % SAC_PRED_FIT_IDENTITY >= ps->o->fits || f >= 2 * SAC_PRED_FIT_IDENTITY || !(families & fam)) /* the first fit allowed */
+            *fit = families & SAC_FAMILY_ROTATION ? (uint8_t)(nmore ? SAC_PRED_FIT_MIX : 0) : (uint8_t)SAC_PRED_FIT_IDENTITY;
         if (!nmore) *fit &= 0x0F;
     }
     frame_state *F = &R->fs[i];

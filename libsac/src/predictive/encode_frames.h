@@ -49,16 +49,18 @@ sac_error sac__pass_frames(pass_state *ps, pass_result *res);
 #define SAC_PRED_MIX_HANDICAP 3
 uint64_t sac__candidate_cost(size_t size, int mixes);
 
-/* The candidate fit bytes (a fit k below choices of each of the families: k, and with 2
- * families SAC_PRED_FIT_IDENTITY + k too; SAC_PRED_FIT_MIX where it mixes in the nmore further
- * references) of a frame that chooses its fits, given its recorded byte: for SAC_CHOOSE_ALL
- * the rotation's fits mixing (where nmore), then every fit without the mix, the rotation's
- * family before the identity's (the identity's mixes are left to NEAR, which reaches them:
- * a first pass with them costs the encode more than they save); for SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled
- * (where nmore), its two neighbouring fits in its family and (2 families) its fit in the
- * other family (the best fit moves little with the step or the cap, and the mixing
- * candidates are the costly ones), or ALL's where the recorded fit is none of these.
- * Returns how many were written to out. */
+/* The candidate fit bytes (a fit k below choices of each family in the mask families of
+ * predictive/speed.h: k for SAC_FAMILY_ROTATION, SAC_PRED_FIT_IDENTITY + k for
+ * SAC_FAMILY_IDENTITY; SAC_PRED_FIT_MIX where it mixes in the nmore further references) of a
+ * frame that chooses its fits, given its recorded byte: for SAC_CHOOSE_ALL the rotation's fits
+ * mixing (where nmore and that family is in the mask), then every fit without the mix, the
+ * rotation's family before the identity's (the identity's mixes are left to NEAR, which
+ * reaches them: a first pass with them costs the encode more than they save); for
+ * SAC_CHOOSE_NEAR the recorded byte, it with the mix toggled (where nmore), its two
+ * neighbouring fits in its family and (both families) its fit in the other family (the best
+ * fit moves little with the step or the cap, and the mixing candidates are the costly ones),
+ * or ALL's where the recorded fit is none of these or its family is not in the mask.
+ * Returns how many were written to out (at least one where families is not 0). */
 #define SAC_FIT_CANDIDATES_MAX (4 * SAC_PRED_FITS)
 unsigned sac__fit_candidates(int choose, unsigned choices, unsigned families, unsigned nmore, uint8_t recorded,
                              uint8_t out[SAC_FIT_CANDIDATES_MAX]);

@@ -63,7 +63,7 @@ static sac_error pass_head(pass_state *ps, double step, unsigned gop, pass_resul
     h.mode = SAC_MODE_PREDICTIVE;
     h.iframe_period = o->iframe_period;
     h.ncomponents = (uint32_t)j->ncomp;
-    h.version_minor = sac__speed_fit_families(o) > 1 ? 1 : 0; /* 2.1: the fits toward the identity */
+    h.version_minor = sac__speed_fit_families(o) & SAC_FAMILY_IDENTITY ? 1 : 0; /* 2.1: the fits toward the identity */
     sac__header_write(&ps->w, &h);
     res->bytes_header = ps->w.size;
     g->intra_shift = tu->intra_shift;

@@ -1,7 +1,7 @@
 /* speed.c - the decode-speed levels (speed.h). The two caps are the decoder's largest costs
  * after the local fits themselves: every further reference is one more fit per vertex, every
- * post-filter pass six more; at every level the fits toward the identity, which need no
- * rotation, are candidates beside the rotation's. bench/README.md ("Decode-speed levels") gives each level's
+ * post-filter pass six more; at levels 0-3 the fits toward the identity, which need no
+ * rotation, are candidates beside the rotation's, and at level 4 the only ones. bench/README.md ("Decode-speed levels") gives each level's
  * bits and decode time. */
 #include "predictive/speed.h"
 
@@ -9,7 +9,7 @@
 
 static const struct {
     unsigned mixed_refs, passes;
-} caps[SAC_DECODE_SPEED_MAX + 1] = {{16, SAC_POSTFILTER_PASSES}, {4, 1}, {2, 1}, {0, 0}};
+} caps[SAC_DECODE_SPEED_MAX + 1] = {{16, SAC_POSTFILTER_PASSES}, {4, 1}, {2, 1}, {0, 0}, {0, 0}};
 
 unsigned sac__speed_mixed_refs(const sac_encode_options *o)
 {
@@ -21,6 +21,7 @@ unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->tempo
 
 unsigned sac__speed_fit_families(const sac_encode_options *o)
 {
-    (void)o; /* every level: where a ring turns little the identity's fits cost no more bits and skip the rotation */
-    return 2;
+    /* where a ring turns little the identity's fits cost no more bits and skip the rotation;
+     * level 4 gives up the rotation's everywhere, for speed */
+    return o->decode_speed >= 4 ? SAC_FAMILY_IDENTITY : SAC_FAMILY_ROTATION | SAC_FAMILY_IDENTITY;
 }

@@ -6,16 +6,19 @@
 
 #include "sac.h"
 
-#define SAC_DECODE_SPEED_MAX 3
+#define SAC_DECODE_SPEED_MAX 4
 
 /* The further references a frame's prediction mixes in under o (o->mixed_refs capped by
  * o->decode_speed; o checked). */
 unsigned sac__speed_mixed_refs(const sac_encode_options *o);
 /* The post-filter's passes under o (GRID's filter byte: 0 with temporal_filter off). */
 unsigned sac__speed_filter_passes(const sac_encode_options *o);
-/* The fit families the encoder chooses from under o: 2, the rotation's and the identity's
- * (fit values 4..7, which the stream's version must allow: codec/encode_pass.c writes it); 1
- * would be the rotation's alone. */
+/* The fit families the encoder chooses from under o, a mask of SAC_FAMILY_ROTATION (fit
+ * values 0..3) and SAC_FAMILY_IDENTITY (4..7, which the stream's version must allow:
+ * predictive/encode_pass.c writes it): both at levels 0-3, the identity's alone at level 4,
+ * which computes no rotation at all. */
+#define SAC_FAMILY_ROTATION 1u
+#define SAC_FAMILY_IDENTITY 2u
 unsigned sac__speed_fit_families(const sac_encode_options *o);
 
 #endif
