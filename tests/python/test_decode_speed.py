@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sac
-from conftest import stream_sections
+from conftest import check_every_prefix, stream_sections
 
 INTER = (3, 6)  # PFRAME, BFRAME
 IDENTITY = 4  # format 2.1: fit values 4..7 are the fits toward the identity
@@ -37,6 +37,12 @@ def test_each_level_caps_mixes_and_filter_passes_and_round_trips(clip, level, mo
         assert all(IDENTITY <= f < 2 * IDENTITY for f in fits), fits
     _, dec = sac.decode(res.data, backend="cpu")
     assert np.array_equal(dec, res.reconstruction)
+
+
+def test_every_prefix_of_a_level_4_stream_fails_cleanly_or_decodes_exactly(clip):
+    faces, frames = clip
+    res = sac.encode_with_details(faces, frames[:12], decode_speed=4, step=0.03, backend="cpu")
+    check_every_prefix(res.data, res.reconstruction, cuts=60)
 
 
 def test_a_level_caps_but_never_raises_what_the_caller_set(clip):
