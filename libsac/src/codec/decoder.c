@@ -355,11 +355,10 @@ static sac_error open_predictive(sac_decoder *d, const scan_result *res, sac_mes
     if (err == SAC_OK && res->grid.filter) {
         d->filter = (unsigned)res->grid.filter;
         err = sac__postfilter_create(d->a, msg, n, d->h.ntris, d->faces, d->gop, &d->pf);
-        /* the context's threads; its device only where the context names one, as for pass 2:
-         * "auto" keeps the whole predictive decoder on the C path, faster on every device measured */
+        /* the context's threads; its table only where pass 2 takes its device: "auto" keeps the
+         * whole predictive decoder on the C path (bench/README.md, "OpenCL") */
         if (err == SAC_OK)
-            err = d->ctx->pred_on_device ? sac__postfilter_bind(d->pf, d->ctx, msg)
-                                         : sac__postfilter_bind_table(d->pf, d->ctx, &sac__backend_cpu, msg);
+            err = sac__postfilter_bind_table(d->pf, d->ctx, d->ctx->pred_on_device ? d->ctx->be : &sac__backend_cpu, msg);
         if (err == SAC_OK && !(d->filt = sac__alloc(d->a, (size_t)d->gop * 3 * n, sizeof(double))))
             err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory for the post-filter");
     }

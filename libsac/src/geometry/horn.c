@@ -243,6 +243,8 @@ void sac__rotation_horn_lanes(size_t lanes, const double H[9][SAC_HORN_LANES], c
         flags[l] = sac__rotation_horn(Hl, bound[l], Ul);
         for (int i = 0; i < 9; i++) U[i][l] = Ul[i];
     }
-    for (size_t l = lanes; l < L; l++) /* the ignored lanes: set, so that no reader sees uninitialized values */
-        for (int i = 0; i < 9; i++) U[i][l] = 0.0, flags[l] = 0;
+    for (size_t l = lanes; l < L; l++) { /* the ignored lanes: set, so that no reader sees uninitialized values */
+        flags[l] = 0;
+        for (int i = 0; i < 9; i++) U[i][l] = 0.0;
+    }
 }

@@ -30,8 +30,8 @@ unsigned sac__rotation_horn(const double H[9], double bound, double U[9]);
  * let the CPU overlap their divisions and pack them into vector registers); a lane that
  * leaves the common path (zero or non-finite H, a double root) is handed to the scalar
  * function. Lanes past lanes are computed and ignored: their inputs must be set (a copy of
- * lane 0 will do); their U and flags come back 0. Two lanes: a B-frame fits two references, and four measured slower
- * (bench/README.md, libsac 1.3.0). */
+ * lane 0 will do); their U and flags come back 0. Two lanes: a B-frame fits two references,
+ * and lanes it cannot fill cost more than they save (bench/README.md). */
 #define SAC_HORN_LANES 2
 void sac__rotation_horn_lanes(size_t lanes, const double H[9][SAC_HORN_LANES], const double bound[SAC_HORN_LANES],
                               double U[9][SAC_HORN_LANES], unsigned flags[SAC_HORN_LANES]);

@@ -181,6 +181,18 @@ int sac__local_fit(sac_fit_arith arith, size_t count, const double *p, const dou
     return sac__local_fit_from(arith, &ring, p, ridge, pc, qc, J);
 }
 
+void sac__cofactors3_lanes(const double A[9][SAC_HORN_LANES], double c[9][SAC_HORN_LANES], double det[SAC_HORN_LANES])
+{
+    for (int l = 0; l < SAC_HORN_LANES; l++) { /* inverse3's products, in its order */
+        c[0][l] = A[4][l] * A[8][l] - A[5][l] * A[7][l], c[1][l] = A[2][l] * A[7][l] - A[1][l] * A[8][l];
+        c[2][l] = A[1][l] * A[5][l] - A[2][l] * A[4][l], c[3][l] = A[5][l] * A[6][l] - A[3][l] * A[8][l];
+        c[4][l] = A[0][l] * A[8][l] - A[2][l] * A[6][l], c[5][l] = A[2][l] * A[3][l] - A[0][l] * A[5][l];
+        c[6][l] = A[3][l] * A[7][l] - A[4][l] * A[6][l], c[7][l] = A[1][l] * A[6][l] - A[0][l] * A[7][l];
+        c[8][l] = A[0][l] * A[4][l] - A[1][l] * A[3][l];
+        det[l] = A[0][l] * c[0][l] + A[1][l] * c[3][l] + A[2][l] * c[6][l];
+    }
+}
+
 /* ridge_solve (horn 1) of each lane l with ok[l], J[i][l] in place */
 static void ridge_solve_lanes(double ridge, double H[9][SAC_HORN_LANES], double P[9][SAC_HORN_LANES], const int ok[SAC_HORN_LANES],
                               double J[9][SAC_HORN_LANES])
@@ -192,16 +204,8 @@ static void ridge_solve_lanes(double ridge, double H[9][SAC_HORN_LANES], double 
         for (int i = 0; i < 9; i++) H[i][l] += lambda * J[i][l];
         for (int i = 0; i < 3; i++) P[4 * i][l] += lambda;
     }
-    for (int l = 0; l < L; l++) {
-        c[0][l] = P[4][l] * P[8][l] - P[5][l] * P[7][l], c[1][l] = P[2][l] * P[7][l] - P[1][l] * P[8][l];
-        c[2][l] = P[1][l] * P[5][l] - P[2][l] * P[4][l], c[3][l] = P[5][l] * P[6][l] - P[3][l] * P[8][l];
-        c[4][l] = P[0][l] * P[8][l] - P[2][l] * P[6][l], c[5][l] = P[2][l] * P[3][l] - P[0][l] * P[5][l];
-        c[6][l] = P[3][l] * P[7][l] - P[4][l] * P[6][l], c[7][l] = P[1][l] * P[6][l] - P[0][l] * P[7][l];
-        c[8][l] = P[0][l] * P[4][l] - P[1][l] * P[3][l];
-        det[l] = P[0][l] * c[0][l] + P[1][l] * c[3][l] + P[2][l] * c[6][l];
-        id[l] = 1.0 / det[l];
-        norm2[l] = 0;
-    }
+    sac__cofactors3_lanes((const double(*)[L])P, c, det);
+    for (int l = 0; l < L; l++) id[l] = 1.0 / det[l], norm2[l] = 0;
     for (int r = 0; r < 3; r++)
         for (int k = 0; k < 3; k++)
             for (int l = 0; l < L; l++) {

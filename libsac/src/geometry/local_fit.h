@@ -8,6 +8,8 @@
 
 #include <stddef.h>
 
+#include "geometry/horn.h"
+
 /* The arithmetic of a stream's local fits. */
 typedef enum sac_fit_arith {
     SAC_FIT_ARITH_POLAR = 0, /* streams of major 1: the rotation by sac__polar3, M = A^-1 by 9 divisions */
@@ -49,6 +51,11 @@ int sac__local_fit_from(sac_fit_arith arith, const sac_fit_ring *ring, const dou
  * checks), where H is finite: the fits toward the identity, which cost no rotation.
  * Returns 0 where the HORN fit would (fewer than 3 points, a non-finite H). */
 int sac__local_fit_identity_from(const sac_fit_ring *ring, const double *p, double ridge, double pc[3], double qc[3], double J[9]);
+
+/* The cofactors c (row-major) and the determinant det (by the first row) of SAC_HORN_LANES
+ * 3x3 matrices side by side (A[i][l]: lane l's entry i), each lane by sac__inverse3's
+ * operations, for the lanes' inverses (the ridge fits', the post-filter's). */
+void sac__cofactors3_lanes(const double A[9][SAC_HORN_LANES], double c[9][SAC_HORN_LANES], double det[SAC_HORN_LANES]);
 
 /* lanes (<= SAC_HORN_LANES) fits of one prepared ring in the HORN arithmetic, from the
  * reference points p[l] with one ridge: ok[l], pc[l] and J[l] are bit for bit those of

@@ -214,8 +214,8 @@ static void source_prepare(const sac_backend_filter_mesh *pf, size_t v, const do
 
 /* Sources side by side (source_prepare_lanes, source_fit_lanes): each lane's operations are
  * its own, in the scalar functions' order, so the bits are theirs; the lanes let the CPU
- * overlap their divisions and use its vector units. */
-#define PF_LANES 2
+ * overlap their divisions and use its vector units (as the predictor's fits do). */
+#define PF_LANES SAC_HORN_LANES
 
 /* source_prepare of v from the frames p[l] (normals np[l] at v) into s[l], l < lanes <= PF_LANES */
 static void source_prepare_lanes(const sac_backend_filter_mesh *pf, size_t v, size_t lanes, const double *const p[],
@@ -249,14 +249,7 @@ static void source_prepare_lanes(const sac_backend_filter_mesh *pf, size_t v, si
         for (int r = 0; r < 3; r++)
             for (int k = 0; k < 3; k++) P[3 * r + k][l] += s[l]->lambda * np[l][r] * np[l][k];
     }
-    for (int l = 0; l < L; l++) { /* sac__inverse3's cofactors, determinant and divisions */
-        c[0][l] = P[4][l] * P[8][l] - P[5][l] * P[7][l], c[1][l] = P[2][l] * P[7][l] - P[1][l] * P[8][l];
-        c[2][l] = P[1][l] * P[5][l] - P[2][l] * P[4][l], c[3][l] = P[5][l] * P[6][l] - P[3][l] * P[8][l];
-        c[4][l] = P[0][l] * P[8][l] - P[2][l] * P[6][l], c[5][l] = P[2][l] * P[3][l] - P[0][l] * P[5][l];
-        c[6][l] = P[3][l] * P[7][l] - P[4][l] * P[6][l], c[7][l] = P[1][l] * P[6][l] - P[0][l] * P[7][l];
-        c[8][l] = P[0][l] * P[4][l] - P[1][l] * P[3][l];
-        det[l] = P[0][l] * c[0][l] + P[1][l] * c[3][l] + P[2][l] * c[6][l];
-    }
+    sac__cofactors3_lanes((const double(*)[L])P, c, det); /* sac__inverse3's, then its divisions */
     for (int i = 0; i < 9; i++)
         for (int l = 0; l < L; l++) s[l]->M[i] = c[i][l] / det[l];
     for (int l = 0; l < L; l++) {
