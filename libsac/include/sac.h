@@ -39,7 +39,7 @@ extern "C" {
 /* ---------------------------------------------------------------- version */
 
 #define SAC_VERSION_MAJOR 1
-#define SAC_VERSION_MINOR 3
+#define SAC_VERSION_MINOR 4
 #define SAC_VERSION_PATCH 0
 /* MAJOR*10000 + MINOR*100 + PATCH */
 #define SAC_VERSION_NUMBER (SAC_VERSION_MAJOR * 10000 + SAC_VERSION_MINOR * 100 + SAC_VERSION_PATCH)
@@ -262,7 +262,8 @@ typedef struct sac_encode_options {
     /* Decode speed against bits, 0 .. 4, 1 (default): each level caps the decoder's work per
      * vertex, 0: none (the fewest bits), 1: at most 4 mixed references (of mixed_refs) and one
      * post-filter pass, 2: 2 and one, 3: no mixed references and no post-filter, 4: as 3 and
-     * no rotation (the fits toward the identity alone). At levels 0-3 the encoder
+     * no rotation (the fits toward the identity alone), the ring's weights not by distance
+     * (sac_tuning.distance_weight taken as 0). At levels 0-3 the encoder
      * chooses, per frame, between the local fits by the ring's rotation and those toward the
      * identity, which need none (doc/format.md: the stream's version says it may use
      * them). The stream says what it uses. bench/README.md gives each level's bits and

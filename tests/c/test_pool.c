@@ -29,8 +29,9 @@ static void body(void *arg, size_t i, unsigned worker)
         return;
     }
     if (__atomic_add_fetch(&l->busy[worker], 1, __ATOMIC_RELAXED) != 1) __atomic_add_fetch(&l->overlap, 1, __ATOMIC_RELAXED);
-    volatile unsigned spin = 0;
-    for (unsigned k = 0; k < (i % 7) * 50; k++) spin += k;
+    volatile unsigned spin = 0; /* uneven work, so that the workers interleave */
+    for (unsigned k = 0; k < (i % 7) * 50; k++) spin = spin + k;
+    (void)spin;
     __atomic_sub_fetch(&l->busy[worker], 1, __ATOMIC_RELAXED);
 }
 

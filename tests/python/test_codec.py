@@ -394,3 +394,23 @@ def test_predictive_beats_the_paper_mode_at_the_papers_own_sted(sample):
     assert sac.sted(faces, frames, pred.reconstruction) <= sted
     assert sac.kg_error(frames, pred.reconstruction) < sac.kg_error(frames, paper.reconstruction)
     assert len(pred.data) < len(paper.data)
+
+
+def test_a_sheet_half_in_its_plane_decodes_to_the_reconstructions_bytes_zeros_signed():
+    """A sheet turning and sliding in z = 0 while its other half lifts out of the plane: the
+    flat half's predicted z are exact zeros and most of its residuals are zero, the lifted
+    half's residuals are off the plane too. The decoder's shortcut for a zero residual (which
+    skips the local frame) must leave every coordinate, a zero's sign included, as the
+    encoder's reconstruction has it."""
+    faces, pos = grid(16)
+    frames = []
+    for i in range(12):
+        f = pos @ rotation([0, 0, 1], 0.04 * i).T + [0.01 * i, 0.002 * i * i, 0]
+        f[:, 2] = np.maximum(pos[:, 0] - 0.5, 0) * 0.4 * np.sin(0.3 * i)
+        frames.append(f)
+    frames = np.array(frames, dtype=np.float32)
+    res = sac.encode_with_details(faces, frames, backend="cpu")
+    _, dec = sac.decode(res.data, backend="cpu")
+    assert dec.tobytes() == res.reconstruction.tobytes()
+    z = dec[1:, :, 2]
+    assert np.count_nonzero(z == 0) > 0 and np.count_nonzero(z) > 0  # both halves are there

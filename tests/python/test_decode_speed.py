@@ -24,12 +24,13 @@ def fit_bytes(data):
     return [data[at + 12] for at, typ, _ in stream_sections(data) if typ in INTER]
 
 
-@pytest.mark.parametrize("level, more, passes", [(0, 8, 2), (1, 4, 1), (2, 2, 1), (3, 0, 0), (4, 0, 0)])
-def test_each_level_caps_mixes_and_filter_passes_and_round_trips(clip, level, more, passes):
+@pytest.mark.parametrize("level, more, passes, dist", [(0, 8, 2, 1), (1, 4, 1, 1), (2, 2, 1, 1), (3, 0, 0, 1), (4, 0, 0, 0)])
+def test_each_level_caps_mixes_and_filter_passes_and_round_trips(clip, level, more, passes, dist):
     faces, frames = clip
     res = sac.encode_with_details(faces, frames, decode_speed=level, backend="cpu")
     info = sac.info(res.data)
     assert (info["mixed_refs"], info["temporal_filter"]) == (more, passes)
+    assert info["distance_weight"] == dist  # level 4's ring weights do not fall with distance
     assert (info["version_major"], info["version_minor"]) == (2, 1)
     fits = fit_bytes(res.data)
     assert len(fits) == len(frames) - 1
@@ -51,6 +52,8 @@ def test_a_level_caps_but_never_raises_what_the_caller_set(clip):
     assert info["mixed_refs"] == 2
     info = sac.info(sac.encode(faces, frames, decode_speed=2, temporal_filter=False, backend="cpu"))
     assert info["temporal_filter"] == 0
+    info = sac.info(sac.encode(faces, frames, decode_speed=3, tuning={"distance_weight": 0}, backend="cpu"))
+    assert info["distance_weight"] == 0
     # level 1 is the default: the same bytes as no option
     assert sac.encode(faces, frames, decode_speed=1, backend="cpu") == sac.encode(faces, frames, backend="cpu")
 

@@ -2,6 +2,7 @@
  * decoded 2-ring (predictive.h). */
 #include "predictive/state.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -264,6 +265,15 @@ static void predict_from(const sac_pred *p, size_t k, const double *ref, const d
     }
     for (int r = 0; r < 3; r++) /* a component's first vertex: constant velocity */
         pred[r] = pv[r] + (ref2 ? pv[r] - ref2[3 * (size_t)v + (size_t)r] : 0.0);
+}
+
+int sac__pred_local_frame_finite(const sac_pred *p, uint32_t v)
+{
+    /* a NaN or zero length takes the world axes; a finite positive one a unit n, and t1's length
+     * is at least sqrt(2/3), so only an infinite one makes B non-finite */
+    const double *nv = p->normal + 3 * (size_t)v;
+    const double s = nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2];
+    return !(s > DBL_MAX);
 }
 
 /* An orthonormal frame (t1, t2, n) at vertex v from the previous frame's normal, or the

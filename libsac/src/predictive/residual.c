@@ -136,13 +136,23 @@ size_t sac__pred_reconstruct(const sac_pred *p, const sac_pred_refs *refs, const
         const uint32_t v = p->order[k];
         double pred[3], B[9];
         sac__pred_predict(&view, k, pred);
-        sac__pred_local_frame(&view, v, B);
         const double vstep = p->step * sac__pred_vertex_scale(p, v);
         const int64_t *q = fr->q + 3 * k;
         double x[3];
-        for (int r = 0; r < 3; r++) {
-            x[r] = pred[r] + vstep * (B[3 * r] * (double)q[0] + B[3 * r + 1] * (double)q[1] + B[3 * r + 2] * (double)q[2]);
-            if (!isfinite(x[r])) return k;
+        if ((q[0] | q[1] | q[2]) == 0 && isfinite(vstep) && pred[0] != 0 && pred[1] != 0 && pred[2] != 0 &&
+            sac__pred_local_frame_finite(&view, v)) {
+            /* most residuals are zero: the offset below is then a zero of some sign, which
+             * leaves a non-zero pred as it is, so the frame need not be built */
+            for (int r = 0; r < 3; r++) {
+                x[r] = pred[r];
+                if (!isfinite(x[r])) return k;
+            }
+        } else {
+            sac__pred_local_frame(&view, v, B);
+            for (int r = 0; r < 3; r++) {
+                x[r] = pred[r] + vstep * (B[3 * r] * (double)q[0] + B[3 * r + 1] * (double)q[1] + B[3 * r + 2] * (double)q[2]);
+                if (!isfinite(x[r])) return k;
+            }
         }
         memcpy(fr->pos + 3 * (size_t)v, x, sizeof x);
     }

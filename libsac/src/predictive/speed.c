@@ -1,7 +1,8 @@
 /* speed.c - the decode-speed levels (speed.h). The two caps are the decoder's largest costs
  * after the local fits themselves: every further reference is one more fit per vertex, every
  * post-filter pass six more; at levels 0-3 the fits toward the identity, which need no
- * rotation, are candidates beside the rotation's, and at level 4 the only ones. bench/README.md ("Decode-speed levels") gives each level's
+ * rotation, are candidates beside the rotation's, and at level 4 the only ones, with ring
+ * weights that do not fall with distance. bench/README.md ("Decode-speed levels") gives each level's
  * bits and decode time. */
 #include "predictive/speed.h"
 
@@ -25,3 +26,5 @@ unsigned sac__speed_fit_families(const sac_encode_options *o)
      * level 4 gives up the rotation's everywhere, for speed */
     return o->decode_speed >= 4 ? SAC_FAMILY_IDENTITY : SAC_FAMILY_ROTATION | SAC_FAMILY_IDENTITY;
 }
+
+int sac__speed_distance_weight(const sac_encode_options *o, int tuned) { return tuned && o->decode_speed < 4; }

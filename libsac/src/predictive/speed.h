@@ -20,5 +20,9 @@ unsigned sac__speed_filter_passes(const sac_encode_options *o);
 #define SAC_FAMILY_ROTATION 1u
 #define SAC_FAMILY_IDENTITY 2u
 unsigned sac__speed_fit_families(const sac_encode_options *o);
+/* Whether the ring's weights fall with distance (GRID's plan bit SAC_PRED_PLAN_DIST) under o
+ * and the tuning's choice (tuned): at level 4 never, the fastest level sparing the decoder a
+ * square root per ring point and frame. */
+int sac__speed_distance_weight(const sac_encode_options *o, int tuned);
 
 #endif

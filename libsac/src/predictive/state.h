@@ -62,6 +62,9 @@ void sac__pred_models_init(sac_pred *p, int set);
 void sac__pred_predict(const sac_pred *p, size_t k, double pred[3]);
 /* The orthonormal residual frame (t1, t2, n) at vertex v from p->normal (predict.c). */
 void sac__pred_local_frame(const sac_pred *p, uint32_t v, double B[9]);
+/* 1 when sac__pred_local_frame(p, v, B) gives a finite B (it does unless the normal's squared
+ * length overflows), without computing it (predict.c). */
+int sac__pred_local_frame_finite(const sac_pred *p, uint32_t v);
 /* An inter-coded frame's steps, for the decoder (residual.c) and the encoder
  * (encode_frame.c) alike, with p->refs set: begin chooses the model set and its start and
  * computes the reference frame's normals (returns the set: 1 for B-frames); contexts gives
