@@ -22,7 +22,9 @@ libsac 0.6.1 (format 1.5: both orders kept as connectivity 3), those named *-v1.
 0.7.1 (format 1.6: mixed references), those named *-v1.7-* by libsac 0.8.1 (format 1.7: the
 vertex order, the ring weights, the component links), those named *-v1.8-* by libsac 0.9.0
 (format 1.8: the temporal post-filter), those named *-v1.9-* by libsac 0.10.0 (format 1.9:
-vertex steps; the paper mode's too); all are frozen: this
+vertex steps; the paper mode's too), those named *-v2.0-* at main 0c03050, before libsac
+1.0.0 (format 2.0: Horn's rotation in the local fits; the predictive mode writes 2.1 since
+libsac 1.2.0); all are frozen: this
 script keeps them and their manifest lines as they are, so that every later decoder is
 checked against what those versions decoded.
 """
@@ -114,39 +116,46 @@ def valid_streams():
     yield "paper-nopolar-fixedwidth", f, p, dict(mode="paper", bases=5, bits=9, polar=False, entropy_coding=False,
                                                  frame0_bits=12)
     if "predictive" in getattr(sac.codec, "_MODES", {}):
-        yield "predictive-sheet", f, p, dict(mode="predictive")
-        yield "predictive-two-components-iframes", f2, p2, dict(mode="predictive", iframe_period=3)
+        # decode_speed=0 (no cap) for the streams that were written while it was the
+        # default (before libsac 1.3.0), so that this script writes them again byte for byte
+        yield "predictive-sheet", f, p, dict(mode="predictive", decode_speed=0)
+        yield "predictive-two-components-iframes", f2, p2, dict(mode="predictive", decode_speed=0, iframe_period=3)
         f3, p3 = sheet(5, 11)
-        yield "predictive-gop4-iframes", f3, p3, dict(mode="predictive", gop=4, iframe_period=6)
+        yield "predictive-gop4-iframes", f3, p3, dict(mode="predictive", decode_speed=0, gop=4, iframe_period=6)
         # format 1.3: an order-free stream, its faces rebuilt by the traversal coder
-        yield "predictive-reorder-traversal", f2, p2, dict(mode="predictive", reorder=True)
+        yield "predictive-reorder-traversal", f2, p2, dict(mode="predictive", decode_speed=0, reorder=True)
         # format 1.4: the vertex order kept, the faces rebuilt by the traversal coder
-        yield "predictive-reorder-faces", f2, p2, dict(mode="predictive", reorder="faces")
+        yield "predictive-reorder-faces", f2, p2, dict(mode="predictive", decode_speed=0, reorder="faces")
         # format 1.5: both orders kept as connectivity 3 (the numbering and the face order
         # scrambled, so that the triangle list costs more)
         f4, p4 = scrambled(f2, p2)
-        yield "predictive-keep-orders", f4, p4, dict(mode="predictive")
+        yield "predictive-keep-orders", f4, p4, dict(mode="predictive", decode_speed=0)
         # format 1.6: frames that mix their further references in (P-frames with a chain of
         # past anchors behind their reference)
         f5, p5 = sheet(5, 25)
-        yield "predictive-mixed", f5, p5, dict(mode="predictive", gop=4)
+        yield "predictive-mixed", f5, p5, dict(mode="predictive", decode_speed=0, gop=4)
         # format 1.7: the vertex order "most decoded neighbours first" and the decoded
         # neighbours' weight (every stream above),
         # and four small components linked to the surface next to them
         f6, p6 = sheet(3, 9, components=5)
-        yield "predictive-linked", f6, p6, dict(mode="predictive", gop=4)
+        yield "predictive-linked", f6, p6, dict(mode="predictive", decode_speed=0, gop=4)
         # format 1.9: each vertex's step from its edge lengths in frame 0 (a graded sheet, so
         # that the steps differ)
         f7, p7 = sheet(6, 9, grade=2)
-        yield "predictive-vertex-steps", f7, p7, dict(mode="predictive", gop=4, vertex_steps=True)
+        yield "predictive-vertex-steps", f7, p7, dict(mode="predictive", decode_speed=0, gop=4, vertex_steps=True)
         # format 2.0: the local fits' arithmetic (Horn's rotation), on a clip long enough that
-        # its rounding reaches the decoded frames (main() checks that 1.x's arithmetic gives
-        # other frames)
+        # its rounding reaches the decoded frames (test_format2.py decodes the frozen 2.0
+        # stream as 1.9, to other frames)
         f8, p8 = sheet(7, 33, components=2)
-        yield "predictive-arith", f8, p8, dict(mode="predictive", gop=8)
+        yield "predictive-arith", f8, p8, dict(mode="predictive", decode_speed=0, gop=8)
         # format 2.1: a speed level's fits toward the identity (values 4..7), beside the
         # rotation's
         yield "predictive-identity-fits", f8, p8, dict(mode="predictive", gop=8, decode_speed=3)
+        # the default since libsac 1.3.0 (decode_speed 1: at most 4 mixed references, one
+        # post-filter pass), and the fastest level (4: the fits toward the identity alone, the
+        # ring's weights not by distance)
+        yield "predictive-default", f8, p8, dict(mode="predictive", gop=8)
+        yield "predictive-fastest", f8, p8, dict(mode="predictive", gop=8, decode_speed=4)
 
 
 def scrambled(faces, frames, seed=3):
@@ -161,12 +170,13 @@ def scrambled(faces, frames, seed=3):
 
 
 def frozen_lines():
-    """The manifest lines of the frozen (*-v1.0-* to *-v1.9-*) streams, from the manifest as it is."""
+    """The manifest lines of the frozen (*-v1.0-* to *-v1.9-*, *-v2.0-*) streams, from the manifest as it is."""
     path = os.path.join(HERE, "MANIFEST.txt")
     if not os.path.exists(path):
         return []
     with open(path) as fh:
-        return [ln.rstrip("\n") for ln in fh if any("-v1.%d-" % k in ln.split(" ")[0] for k in range(10))]
+        frozen = ["-v1.%d-" % k for k in range(10)] + ["-v2.0-"]
+        return [ln.rstrip("\n") for ln in fh if any(v in ln.split(" ")[0] for v in frozen)]
 
 
 def as_version(data, major, minor):
@@ -182,7 +192,7 @@ def damaged_predictive(base):
     bframes = [s for s in secs if s[1] == 6]
     yield "truncated-in-bframe", base[:bframes[0][2] + bframes[0][3] // 2]
     b = bytearray(base)
-    b[bframes[0][2] + 4] = 4  # format 1.2: the first B-frame's fit byte, one past the last fit
+    b[bframes[0][2] + 4] = 8  # format 2.1: the first B-frame's fit byte, one past the last fit
     yield "fit-byte-out-of-range", recrc(bytes(b))
     grid = [s for s in secs if s[1] == 5][0]
     b = bytearray(base)
@@ -372,13 +382,17 @@ def main():
         if name == "predictive-identity-fits":
             assert any(res.data[at] & 0x0F >= 4 for _, _, at in fit_bytes(res.data)), name
             identity = res.data
+        if name == "predictive-default":
+            assert sac.info(res.data)["mixed_refs"] == 4, name
+        if name == "predictive-fastest":
+            assert sac.info(res.data)["distance_weight"] == 0 and sac.info(res.data)["mixed_refs"] == 0, name
+            assert all(4 <= res.data[at] < 8 for _, _, at in fit_bytes(res.data)), name
         if name.startswith("predictive-"):
-            assert sac.info(res.data)["temporal_filter"] == (0 if name == "predictive-identity-fits" else 2), name
+            passes = {"predictive-identity-fits": 0, "predictive-fastest": 0, "predictive-default": 1}.get(name, 2)
+            assert sac.info(res.data)["temporal_filter"] == passes, name
             assert sac.info(res.data)["vertex_steps"] == (name == "predictive-vertex-steps"), name
         if name == "predictive-vertex-steps":
             vsteps = res.data
-        if name == "predictive-arith":
-            assert outcome(as_version(res.data, 1, 9))[2] != got[2], "1.x's arithmetic decodes %s alike" % name
         if name == "predictive-linked":
             info = sac.info(res.data)
             assert info["component_links"] == 1 and info["coding_order"] == 1 and info["near_weight"] == 1 and info["distance_weight"] == 1, name

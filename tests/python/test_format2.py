@@ -76,8 +76,8 @@ def test_format_2_1_golden_streams():
 
 
 def test_the_major_version_picks_the_arithmetic_of_the_local_fits():
-    data = (GOLDEN / "predictive-arith.sac").read_bytes()
-    want = manifest()["predictive-arith.sac"][1]
+    data = (GOLDEN / "predictive-v2.0-arith.sac").read_bytes()  # no fit toward the identity, which 1.x refuses
+    want = manifest()["predictive-v2.0-arith.sac"][1]
     _, v2 = sac.decode(data, backend="cpu")
     assert digest(v2) == want
     _, v1 = sac.decode(as_version(data, 1, 9), backend="cpu")
