@@ -8,7 +8,10 @@ modes, I-frames, polar off, entropy coding off, two components, one frame, coars
 quantization), and roundtrip/: a few byte strings that choose a grid, a fan and two
 components for fuzz_roundtrip.c. Seeds are named seed-*, so they never clash with the
 regression inputs (crash-*, named by libFuzzer) committed next to them. The seed-v1.3-* and
-seed-v1.4-* streams were written by libsac 0.4.0 and 0.5.0 and are kept as they are.
+seed-v1.4-* streams were written by libsac 0.4.0 and 0.5.0 and are kept as they are;
+seed-predictive-identity-fits, -default and -fastest are copies of the golden streams of
+those names (tests/golden: a speed level's fits toward the identity, the default level, level
+4).
 """
 import os
 import sys
@@ -106,6 +109,14 @@ def main():
             fh.write(data)
         total += len(data)
         print("decode/seed-%s.sac: %d bytes" % (name, len(data)))
+    golden = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "tests", "golden")
+    for name in ("identity-fits", "default", "fastest"):
+        with open(os.path.join(golden, "predictive-%s.sac" % name), "rb") as fh:
+            data = fh.read()
+        with open(os.path.join(out, "decode", "seed-predictive-%s.sac" % name), "wb") as fh:
+            fh.write(data)
+        total += len(data)
+        print("decode/seed-predictive-%s.sac: %d bytes (golden)" % (name, len(data)))
     for name, data in ROUNDTRIP.items():
         with open(os.path.join(out, "roundtrip", "seed-%s" % name), "wb") as fh:
             fh.write(data)

@@ -190,6 +190,8 @@ def base_streams(quick):
                                                                    backend="cpu")))
     out.append(("two-components-predictive-identity-fits", sac.encode(f2, p2, mode="predictive", decode_speed=3,
                                                                       iframe_period=3, backend="cpu")))  # format 2.1
+    out.append(("two-components-predictive-fastest", sac.encode(f2, p2, mode="predictive", decode_speed=4,
+                                                                iframe_period=3, backend="cpu")))  # no distance weights
     if not quick:
         faces, frames = sac.load(SAMPLE)
         out.append(("cloth-predictive", sac.encode(faces, frames[:10], mode="predictive", iframe_period=4,
