@@ -202,6 +202,7 @@ size_t sac_decoder_position(const sac_decoder *dec);
 sac_error sac_decoder_seek(sac_decoder *dec, size_t frame);
 size_t sac_decoder_last_error(sac_decoder *dec, char *buf, size_t size);
 const char *sac_decoder_backend(sac_decoder *dec);
+sac_error sac_decoder_set_postfilter(sac_decoder *dec, int enabled);
 
 sac_error sac_decoder_decode_range(sac_decoder *dec, size_t first, size_t count, float *positions,
                                    size_t capacity);

@@ -118,7 +118,7 @@ def cmd_decode(a):
     import sac
     data = pathlib.Path(a.input).read_bytes()
     t = time.perf_counter()
-    dec = sac.Decoder(data, backend=a.backend, threads=a.threads)
+    dec = sac.Decoder(data, backend=a.backend, threads=a.threads, postfilter=not a.no_postfilter)
     progress = _Progress("decode", a.quiet)
     frames = np.empty((dec.nframes, dec.nverts, 3), dtype=np.float32)
     for i in range(dec.nframes):
@@ -210,6 +210,8 @@ def main(argv=None):
     p.add_argument("--force", action="store_true", help="overwrite an existing output")
     p.add_argument("--backend", default="auto")
     p.add_argument("--threads", type=int, default=0, help="decoding threads (default 0: one per core; 1: none started)")
+    p.add_argument("--no-postfilter", action="store_true",
+                   help="the frames as decoded, without the stream's output post-filter: faster, rougher")
     p.set_defaults(func=cmd_decode)
     p = sub.add_parser("info", help="print a stream's counts, options, section sizes and bpvf")
     p.add_argument("input")

@@ -246,9 +246,11 @@ def info(data):
 class Decoder:
     """Frame-at-a-time decoding: iterate for (n, 3) float32 frames; seek(i) for random access;
     decode_range(first, count) for several frames at once. threads: as sac.Context's (a new
-    context's; None: one per core), not with context=."""
+    context's; None: one per core), not with context=. postfilter (True): the stream's output
+    post-filter; False returns the frames as decoded, faster and rougher (settable at any
+    time: the filter is never a reference, so nothing drifts)."""
 
-    def __init__(self, data, *, context=None, backend="auto", threads=None):
+    def __init__(self, data, *, context=None, backend="auto", threads=None, postfilter=True):
         self._ctx = as_context(context, backend, threads)
         buf = _data_buffer(data)
         out = ffi.new("sac_decoder **")
@@ -257,6 +259,20 @@ class Decoder:
         self.info = info(data)
         self.nverts = self.info["nverts"]
         self.nframes = self.info["nframes"]
+        self.postfilter = postfilter
+
+    @property
+    def postfilter(self):
+        """Whether the frames returned go through the stream's post-filter (True by default;
+        no effect where the stream has none)."""
+        return self._postfilter
+
+    @postfilter.setter
+    def postfilter(self, on):
+        if not isinstance(on, (bool, np.bool_)):
+            raise TypeError("postfilter must be True or False, got %r" % (on,))
+        self._check(lib.sac_decoder_set_postfilter(self._ptr, 1 if on else 0))
+        self._postfilter = bool(on)
 
     def _check(self, code):
         if code != lib.SAC_OK:
@@ -325,12 +341,13 @@ class Decoder:
             self._ptr = None
 
 
-def decode(data, *, context=None, backend="auto", progress=None, threads=None):
+def decode(data, *, context=None, backend="auto", progress=None, threads=None, postfilter=True):
     """Decompresses a stream: bytes -> (faces (m, 3) int32, frames (t, n, 3) float32).
 
     progress: callable(done, total) called after each frame, or True for a tqdm bar.
-    threads: as sac.Context's (None: one per core); not with context=."""
-    dec = Decoder(data, context=context, backend=backend, threads=threads)
+    threads: as sac.Context's (None: one per core); not with context=. postfilter: as
+    Decoder's (False: the frames as decoded, without the stream's output filter)."""
+    dec = Decoder(data, context=context, backend=backend, threads=threads, postfilter=postfilter)
     frames = np.empty((dec.nframes, dec.nverts, 3), dtype=np.float32)
     progress = _progress.make(progress, "decode")   # callable(done, total), or True for a bar
     for i in range(dec.nframes):

@@ -145,6 +145,19 @@ static void check_memory(const char *what, const void *data, size_t size, size_t
     sac_context_destroy(ctx);
 }
 
+/* Every frame of data decoded on a C-path context of threads threads with the post-filter
+ * set to filter, into out (FRAMES x n3 floats); 0 if a call failed. */
+static int decode_all(const void *data, size_t size, unsigned threads, int filter, float *out, size_t n3)
+{
+    sac_context *ctx = context(threads, NULL);
+    sac_decoder *d = NULL;
+    int ok = ctx && sac_decoder_create(ctx, data, size, &d) == SAC_OK && sac_decoder_set_postfilter(d, filter) == SAC_OK;
+    for (size_t f = 0; ok && f < FRAMES; f++) ok = sac_decoder_next_frame(d, out + f * n3, n3) == SAC_OK;
+    sac_decoder_destroy(d);
+    sac_context_destroy(ctx);
+    return ok;
+}
+
 int main(void)
 {
     uint32_t *F;
@@ -172,6 +185,8 @@ int main(void)
     printf("pass 2 on a device: %s\n", device ? sac_context_backend(probe) : "no device with cl_khr_fp64 (skipped)");
     sac_context_destroy(probe);
     sac_context *enc_ctx = context(1, NULL);
+    float *unfiltered = malloc(FRAMES * 3 * n * sizeof *unfiltered); /* case 0 decoded without its filter */
+    int have_unfiltered = 0;
     for (size_t c = 0; c < sizeof cases / sizeof *cases && enc_ctx; c++) {
         sac_encode_options o;
         sac_encode_options_init(&o);
@@ -193,6 +208,19 @@ int main(void)
             CHECK(sac_decoder_next_frame(d, ref + 3 * n * f, 3 * n) == SAC_OK, "%s: frame %zu on 1 thread", cases[c].what, f);
         sac_decoder_destroy(d);
         sac_context_destroy(one);
+        if (c == 0 && unfiltered) { /* without its filter: the same frames on 1 and 7 threads, not the filtered ones */
+            float *seven = malloc(FRAMES * 3 * n * sizeof *seven);
+            have_unfiltered = decode_all(data, size, 1, 0, unfiltered, 3 * n);
+            CHECK(have_unfiltered, "%s: decoding with the post-filter off", cases[c].what);
+            CHECK(seven && decode_all(data, size, 7, 0, seven, 3 * n) &&
+                      memcmp(seven, unfiltered, FRAMES * 3 * n * sizeof *seven) == 0,
+                  "%s: without the post-filter, 7 threads differ from 1", cases[c].what);
+            CHECK(memcmp(unfiltered, ref, FRAMES * 3 * n * sizeof *ref) != 0, "%s: the post-filter moved nothing", cases[c].what);
+            free(seven);
+        }
+        if (c == 1 && have_unfiltered) /* the filtered stream's frame sections are this one's */
+            CHECK(memcmp(unfiltered, ref, FRAMES * 3 * n * sizeof *ref) == 0,
+                  "the filtered stream without its filter differs from the unfiltered stream");
         if (c == 0 && !getenv("SAC_TEST_NO_DEVICE")) { /* where the post-filter runs: the device only where named */
             const char *names[2] = {"auto", "opencl"};
             for (int b = 0; b < 2; b++) {
@@ -229,6 +257,29 @@ int main(void)
         sac_free(enc_ctx, data);
     }
     sac_context_destroy(enc_ctx);
+    free(unfiltered);
+    CHECK(sac_decoder_set_postfilter(NULL, 1) == SAC_ERROR_INVALID_ARGUMENT, "set_postfilter of no decoder");
+    sac_context *ctx = context(1, NULL);
+    sac_encode_options o;
+    sac_encode_options_init(&o);
+    o.step = 0.05;
+    void *data = NULL;
+    size_t size = 0;
+    sac_decoder *d = NULL;
+    if (ctx && sac_encode(ctx, &o, n, m, FRAMES, F, X, &data, &size, NULL, NULL) == SAC_OK &&
+        sac_decoder_create(ctx, data, size, &d) == SAC_OK) {
+        char msg[256];
+        CHECK(sac_decoder_set_postfilter(d, 2) == SAC_ERROR_INVALID_ARGUMENT && sac_decoder_last_error(d, msg, sizeof msg) &&
+                  strstr(msg, "enabled is 2"),
+              "set_postfilter(2)");
+        CHECK(sac_decoder_set_postfilter(d, -1) == SAC_ERROR_INVALID_ARGUMENT, "set_postfilter(-1)");
+        CHECK(sac_decoder_set_postfilter(d, 0) == SAC_OK && sac_decoder_set_postfilter(d, 1) == SAC_OK, "set_postfilter(0, 1)");
+    } else {
+        CHECK(0, "an encode and a decoder for set_postfilter's checks");
+    }
+    sac_decoder_destroy(d);
+    sac_free(ctx, data);
+    sac_context_destroy(ctx);
     sac_stream_info none;
     memset(&none, 0, sizeof none);
     CHECK(sac_decoder_estimate_memory(&none, 1) == 0 && sac_decoder_estimate_memory(NULL, 1) == 0, "estimate of no stream");

@@ -114,3 +114,17 @@ def test_decoders_on_two_threads_share_one_device_context():
             t.join()
     assert not errors, errors
     assert all(got[i].tobytes() == ref.tobytes() for i in range(3))
+
+
+def test_without_the_post_filter_the_device_gives_the_c_paths_bits():
+    """postfilter=False on the device (pass 2 there): the C path's frames as decoded."""
+    dev = device()
+    with np.load(SAMPLE) as z:
+        faces, frames = z["faces"], z["frames"][20:44]  # the drape: frames the filter moves
+    data = sac.encode(faces, frames, step=0.05, backend="cpu")
+    _, ref = sac.decode(data, backend="cpu", threads=1, postfilter=False)
+    _, on = sac.decode(data, backend="cpu", threads=1)
+    assert not np.array_equal(ref, on)
+    for th in (1, 2):
+        _, got = sac.decode(data, backend=dev, threads=th, postfilter=False)
+        assert got.tobytes() == ref.tobytes(), th

@@ -229,3 +229,49 @@ def test_temporal_filter_takes_a_bool(sample):
     faces, frames = sample
     with pytest.raises(ValueError, match="temporal_filter"):
         sac.encode(faces, frames[:3], temporal_filter=1)
+
+
+@pytest.mark.parametrize("threads", [1, 3])
+def test_without_its_filter_the_decoder_gives_the_unfiltered_streams_frames(pair, threads):
+    """The frame sections of the filtered stream are the unfiltered one's, so decoding it with
+    postfilter=False gives that stream's reconstruction bit for bit, by next_frame and by
+    decode_range, on any thread count; the frames coded alone are the same with it on."""
+    on, off = pair
+    _, dec = sac.decode(on.data, backend="cpu", threads=threads, postfilter=False)
+    assert dec.tobytes() == off.reconstruction.tobytes()
+    assert not np.array_equal(dec, on.reconstruction)  # the filter moved something
+    d = sac.Decoder(on.data, backend="cpu", threads=threads, postfilter=False)
+    assert d.postfilter is False
+    assert d.decode_range(5, 20).tobytes() == off.reconstruction[5:25].tobytes()
+    d.close()
+
+
+def test_the_filter_switches_at_any_frame_without_drift(pair):
+    """Off for a while, then on, then off: each frame is the one a decoder created with the
+    setting of its call gives (the filter is never a reference), seeks included."""
+    on, off = pair
+    d = sac.Decoder(on.data, backend="cpu", threads=1)
+    t = len(on.reconstruction)
+    for f in range(t):
+        d.postfilter = (f // 7) % 2 == 1
+        want = on.reconstruction if d.postfilter else off.reconstruction
+        assert np.array_equal(d.next_frame(), want[f]), f
+    d.postfilter = False
+    d.seek(13)
+    assert np.array_equal(d.next_frame(), off.reconstruction[13])
+    d.postfilter = True
+    d.seek(13)
+    assert np.array_equal(d.next_frame(), on.reconstruction[13])
+    with pytest.raises(TypeError, match="postfilter"):
+        d.postfilter = 2
+    d.close()
+
+
+def test_the_cli_decodes_without_the_filter(tmp_path, pair):
+    on, off = pair
+    src = tmp_path / "a.sac"
+    src.write_bytes(on.data)
+    from sac import cli
+    assert cli.main(["--quiet", "decode", str(src), str(tmp_path / "a.npz"), "--no-postfilter", "--backend", "cpu"]) == 0
+    _, frames = sac.load(tmp_path / "a.npz")
+    assert frames.tobytes() == off.reconstruction.tobytes()

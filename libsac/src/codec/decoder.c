@@ -493,7 +493,7 @@ static sac_error decode_one(sac_decoder *d)
     } else if (!d->s) {
         const double *src = NULL;
         err = sac__dec_pred_frame(d, f, &src);
-        if (err == SAC_OK && d->pf) err = pred_filter(d, f, src);
+        if (err == SAC_OK && d->pf && !d->filter_off) err = pred_filter(d, f, src);
         else if (err == SAC_OK) memcpy(d->cur, src, n3 * sizeof(double));
         if (err != SAC_OK) { /* keep the frame number in the message */
             char tmp[600];
@@ -545,6 +545,16 @@ sac_error sac_decoder_next_frame(sac_decoder *d, float *positions, size_t capaci
 }
 
 size_t sac_decoder_position(const sac_decoder *d) { return d ? d->next : 0; }
+
+sac_error sac_decoder_set_postfilter(sac_decoder *d, int enabled)
+{
+    if (!d) return SAC_ERROR_INVALID_ARGUMENT;
+    if (enabled != 0 && enabled != 1)
+        return sac__fail(&d->msg, SAC_ERROR_INVALID_ARGUMENT, "sac_decoder_set_postfilter: enabled is %d (0 or 1)", enabled);
+    /* the filter's output is never a reference, so nothing decoded needs redoing */
+    d->filter_off = !enabled;
+    return SAC_OK;
+}
 
 sac_error sac_decoder_seek(sac_decoder *d, size_t frame)
 {

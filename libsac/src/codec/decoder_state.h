@@ -54,6 +54,7 @@ struct sac_decoder {
     size_t intact;
     sac_postfilter *pf;    /* the post-filter (NULL: the stream has none) */
     unsigned filter;       /* its passes */
+    int filter_off;        /* sac_decoder_set_postfilter(dec, 0): the frames as decoded */
     double *filt;          /* the output of the segment filt_a .. filt_b, frame filt_a + 1 first */
     size_t filt_a, filt_b;
     int filt_valid;
