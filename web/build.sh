@@ -16,7 +16,8 @@ mkdir -p "$out"
 
 exports='_sac_version_string,_sac_error_name,_sac_context_destroy,_sac_context_last_error,'
 exports+='_sac_decoder_create,_sac_decoder_destroy,_sac_decoder_faces,_sac_decoder_next_frame,'
-exports+='_sac_decoder_position,_sac_decoder_seek,_sac_decoder_last_error,_sacweb_context_create,_sacweb_info,_malloc,_free'
+exports+='_sac_decoder_position,_sac_decoder_seek,_sac_decoder_set_postfilter,_sac_decoder_last_error,_sacweb_context_create,'
+exports+='_sacweb_info,_malloc,_free'
 link_flags=(-O3 --no-entry -sMODULARIZE=1 -sEXPORT_ES6=1 -sEXPORT_NAME=createSacModule
   -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1 -sFILESYSTEM=0 -sTOTAL_STACK=1048576
   "-sEXPORTED_FUNCTIONS=$exports" -sEXPORTED_RUNTIME_METHODS=[] -sINCOMING_MODULE_JS_API=[locateFile,wasmBinary,instantiateWasm])

@@ -100,6 +100,20 @@ export class SacStream {
     }
   }
 
+  /** Whether the frames go through the stream's output post-filter (true, the default). false:
+   * the frames as decoded, faster and rougher; switchable at any frame (the filter is never a
+   * reference, so nothing drifts). */
+  get postfilter() {
+    return this._postfilter !== false;
+  }
+
+  set postfilter(on) {
+    if (typeof on !== 'boolean') throw new TypeError(`postfilter must be true or false, got ${on}`);
+    const M = this._live();
+    this._lib.check(M._sac_decoder_set_postfilter(this._dec, on ? 1 : 0), this._dec, 'postfilter');
+    this._postfilter = on;
+  }
+
   /** The index of the frame the next next() returns. */
   get position() {
     return this._live()._sac_decoder_position(this._dec) >>> 0;

@@ -75,6 +75,8 @@ def _expect(data):
     except sac.SacError as e:
         out["frame_error"] = e.name
     dec.close()
+    if out["frame_error"] is None:  # the frames as decoded, without the output post-filter
+        out["unfiltered"] = [_sha(f, np.float32) for f in sac.decode(data, postfilter=False)[1]]
     return out
 
 
@@ -158,6 +160,13 @@ def test_browser_frames_bit_identical(web_run, build, name):
     assert got["range"]["hashes"] == exp["frames"][first:first + len(got["range"]["hashes"])]
     assert got["afterEnd"]["errorName"] == "SAC_ERROR_END_OF_STREAM"
     assert got["outOfRange"]["type"] == "RangeError"
+    # postfilter = false: sac.decode(postfilter=False)'s frames (the filtered ones where the stream has no filter)
+    assert got["unfiltered"] == exp["unfiltered"]
+    if name == "cloth":  # filtered: the filter moves frames
+        assert got["unfiltered"] != got["frames"]
+    if name == "cloth_options":  # coded without the filter
+        assert got["unfiltered"] == got["frames"]
+    assert got["postfilterArg"]["type"] == "TypeError"
 
 
 def test_browser_build_and_version(web_run):

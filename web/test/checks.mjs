@@ -68,6 +68,16 @@ async function checkStream(dec, bytes) {
     } catch (e) {
       r.outOfRange = errInfo(e);
     }
+    // the frames as decoded (no output post-filter), from the start
+    s.postfilter = false;
+    r.unfiltered = [];
+    for (let i = 0; i < n; i++) r.unfiltered.push(await sha256(s.decodeFrame(i)));
+    try {
+      s.postfilter = 1;
+      r.postfilterArg = 'no error';
+    } catch (e) {
+      r.postfilterArg = errInfo(e);
+    }
   }
   s.close();
   return r;
