@@ -390,9 +390,10 @@ SAC_API sac_error sac_decoder_next_frame(sac_decoder *dec, float *positions, siz
  * returns its frames as decoded (0): less decode time for rougher frames, bench/README.md
  * measures both. The filter shapes only the output, never a later frame's prediction, so a
  * switch at any time gives the frames a decoder created with that setting gives, and nothing
- * drifts. With it off, a predictive decoder on one thread decodes a group's frames (in coding
- * order) only as far as a request needs, not the whole group. No effect on a stream without the filter or in the paper mode.
- * SAC_ERROR_INVALID_ARGUMENT for a NULL dec or enabled other than 0 and 1. */
+ * drifts. With it off, a predictive decoder on one thread decodes a group's frames (in
+ * coding order) only as far as a request needs, not the whole group. No effect on a stream
+ * without the filter or in the paper mode. SAC_ERROR_INVALID_ARGUMENT for a NULL dec or
+ * enabled other than 0 and 1. */
 SAC_API sac_error sac_decoder_set_postfilter(sac_decoder *dec, int enabled);
 /* The index of the frame the next sac_decoder_next_frame call returns. */
 SAC_API size_t sac_decoder_position(const sac_decoder *dec);

@@ -74,8 +74,8 @@ static sac_error pass_head(pass_state *ps, double step, unsigned gop, pass_resul
     g->coder = tu->residual_coder;
     g->more = sac__speed_mixed_refs(o);
     g->plan = (tu->most_decoded_order ? SAC_PRED_PLAN_ORDER : 0u) | (tu->near_weight ? SAC_PRED_PLAN_NEAR : 0u) |
-              (sac__speed_distance_weight(o, tu->distance_weight) ? SAC_PRED_PLAN_DIST : 0u) | (o->component_links ? SAC_PRED_PLAN_LINKS : 0u) |
-              (o->vertex_steps == 1 ? SAC_PRED_PLAN_VSTEP : 0u);
+              (sac__speed_distance_weight(o, tu->distance_weight) ? SAC_PRED_PLAN_DIST : 0u) |
+              (o->component_links ? SAC_PRED_PLAN_LINKS : 0u) | (o->vertex_steps == 1 ? SAC_PRED_PLAN_VSTEP : 0u);
     g->filter = sac__speed_filter_passes(o);
     size_t sec = sac__section_begin(&ps->w, SAC_SECTION_GRID);
     sac__pred_grid_write(&ps->w, g);

@@ -269,8 +269,9 @@ static void predict_from(const sac_pred *p, size_t k, const double *ref, const d
 
 int sac__pred_local_frame_finite(const sac_pred *p, uint32_t v)
 {
-    /* a NaN or zero length takes the world axes; a finite positive one a unit n, and t1's length
-     * is at least sqrt(2/3), so only an infinite one makes B non-finite */
+    /* a NaN or zero length takes the world axes; a finite positive one gives an n of about
+     * unit length, whose t1 is at least sqrt(2/3) of it: only an infinite one makes B
+     * non-finite */
     const double *nv = p->normal + 3 * (size_t)v;
     const double s = nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2];
     return !(s > DBL_MAX);

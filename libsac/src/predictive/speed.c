@@ -2,8 +2,8 @@
  * after the local fits themselves: every further reference is one more fit per vertex, every
  * post-filter pass six more; at levels 0-3 the fits toward the identity, which need no
  * rotation, are candidates beside the rotation's, and at level 4 the only ones, with ring
- * weights that do not fall with distance. bench/README.md ("Decode-speed levels") gives each level's
- * bits and decode time. */
+ * weights that do not fall with distance. bench/README.md ("Decode-speed levels") gives each
+ * level's bits and decode time. */
 #include "predictive/speed.h"
 
 #include "predictive/postfilter.h"
