@@ -101,3 +101,38 @@ def test_cli_threads(streams, tmp_path):
                         "--backend", "cpu"], check=True)
         with np.load(out) as z:
             assert np.array_equal(_bits(z["frames"]), _bits(ref))
+
+
+def _outcome(data, threads):
+    """Every frame's bits up to the first error, and its name (None: none), on threads threads."""
+    frames, err = [], None
+    try:
+        dec = sac.Decoder(data, threads=threads, backend="cpu")
+        for _ in range(dec.nframes):
+            frames.append(dec.next_frame().tobytes())
+        dec.close()
+    except sac.SacError as e:
+        err = e.name
+    return frames, err
+
+
+def test_a_frame_damaged_behind_its_checksum_ends_alike_on_every_thread_count(streams):
+    """Bytes flipped inside an inter-coded frame's residuals with the section's crc made good
+    again, so that only its decoding can tell (a B-frame, or the next group's anchor, which
+    more threads decode beside the group's B-frames): the stream must end where and as it
+    does on one thread, with the same frames before."""
+    from conftest import stream_recrc, stream_sections
+    data = streams["sheet-filter-True"]
+    inter = [(at, typ, length) for at, typ, length in stream_sections(data) if typ in (3, 6) and length > 40]
+    rng = np.random.default_rng(11)
+    ended = 0
+    for at, typ, length in inter[1:12]:
+        b = bytearray(data)
+        for _ in range(3):
+            b[at + 8 + int(rng.integers(8, length))] ^= int(rng.integers(1, 256))
+        stream_recrc(b, at, length)
+        one = _outcome(bytes(b), 1)
+        ended += one[1] is not None
+        for threads in (2, 7):
+            assert _outcome(bytes(b), threads) == one, (at, typ, threads)
+    assert ended >= 3  # most flips end the stream at their frame
