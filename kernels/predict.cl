@@ -62,7 +62,8 @@ static void pr_ring_prepare(uint count, const double *q, const double *w, pr_rin
     g->gb = gb;
 }
 
-/* sac__local_fit_from (identity: sac__local_fit_identity_from, the fits toward the identity): ring g (its points q, weights w) from the reference points p */
+/* sac__local_fit_from (identity: sac__local_fit_identity_from, the fits toward the
+ * identity): ring g (its points q, weights w) from the reference points p */
 static int pr_fit_from(uint arith, int identity, const pr_ring *g, const double *q, const double *w, const double *p,
                        double ridge, double pc[3], double qc[3], double J[9])
 {

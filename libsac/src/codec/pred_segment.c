@@ -1,10 +1,9 @@
 /* pred_segment.c - the predictive mode's decoding of segments (predictive/gop.h): the
  * decoded frames of the segment seg_a .. seg_b in slots, the anchors before it in a history,
  * and which frames a request decodes, in batches on the context's pool
- * (predictive/batch.h). With one thread a request decodes the frames it needs one by one,
- * as libsac always has; with more, the whole segment and the next segment's anchor at once.
- * Both give the same bits: every frame's residuals are decoded in coding order, each model
- * set in the order it always was. */
+ * (predictive/batch.h). With one thread a request decodes the frames it needs one by one;
+ * with more, the whole segment and the next segment's anchor at once. Both give the same
+ * bits: every frame's residuals are decoded in coding order, each model set in its own. */
 #include <string.h>
 
 #include "codec/decoder_state.h"
