@@ -493,7 +493,7 @@ static sac_error decode_one(sac_decoder *d)
     } else if (!d->s) {
         const double *src = NULL;
         err = sac__dec_pred_frame(d, f, &src);
-        if (err == SAC_OK && d->pf && !d->filter_off) err = pred_filter(d, f, src);
+        if (err == SAC_OK && sac__dec_filtering(d)) err = pred_filter(d, f, src);
         else if (err == SAC_OK) memcpy(d->cur, src, n3 * sizeof(double));
         if (err != SAC_OK) { /* keep the frame number in the message */
             char tmp[600];

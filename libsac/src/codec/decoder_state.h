@@ -75,6 +75,9 @@ struct sac_decoder {
     void *ahead_models;
 };
 
+/* Predictive mode: whether the frames returned go through the stream's post-filter. */
+static inline int sac__dec_filtering(const sac_decoder *d) { return d->pf && !d->filter_off; }
+
 /* Predictive mode: slot i's decoded frame (frame seg_a + i; slot gop + 1: the anchor decoded ahead). */
 static inline double *sac__dec_slot_pos(sac_decoder *d, size_t i) { return d->slot + i * 3 * (size_t)d->h.nverts; }
 

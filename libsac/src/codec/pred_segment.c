@@ -289,7 +289,7 @@ sac_error sac__dec_pred_frame(sac_decoder *d, size_t f, const double **out)
     }
     /* the segment's entries are contiguous in coding order, its anchor first; the post-filter
      * needs them all, and so do the pool's threads to share them */
-    const int whole = (d->pf && !d->filter_off) || d->threads > 1;
+    const int whole = sac__dec_filtering(d) || d->threads > 1;
     const size_t from = d->plan_pos[e->seg_b], last = whole ? from + (e->seg_b - e->seg_a) - 1 : d->plan_pos[f];
     if (d->threads > 1) {
         err = pred_batch(d, from, last, 1);

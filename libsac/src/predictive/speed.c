@@ -8,23 +8,26 @@
 
 #include "predictive/postfilter.h"
 
+/* Per level: the caps, the fit families the encoder chooses from (where a ring turns little
+ * the identity's fits cost no more bits and skip the rotation; level 4 gives up the rotation's
+ * everywhere), and whether the ring's weights may fall with distance (a square root per ring
+ * point and frame, which level 4 spares the decoder). */
+#define BOTH (SAC_FAMILY_ROTATION | SAC_FAMILY_IDENTITY)
 static const struct {
-    unsigned mixed_refs, passes;
-} caps[SAC_DECODE_SPEED_MAX + 1] = {{16, SAC_POSTFILTER_PASSES}, {4, 1}, {2, 1}, {0, 0}, {0, 0}};
+    unsigned mixed_refs, passes, families;
+    int distance;
+} levels[SAC_DECODE_SPEED_MAX + 1] = {
+    {16, SAC_POSTFILTER_PASSES, BOTH, 1}, {4, 1, BOTH, 1}, {2, 1, BOTH, 1}, {0, 0, BOTH, 1}, {0, 0, SAC_FAMILY_IDENTITY, 0},
+};
 
 unsigned sac__speed_mixed_refs(const sac_encode_options *o)
 {
-    const unsigned cap = caps[o->decode_speed].mixed_refs;
+    const unsigned cap = levels[o->decode_speed].mixed_refs;
     return o->mixed_refs < cap ? o->mixed_refs : cap;
 }
 
-unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->temporal_filter ? caps[o->decode_speed].passes : 0; }
+unsigned sac__speed_filter_passes(const sac_encode_options *o) { return o->temporal_filter ? levels[o->decode_speed].passes : 0; }
 
-unsigned sac__speed_fit_families(const sac_encode_options *o)
-{
-    /* where a ring turns little the identity's fits cost no more bits and skip the rotation;
-     * level 4 gives up the rotation's everywhere, for speed */
-    return o->decode_speed >= 4 ? SAC_FAMILY_IDENTITY : SAC_FAMILY_ROTATION | SAC_FAMILY_IDENTITY;
-}
+unsigned sac__speed_fit_families(const sac_encode_options *o) { return levels[o->decode_speed].families; }
 
-int sac__speed_distance_weight(const sac_encode_options *o, int tuned) { return tuned && o->decode_speed < 4; }
+int sac__speed_distance_weight(const sac_encode_options *o, int tuned) { return tuned && levels[o->decode_speed].distance; }
