@@ -6,8 +6,8 @@ postfilter=False)): decode time and quality of the same streams with the filter 
 
 The streams are bench/decode_speed.py's (the default mode at the target, order-free, 48
 frames, the same cache and keys; --decode-speed picks the level, default the library's).
-Timed as decode_speed.py times the player's loop: a Decoder created, then next_frame into one
-buffer, the best of --repeat, 1 thread (CPU time) and all threads (wall clock). The filter is
+Timed by decode_speed.py's player loop (libsac_calls: a Decoder created, then next_frame into
+one buffer), the best of --repeat, 1 thread (CPU time) and all threads (wall clock). The filter is
 out of the prediction loop, so without it the frames are the ones the predictions used: no
 drift, rougher output. Prints a table (bench/README.md, "The post-filter off at decode")."""
 import argparse
@@ -16,26 +16,11 @@ import os
 import sys
 import time
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import decode_speed as ds  # noqa: E402
 import rd  # noqa: E402
 
 import sac  # noqa: E402
-
-
-def player(data, n, threads, postfilter):
-    def run():
-        with sac.Context(backend="cpu", threads=threads) as ctx:
-            d = sac.Decoder(data, context=ctx, postfilter=postfilter)
-            buf = np.empty((n, 3), np.float32)
-            frames = []
-            for _ in range(d.nframes):
-                frames.append(d.next_frame(buf).copy())
-            d.close()
-        return np.stack(frames)
-    return run
 
 
 def main(argv=None):
@@ -61,10 +46,11 @@ def main(argv=None):
         t, n = frames.shape[0], frames.shape[1]
         row = {"clip": name, "bpvf": 8.0 * len(data) / (t * n), "filter": sac.info(data)["temporal_filter"]}
         for pf in (True, False):
-            dec = player(data, n, 1, pf)()
-            kg, st = ds.quality(faces, frames, dec, vmap)
-            one = ds.best_of(a.repeat, player(data, n, 1, pf))["cpu"]
-            both = ds.best_of(a.repeat, player(data, n, 0, pf))["wall"]
+            kg, st = ds.quality(faces, frames, sac.decode(data, backend="cpu", postfilter=pf)[1], vmap)
+            loop = {th: ds.libsac_calls(data, n, t, {"backend": "cpu", "threads": th, "postfilter": pf})["player"]
+                    for th in (1, 0)}
+            one = ds.best_of(a.repeat, loop[1])["cpu"]
+            both = ds.best_of(a.repeat, loop[0])["wall"]
             row["on" if pf else "off"] = {"kg": kg, "sted": st, "ms_1": 1e3 * one / t, "ms_all_wall": 1e3 * both / t}
         rows.append(row)
         print(json.dumps(row), flush=True)

@@ -199,8 +199,9 @@ def encode(faces, frames, **options):
     decode_speed (1; 0..4) trades bits for decode time: 0 caps nothing (the fewest bits), 1
     caps the mixed references at 4 and the post-filter at one pass, 2 at 2 and one, 3 uses
     neither, 4 neither and no rotation (only the fits toward the identity, and ring weights
-    that do not fall with distance; bench/README.md has the curve). At every level the fits toward the identity (no rotation) are chosen where they
-    serve: a predictive stream is format 2.1, which libsac 1.2 and later decode.
+    that do not fall with distance; bench/README.md has the curve). At every level the fits
+    toward the identity (no rotation) are chosen where they serve: a predictive stream is
+    format 2.1, which libsac 1.2 and later decode.
     Both modes: reorder (False) lets the encoder renumber the vertices and reorder the faces
     into a traversal order whose connectivity costs far fewer bits; decode() then returns
     that order (encode_with_details gives the map). reorder="faces" (predictive mode): the
