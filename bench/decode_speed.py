@@ -51,7 +51,8 @@ that the levels and Draco share the machine's state; each level is a row (its cl
 "clip ds=k") and a further table gives each level's rate, error and times with Draco's time
 over libsac's. Without it, one stream per clip with the encoder's default, each method's
 repetitions in a row (as before). --order kept codes with reorder=False (the order kept)
-instead of order-free; grid keeps its own options.
+instead of order-free; grid keeps its own options. --options JSON adds encoder options to the
+animations' (e.g. '{"mixed_refs": 0}'; they are part of the cache's key).
 
 --tables OUT.json --against BASE.json prints, for the clips (and levels) of OUT's rows that
 BASE's rows have too, libsac's rate and error in each and OUT's bpvf over BASE's (e.g. one
@@ -108,7 +109,8 @@ def grid_mesh(size):
 
 def load_clip(name, a):
     """(faces, frames, encoder options) or None (with a message) where the clip is absent. The
-    animations' options: the target, with --order's reorder (decode_speed is added per level)."""
+    animations' options: the target, with --order's reorder and --options (decode_speed is added
+    per level)."""
     if name == "grid":
         faces, verts = grid_mesh(a.large_size)
         options = dict(TARGET) if a.large_target else {"step": a.large_step, "reorder": True}
@@ -118,7 +120,7 @@ def load_clip(name, a):
         print("decode_speed: no %s in %s, skipped" % (name, folder), flush=True)
         return None
     faces, frames = rd.load_animation(name, folder, a.frames)
-    return faces, frames, dict(TARGET, reorder=getattr(a, "order", "free") == "free")
+    return faces, frames, dict(TARGET, reorder=getattr(a, "order", "free") == "free", **getattr(a, "options", {}))
 
 
 # ---- libsac's stream, cached -------------------------------------------------------------------
@@ -556,7 +558,15 @@ def main(argv=None):
                          "encoder's default only)")
     ap.add_argument("--order", default="free", choices=("free", "kept"),
                     help="the animations' libsac coding: order-free (reorder=True, default) or the order kept")
+    ap.add_argument("--options", default="{}", metavar="JSON",
+                    help="further encoder options for the animations, e.g. '{\"mixed_refs\": 0}' (default: none)")
     a = ap.parse_args(argv)
+    try:
+        a.options = json.loads(a.options)
+    except ValueError as e:
+        ap.error("--options: not JSON (%s)" % e)
+    if not isinstance(a.options, dict) or {"target_sted", "target_kg", "reorder", "decode_speed"} & set(a.options):
+        ap.error("--options: a JSON object of encoder options other than the target, reorder and decode_speed")
     if a.against and not a.tables:
         ap.error("--against goes with --tables")
     if a.tables:
@@ -595,7 +605,7 @@ def main(argv=None):
         meta = {"command": " ".join(["python3", "bench/decode_speed.py"] + (argv or sys.argv[1:])),
                 "started": started, "ended": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
                 "sac_version": sac.__version__, "backend": a.backend, "repeat": a.repeat, "cpus": all_threads,
-                "decode_speed": levels, "order": a.order, "sac_library": os.environ.get("SAC_LIBRARY", ""),
+                "decode_speed": levels, "order": a.order, "options": a.options, "sac_library": os.environ.get("SAC_LIBRARY", ""),
                 "threads_option": setups["how"],
                 "units": "times: {wall, cpu} seconds per whole clip (t frames), the best of repeat"}
         pathlib.Path(a.json).write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
