@@ -129,24 +129,30 @@ static sac_error build_plan(sac_pred *p, sac_message *msg, sac_pred_order_rule r
     }
     p->cand_start[n] = (uint32_t)nc;
     p->nb_start[n] = (uint32_t)nn;
-    /* the decoded 2-ring: the decoded neighbours, then their decoded neighbours */
+    /* the decoded 2-ring: the decoded neighbours, then their decoded neighbours, each once
+     * (in[w] == k + 1: w is in vertex k's ring already) */
+    uint32_t *in = sac__calloc(a, n + 1, sizeof *in);
+    if (!in) {
+        err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
+        goto done;
+    }
     size_t nr = 0;
     for (size_t k = 0; k < n; k++) {
+        const uint32_t stamp = (uint32_t)k + 1;
         p->ring_start[k] = (uint32_t)nr;
         for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1] && nr - p->ring_start[k] < MAX_RING; i++)
-            p->ring[nr++] = p->nb[i];
+            p->ring[nr++] = p->nb[i], in[p->nb[i]] = stamp;
         for (uint32_t i = p->nb_start[k]; i < p->nb_start[k + 1]; i++) {
             uint32_t u = p->nb[i];
             for (uint32_t s = vf_start[u]; s < vf_start[u + 1]; s++)
                 for (int e = 0; e < 3; e++) {
                     uint32_t w = F[3 * (size_t)vf[s] + (size_t)e];
-                    if (rank[w] >= k || nr - p->ring_start[k] >= MAX_RING) continue;
-                    int dup = 0;
-                    for (size_t j = p->ring_start[k]; j < nr; j++) dup |= p->ring[j] == w;
-                    if (!dup) p->ring[nr++] = w;
+                    if (rank[w] >= k || nr - p->ring_start[k] >= MAX_RING || in[w] == stamp) continue;
+                    p->ring[nr++] = w, in[w] = stamp;
                 }
         }
     }
+    sac__free(a, in);
     p->ring_start[n] = (uint32_t)nr;
 done:
     sac__free(a, vf_start);
