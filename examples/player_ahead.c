@@ -18,7 +18,8 @@
  * worker decodes), --loops N plays the clip N times, --dump writes the render thread's frames
  * of the first loop as raw float32 (frames x vertices x 3, native byte order) so that a test
  * can compare them with another decoder. Exit status: 0 on success, 1 on a usage error, 2 on
- * a libsac error.
+ * a libsac error. Self-contained, like player.c, whose file reading, options and opening it
+ * repeats, so that either file builds alone from the one cc line above.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>

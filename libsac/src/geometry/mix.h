@@ -1,6 +1,6 @@
 /* mix.h - the weights of a mix of predictions: those whose mix of the predictors' residuals
  * on known points is smallest, summing to 1, pulled toward prior weights. The predictive mode
- * mixes its references with them (predictive/predict.c); the arithmetic is part of bitstream 1.6
+ * mixes its references with them (predictive/predict.c); the arithmetic is part of the format
  * (doc/format.md, "Mixed references"), so its operation order is fixed. */
 #ifndef SAC_GEOMETRY_MIX_H
 #define SAC_GEOMETRY_MIX_H

@@ -67,6 +67,7 @@ static sac_error build_plan(sac_pred *p, sac_message *msg, sac_pred_order_rule r
     uint32_t *vf_start, *vf;
     vertex_faces(a, n, m, F, &vf_start, &vf);
     uint32_t *rank = sac__alloc(a, n + 1, sizeof *rank);
+    uint32_t *in = sac__calloc(a, n + 1, sizeof *in); /* in[w] == k + 1: w is in vertex k's 2-ring already */
     p->order = sac__alloc(a, n, sizeof *p->order);
     p->cand_start = sac__alloc(a, n + 1, sizeof *p->cand_start);
     p->nb_start = sac__alloc(a, n + 1, sizeof *p->nb_start);
@@ -74,7 +75,7 @@ static sac_error build_plan(sac_pred *p, sac_message *msg, sac_pred_order_rule r
     p->nb = sac__alloc(a, n * MAX_NB + 1, sizeof *p->nb);
     p->ring_start = sac__alloc(a, n + 1, sizeof *p->ring_start);
     p->ring = sac__alloc(a, n * MAX_RING + 1, sizeof *p->ring);
-    if (!vf_start || !vf || !rank || !p->order || !p->cand_start || !p->nb_start || !p->cand || !p->nb ||
+    if (!vf_start || !vf || !rank || !in || !p->order || !p->cand_start || !p->nb_start || !p->cand || !p->nb ||
         !p->ring_start || !p->ring) {
         err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
         goto done;
@@ -129,13 +130,7 @@ static sac_error build_plan(sac_pred *p, sac_message *msg, sac_pred_order_rule r
     }
     p->cand_start[n] = (uint32_t)nc;
     p->nb_start[n] = (uint32_t)nn;
-    /* the decoded 2-ring: the decoded neighbours, then their decoded neighbours, each once
-     * (in[w] == k + 1: w is in vertex k's ring already) */
-    uint32_t *in = sac__calloc(a, n + 1, sizeof *in);
-    if (!in) {
-        err = sac__fail(msg, SAC_ERROR_OUT_OF_MEMORY, "out of memory");
-        goto done;
-    }
+    /* the decoded 2-ring: the decoded neighbours, then their decoded neighbours, each once */
     size_t nr = 0;
     for (size_t k = 0; k < n; k++) {
         const uint32_t stamp = (uint32_t)k + 1;
@@ -152,12 +147,12 @@ static sac_error build_plan(sac_pred *p, sac_message *msg, sac_pred_order_rule r
                 }
         }
     }
-    sac__free(a, in);
     p->ring_start[n] = (uint32_t)nr;
 done:
     sac__free(a, vf_start);
     sac__free(a, vf);
     sac__free(a, rank);
+    sac__free(a, in);
     return err;
 }
 
